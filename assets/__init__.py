@@ -1,0 +1,1 @@
+"""MJCF models shipped with wrist-gym (package data, located with importlib.resources)."""

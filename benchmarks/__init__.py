@@ -1,0 +1,1 @@
+"""Benchmarks of wrist-gym (imported as ``wrist_gym.benchmarks``)."""

@@ -1,0 +1,1 @@
+"""Controllers for the wrist-gym environments (imported as ``wrist_gym.controllers``)."""

@@ -1,0 +1,153 @@
+"""Closed-form wrist kinematics of the ellipsoidal-joint paper and of the universal-joint variants.
+
+All functions take the generalized coordinates ``q = (q1, q2) = (FE, RUD)`` in radians and return
+quantities in the fixed frame (see :mod:`wrist_gym.parameters`). They are written with plain numpy
+arithmetic (no ``abs``, ``conj`` or ``linalg``) so that they also accept complex input: the reduced
+dynamics differentiates them a second time by the complex-step method, which is exact to round-off.
+
+Rotation models (paper Eqs. 1-4):
+
+=====================  ==============================================  ====================
+joint                  hand rotation R(q)                              constraint (Eq.)
+=====================  ==============================================  ====================
+``ellipsoidal``        Rz(θz) Ry(q1) Rx(q2), tan(θz/2)=tan(q1/2)tan(q2/2)  Eq. 5 (no twist)
+``fe-rud``             Ry(q1) Rx(q2)                                   Eq. 2 / 6
+``rud-fe``             Rx(q2) Ry(q1)                                   Eq. 3 / 7
+``double-universal``   Ry(q1/2) Rx(q2/2) Ry(q1/2) Rx(q2/2)             Eq. 4 / 8
+=====================  ==============================================  ====================
+
+Translation (Eqs. 9-11): the fixed origin O lies on the hand's ellipsoid and the surface normal there is
+the fixed ``z`` axis. The ellipsoid centre is then ``q_d = R D Rᵀ ẑ / sqrt(ẑᵀ R D Rᵀ ẑ)`` with
+``D = diag(ca², cb², cc²)`` (the point of an ellipsoid whose normal is ν is ``D ν / sqrt(νᵀ D ν)``);
+:func:`centre_eq28` is the paper's own expanded form for the spheroid, used as an independent check.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .parameters import JOINT_TYPES
+
+_E = np.eye(3)
+
+
+def check_joint(joint: str) -> str:
+    if joint not in JOINT_TYPES:
+        raise ValueError(f"unknown joint {joint!r}; valid joints: {', '.join(JOINT_TYPES)}")
+    return joint
+
+
+def elementary_rotation(axis: int, angle):
+    """Rotation matrix about fixed axis 0 (x), 1 (y) or 2 (z) by ``angle`` (rad); complex-safe."""
+    c, s = np.cos(angle), np.sin(angle)
+    one, zero = np.ones_like(c), np.zeros_like(c)
+    if axis == 0:
+        rows = [[one, zero, zero], [zero, c, -s], [zero, s, c]]
+    elif axis == 1:
+        rows = [[c, zero, s], [zero, one, zero], [-s, zero, c]]
+    else:
+        rows = [[c, -s, zero], [s, c, zero], [zero, zero, one]]
+    return np.array(rows)
+
+
+def twist_eq5(q1, q2):
+    """θz satisfying the quaternion constraint Eq. 5 for θy = q1, θx = q2 (Eq. 28's θz,0), rad."""
+    return 2.0 * np.arctan(np.tan(q1 / 2.0) * np.tan(q2 / 2.0))
+
+
+def twist_eq5_gradient(q1, q2):
+    """∂θz/∂(q1, q2) of :func:`twist_eq5`."""
+    t1, t2 = np.tan(q1 / 2.0), np.tan(q2 / 2.0)
+    denom = 1.0 + (t1 * t2) ** 2
+    return np.array([(1.0 + t1 * t1) * t2 / denom, (1.0 + t2 * t2) * t1 / denom])
+
+
+def rotation_factors(joint: str, q):
+    """The hand rotation as a product of elementary rotations: [(axis, angle, ∂angle/∂q), ...]."""
+    q1, q2 = q[0], q[1]
+    e1, e2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    if joint == "ellipsoidal":
+        return [(2, twist_eq5(q1, q2), twist_eq5_gradient(q1, q2)), (1, q1, e1), (0, q2, e2)]
+    if joint == "fe-rud":
+        return [(1, q1, e1), (0, q2, e2)]
+    if joint == "rud-fe":
+        return [(0, q2, e2), (1, q1, e1)]
+    if joint == "double-universal":
+        return [(1, q1 / 2, e1 / 2), (0, q2 / 2, e2 / 2), (1, q1 / 2, e1 / 2), (0, q2 / 2, e2 / 2)]
+    check_joint(joint)
+    raise AssertionError("unreachable")
+
+
+def rotation_and_angular_jacobian(joint: str, q):
+    """Hand rotation R (3, 3) and the world-frame angular-velocity Jacobian J_ω (3, 2): ω = J_ω q̇."""
+    rotation = np.eye(3, dtype=np.result_type(q[0], q[1], float))
+    jacobian = np.zeros((3, 2), dtype=rotation.dtype)
+    for axis, angle, gradient in rotation_factors(joint, q):
+        jacobian = jacobian + np.outer(rotation[:, axis], gradient)
+        rotation = rotation @ elementary_rotation(axis, angle)
+    return rotation, jacobian
+
+
+def hand_rotation(joint: str, q):
+    """Hand orientation in the fixed frame (3, 3) for the given joint model."""
+    return rotation_and_angular_jacobian(joint, q)[0]
+
+
+def zyx_angles(rotation):
+    """(θx, θy, θz) with R = Rz(θz) Ry(θy) Rx(θx) (Eq. 1), real rotation matrices only."""
+    theta_y = -np.arcsin(np.clip(rotation[2, 0], -1.0, 1.0))
+    theta_x = np.arctan2(rotation[2, 1], rotation[2, 2])
+    theta_z = np.arctan2(rotation[1, 0], rotation[0, 0])
+    return np.array([theta_x, theta_y, theta_z])
+
+
+def twist_constraint_eq5(theta_x, theta_y, theta_z):
+    """r_zθ of Eq. 5: the forearm-axis (z) component of the hand's rotation quaternion."""
+    return (np.cos(theta_z / 2) * np.sin(theta_x / 2) * np.sin(theta_y / 2)
+            - np.cos(theta_x / 2) * np.cos(theta_y / 2) * np.sin(theta_z / 2))
+
+
+def _skew(v):
+    zero = np.zeros_like(v[0])
+    return np.array([[zero, -v[2], v[1]], [v[2], zero, -v[0]], [-v[1], v[0], zero]])
+
+
+def centre_from_rotation(rotation, semi_axes):
+    """Ellipsoid centre q_d (3,) in the fixed frame satisfying Eqs. 9 and 11 for the hand rotation R."""
+    d = np.asarray(semi_axes) ** 2
+    w = rotation[2, :]                  # Rᵀ ẑ: the fixed z axis in the hand frame
+    dw = d * w
+    return rotation @ dw / np.sqrt(w @ dw)
+
+
+def centre_velocity_jacobian(rotation, angular_jacobian, semi_axes):
+    """∂q_d/∂q (3, 2) given R and J_ω (world frame), from differentiating :func:`centre_from_rotation`."""
+    d = np.asarray(semi_axes) ** 2
+    w = rotation[2, :]
+    dw = d * w
+    s2 = w @ dw
+    s = np.sqrt(s2)
+    columns = []
+    for k in range(2):
+        omega = angular_jacobian[:, k]
+        w_dot = -rotation.T @ (_skew(omega) @ np.array([0.0, 0.0, 1.0]))
+        column = (_skew(omega) @ rotation @ dw) / s + rotation @ (d * w_dot) / s \
+            - rotation @ dw * (dw @ w_dot) / (s2 * s)
+        columns.append(column)
+    return np.stack(columns, axis=1)
+
+
+def centre(joint: str, q, semi_axes):
+    """Ellipsoid centre q_d (3,) in metres, fixed frame (Eqs. 9-11; Eq. 28 for the ellipsoidal joint)."""
+    return centre_from_rotation(hand_rotation(joint, q), semi_axes)
+
+
+def centre_eq28(q1, q2, c0, kc):
+    """The paper's explicit fixed point q_d,0 of Eq. 28 (ellipsoidal joint, ca = cc = c0, cb = kc·c0)."""
+    tz = twist_eq5(q1, q2)
+    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+    k2 = kc**2
+    cd0 = np.sqrt(-k2 * c2**2 * c1**2 + k2 * c1**2 + c2**2 * c1**2 - c1**2 + 1)
+    cdx = -(c0 * c1 * (k2 - 1) * (np.cos(tz) * s1 * c2**2 + s2 * np.sin(tz) * c2 - np.cos(tz) * s1))
+    cdy = c0 * c1 * (k2 - 1) * (np.cos(tz) * s2 * c2 - s1 * np.sin(tz) * c2**2 + np.sin(tz) * s1)
+    cdz = c0 * np.sqrt(k2 * s2**2 - k2 * s2**2 * s1**2 + s2**2 * s1**2 - s2**2 + 1)
+    return np.array([cdx / cd0, cdy / cd0, cdz])

@@ -1,0 +1,165 @@
+"""Build the MuJoCo model of a wrist variant from the MJCF in ``assets/`` with :class:`mujoco.MjSpec`.
+
+The MJCF files hold the default parameters (Eq. 32). :func:`build_spec` loads one and writes every
+parameter-dependent value (ellipsoid size, foci, rod directions, the split of the hand's inertia over the
+auxiliary bodies, gravity, timestep) from a :class:`~wrist_gym.parameters.WristParameters`.
+
+Inertia split. The ellipsoidal model needs auxiliary moving bodies: the ellipsoid ``centre`` (slides), the
+``swing`` body (no-twist constraint, welded to the hand) and the two focal-rod tips (each a point mass on
+a focus). Every one of them moves rigidly with the hand when the constraints hold, so we give each a share
+of the hand's mass and subtract it from the ``hand`` body: the total is exactly the hand's (m, d0, Φ), and
+no auxiliary body is light enough to create a fast, stiff mode.
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+
+import mujoco
+import numpy as np
+
+from .kinematics import check_joint
+from .parameters import WristParameters
+
+MODEL_FILES = {
+    "ellipsoidal": "wrist_ellipsoidal.xml",
+    "fe-rud": "wrist_fe_rud.xml",
+    "rud-fe": "wrist_rud_fe.xml",
+    "double-universal": "wrist_double_universal.xml",
+}
+
+#: Mass of each focal-rod tip, of the centre body and of the swing body, as fractions of the hand mass.
+ROD_TIP_MASS_FRACTION = 0.01
+CENTRE_MASS_FRACTION = 0.01
+SWING_MASS_FRACTION = 0.10
+#: Rotational inertia given to point-mass bodies (kg·m²); MuJoCo needs a positive value.
+POINT_INERTIA = 1e-9
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationOptions:
+    """Integrator settings. ``timestep`` in s; equality ``solref`` = (timeconst, dampratio).
+
+    The defaults were chosen together (see assets/README.md): at 0.5 ms with implicitfast, a time
+    constant of 2·timestep and solimp (0.9999, 0.9999, 0.001, 0.5, 2) keep the ellipsoid centre within
+    a few µm of the analytic one under the paper's torque limits.
+    """
+
+    timestep: float = 0.0005
+    integrator: str = "implicitfast"
+    solref_timeconst_steps: float = 2.0
+    solimp: tuple = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+    armature: float = 1e-6
+
+    def validate(self):
+        if not self.timestep > 0:
+            raise ValueError(f"timestep must be positive (s), got {self.timestep!r}")
+        names = [n for n in mujoco.mjtIntegrator.__members__]
+        if f"mjINT_{self.integrator.upper()}" not in names:
+            valid = ", ".join(n[6:].lower() for n in names)
+            raise ValueError(f"unknown integrator {self.integrator!r}; valid: {valid}")
+        return self
+
+
+def asset_path(filename: str):
+    """Path (importlib.resources Traversable) of a shipped asset file."""
+    return importlib.resources.files("wrist_gym.assets").joinpath(filename)
+
+
+def load_spec(joint: str) -> mujoco.MjSpec:
+    """The MJCF of a joint variant as an editable :class:`mujoco.MjSpec`, default parameters."""
+    path = asset_path(MODEL_FILES[check_joint(joint)])
+    with importlib.resources.as_file(path) as real_path:
+        return mujoco.MjSpec.from_file(str(real_path))
+
+
+def _point_inertia(r):
+    r = np.asarray(r, float)
+    return (r @ r) * np.eye(3) - np.outer(r, r)
+
+
+def split_inertia(mass, com, inertia, point_masses):
+    """Remove point masses [(mass, position), ...] from a rigid body (mass, com, inertia about com).
+
+    Returns (mass, com, inertia about the new com) of the remainder, all in the same frame.
+    """
+    com = np.asarray(com, float)
+    rest_mass = mass - sum(m for m, _ in point_masses)
+    if rest_mass <= 0:
+        raise ValueError("auxiliary masses exceed the hand mass")
+    first_moment = mass * com - sum(m * np.asarray(p, float) for m, p in point_masses)
+    rest_com = first_moment / rest_mass
+    about_origin = np.asarray(inertia, float) + mass * _point_inertia(com)
+    about_origin = about_origin - sum(m * _point_inertia(p) for m, p in point_masses)
+    rest_inertia = about_origin - rest_mass * _point_inertia(rest_com)
+    return rest_mass, rest_com, rest_inertia
+
+
+def _full_inertia(matrix):
+    """MJCF fullinertia order: xx, yy, zz, xy, xz, yz."""
+    return [matrix[0, 0], matrix[1, 1], matrix[2, 2], matrix[0, 1], matrix[0, 2], matrix[1, 2]]
+
+
+def _set_inertial(body, mass, com, inertia=None):
+    body.explicitinertial = True
+    body.mass = float(mass)
+    body.ipos = np.asarray(com, float)
+    body.iquat = [1.0, 0.0, 0.0, 0.0]
+    if inertia is None:
+        body.inertia = [POINT_INERTIA] * 3
+        body.fullinertia = [np.nan] * 6
+    else:
+        body.fullinertia = _full_inertia(np.asarray(inertia, float))
+
+
+def build_spec(joint: str, params: WristParameters, options: SimulationOptions | None = None) -> mujoco.MjSpec:
+    """MjSpec of a joint variant with the given parameters and simulation options."""
+    params = params.validate()
+    options = (options or SimulationOptions()).validate()
+    spec = load_spec(joint)
+    ca, cb, cc = params.semi_axes
+    f = params.focal_distance
+
+    spec.option.timestep = options.timestep
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{options.integrator.upper()}")
+    spec.option.gravity = params.gravity_vector
+    wrist_default = spec.find_default("wrist")
+    wrist_default.equality.solref = [options.solref_timeconst_steps * options.timestep, 1.0]
+    wrist_default.equality.solimp = list(options.solimp)
+    for equality in spec.equalities:
+        equality.solref = wrist_default.equality.solref
+        equality.solimp = wrist_default.equality.solimp
+    for jnt in spec.joints:
+        if jnt.classname.name == "coincident_hinge":
+            jnt.armature = options.armature
+
+    spec.body("centre").pos = [0.0, 0.0, cc]
+    spec.geom("carpal_ellipsoid").size = [ca, cb, cc]
+    spec.geom("palm").pos = params.com_vector
+    for sign, tag in ((1.0, "pos"), (-1.0, "neg")):
+        focus_in_hand = np.array([0.0, sign * f, 0.0])
+        spec.site(f"focus_{tag}").pos = focus_in_hand
+        tip = np.array([0.0, sign * f, cc])           # focus at neutral, seen from O
+        spec.joint(f"focal_rod_{tag}_slide").axis = tip / cb
+        spec.site(f"rod_tip_{tag}").pos = tip
+        spec.geom(f"focal_rod_{tag}").fromto = np.concatenate([np.zeros(3), tip])
+        _set_inertial(spec.body(f"focal_rod_{tag}"), ROD_TIP_MASS_FRACTION * params.mass, tip)
+
+    m = params.mass
+    points = [(ROD_TIP_MASS_FRACTION * m, [0.0, f, 0.0]), (ROD_TIP_MASS_FRACTION * m, [0.0, -f, 0.0]),
+              (CENTRE_MASS_FRACTION * m, [0.0, 0.0, 0.0])]
+    _set_inertial(spec.body("centre"), CENTRE_MASS_FRACTION * m, [0.0, 0.0, 0.0])
+    share = 1.0
+    swing = spec.body("swing") if joint == "ellipsoidal" else None
+    if swing is not None:
+        share = 1.0 - SWING_MASS_FRACTION
+        _set_inertial(swing, SWING_MASS_FRACTION * m, params.com_vector,
+                      SWING_MASS_FRACTION * params.inertia_matrix)
+    # The hand keeps (share * hand) minus the point masses: the swing takes the rest, same com and shape.
+    rest = split_inertia(share * m, params.com_vector, share * params.inertia_matrix, points)
+    _set_inertial(spec.body("hand"), *rest)
+    return spec
+
+
+def build_model(joint: str, params: WristParameters, options: SimulationOptions | None = None) -> mujoco.MjModel:
+    return build_spec(joint, params, options).compile()

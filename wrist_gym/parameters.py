@@ -1,0 +1,153 @@
+"""Physical parameters of the forearm-hand model and their presets.
+
+Frames and units (used everywhere in wrist_gym):
+
+* The **fixed frame** is the ellipsoidal-joint paper's reference frame (Wang, Gupta & Barry 2020, Fig. 3):
+  origin at the radiocarpal contact point O, ``z`` along the forearm pointing distally (towards the
+  fingers), ``y`` the flexion-extension (FE) axis, ``x`` the radial-ulnar deviation (RUD) axis.
+  For a right hand with the forearm horizontal and the palm down, ``+x`` points up (dorsal) and ``-y``
+  points to the radial (thumb) side. The MuJoCo world frame *is* this frame; gravity is ``-x``.
+* The **hand frame** (paper's Frame 1/Frame 2 orientation) has its origin at the centre of the carpal
+  ellipsoid and rotates with the hand; at neutral it is parallel to the fixed frame.
+* Angles in radians, lengths in metres, masses in kg, inertias in kg·m², torques in N·m.
+
+Sign convention of the generalized coordinates (paper, Sec. 2): ``q1 > 0`` extension, ``q1 < 0`` flexion,
+``q2 > 0`` radial deviation, ``q2 < 0`` ulnar deviation.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+JOINT_TYPES = ("ellipsoidal", "fe-rud", "rud-fe", "double-universal")
+HAND_PRESETS = ("paper", "tawe")
+GRAVITY = 9.81  # m/s², along -x of the fixed frame (forearm horizontal, palm down)
+
+# Permutation from the TAWE authors' forearm frame (x lateral, y distal, z dorsal) to ours:
+# ours (x, y, z) = theirs (z, x, y).
+_TAWE_TO_FIXED = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def _symmetric_inertia(xx, xy, xz, yy, yz, zz):
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+
+@dataclasses.dataclass(frozen=True)
+class WristParameters:
+    """Geometry of the ellipsoidal joint and rigid-body data of the hand.
+
+    Attributes:
+        c0: semi-axes ``ca = cc = c0`` of the carpal spheroid (m), along hand x and z.
+        kc: ratio ``cb / c0`` of the long semi-axis (along hand y, the FE axis); must exceed 1 so that the
+            spheroid has two distinct foci (the focal-rod mechanism needs them).
+        mass: hand mass (kg).
+        com: hand centre of mass ``d0`` in the hand frame, from the ellipsoid centre (m).
+        inertia: hand rotational inertia ``Phi`` about its centre of mass, hand-frame axes (kg·m²), (3, 3).
+        gravity: gravity on (``-x`` of the fixed frame) or off (the paper's comparisons).
+    """
+
+    c0: float = 0.02
+    kc: float = 1.5
+    mass: float = 1.0
+    com: tuple = (0.0, 0.0, 0.10)
+    inertia: tuple = ((3e-3, 0.0, 0.0), (0.0, 3e-3, 0.0), (0.0, 0.0, 1.5e-3))
+    gravity: bool = True
+
+    @property
+    def semi_axes(self) -> np.ndarray:
+        """(ca, cb, cc) in metres, along hand x, y, z."""
+        return np.array([self.c0, self.kc * self.c0, self.c0])
+
+    @property
+    def focal_distance(self) -> float:
+        """Distance from the ellipsoid centre to each focus, along hand y (m)."""
+        return self.c0 * math.sqrt(self.kc**2 - 1.0)
+
+    @property
+    def com_vector(self) -> np.ndarray:
+        return np.asarray(self.com, dtype=float)
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        return np.asarray(self.inertia, dtype=float)
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravitational acceleration in the fixed frame (m/s²)."""
+        return np.array([-GRAVITY if self.gravity else 0.0, 0.0, 0.0])
+
+    def validate(self) -> "WristParameters":
+        if not (self.c0 > 0.0 and math.isfinite(self.c0)):
+            raise ValueError(f"c0 must be a positive length in metres, got {self.c0!r}")
+        if not (self.kc > 1.0 and math.isfinite(self.kc)):
+            raise ValueError(
+                f"kc must be > 1: the focal-rod mechanism needs a prolate spheroid with two distinct foci "
+                f"(cb = kc*c0 > c0), got kc={self.kc!r}")
+        if not (self.mass > 0.0 and math.isfinite(self.mass)):
+            raise ValueError(f"hand mass must be positive (kg), got {self.mass!r}")
+        com = self.com_vector
+        if com.shape != (3,) or not np.all(np.isfinite(com)):
+            raise ValueError(f"com must be a finite 3-vector in metres, got {self.com!r}")
+        inertia = self.inertia_matrix
+        if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T):
+            raise ValueError(f"inertia must be a symmetric 3x3 matrix (kg·m²), got {self.inertia!r}")
+        principal = np.linalg.eigvalsh(inertia)
+        if principal[0] <= 0.0:
+            raise ValueError(f"inertia must be positive definite, principal moments {principal}")
+        if principal[0] + principal[1] < principal[2] * (1.0 - 1e-9):
+            raise ValueError(f"inertia violates the triangle inequality, principal moments {principal}")
+        return self
+
+
+def paper_hand(c0=0.02, kc=1.5, l0=0.10, m=1.0, phi0=3e-3, kphi=0.5, gravity=True) -> WristParameters:
+    """Eq. 24/32 of the ellipsoidal-joint paper: d0 = (0, 0, l0), Phi = diag(phi0, phi0, kphi*phi0)."""
+    if not (phi0 > 0.0 and kphi > 0.0):
+        raise ValueError(f"phi0 and kphi must be positive, got phi0={phi0!r}, kphi={kphi!r}")
+    return WristParameters(
+        c0=c0, kc=kc, mass=m, com=(0.0, 0.0, l0),
+        inertia=((phi0, 0.0, 0.0), (0.0, phi0, 0.0), (0.0, 0.0, kphi * phi0)), gravity=gravity).validate()
+
+
+def tawe_hand(c0=0.02, kc=1.5, m=0.656, gravity=True) -> WristParameters:
+    """The measured (CAD) hand of the TAWE papers (``shared/reference/tawe.md``), in our fixed frame.
+
+    COM (-15.38, 16.49, -28.05) mm and inertia 0.656 × [2.259e-3, -5.823e-4, 1.027e-4, 1.430e-3, 2.206e-4,
+    3.354e-3] kg·m² about the COM, published in the authors' frame (x lateral, y distal, z dorsal), are
+    permuted into ours (x dorsal, y lateral, z distal). The published hand frame's origin, the wrist centre,
+    is taken as the ellipsoid centre. The inertia scales with ``m``.
+    """
+    com_theirs = np.array([-15.38, 16.49, -28.05]) * 1e-3
+    inertia_theirs = m * _symmetric_inertia(2.259e-3, -5.823e-4, 1.027e-4, 1.430e-3, 2.206e-4, 3.354e-3)
+    com = _TAWE_TO_FIXED @ com_theirs
+    inertia = _TAWE_TO_FIXED @ inertia_theirs @ _TAWE_TO_FIXED.T
+    return WristParameters(c0=c0, kc=kc, mass=m, com=tuple(com), inertia=tuple(map(tuple, inertia)),
+                           gravity=gravity).validate()
+
+
+def make_parameters(hand: str = "paper", **overrides) -> WristParameters:
+    """Parameters for a hand preset with keyword overrides.
+
+    ``hand="paper"`` accepts c0, kc, l0, m, phi0, kphi, gravity (Eq. 32 defaults);
+    ``hand="tawe"`` accepts c0, kc, m, gravity. Both also accept ``com`` and ``inertia`` replacing the
+    preset's centre of mass (m, hand frame) and inertia about it (kg·m²).
+    """
+    if hand not in HAND_PRESETS:
+        raise ValueError(f"unknown hand preset {hand!r}; valid presets: {', '.join(HAND_PRESETS)}")
+    com = overrides.pop("com", None)
+    inertia = overrides.pop("inertia", None)
+    builder = paper_hand if hand == "paper" else tawe_hand
+    import inspect
+    valid = tuple(inspect.signature(builder).parameters)
+    unknown = sorted(set(overrides) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {unknown} for hand={hand!r}; valid: {', '.join(valid + ('com', 'inertia'))}")
+    params = builder(**overrides)
+    if com is not None or inertia is not None:
+        params = dataclasses.replace(
+            params,
+            com=tuple(np.asarray(com, float)) if com is not None else params.com,
+            inertia=tuple(map(tuple, np.asarray(inertia, float))) if inertia is not None else params.inertia,
+        ).validate()
+    return params

@@ -1,0 +1,102 @@
+"""Analytic reduced 2-DOF dynamics of the wrist (ellipsoidal-joint paper, Eqs. 16-23), in numpy.
+
+The hand is one rigid body (mass m, centre of mass d0 in the hand frame, inertia Φ about it). With the
+kinematics of :mod:`wrist_gym.kinematics` the centre of mass moves as ``d_m = R d0 + q_d`` (Eq. 16) and
+the body-frame angular velocity is ``ω_b = Rᵀ J_ω q̇`` (Eq. 17). Then (Eqs. 18-22)
+
+    M(q) = J_bᵀ Φ J_b + m J_dᵀ J_d,          M q̈ + C(q, q̇) q̇ = τ + J_dᵀ m g,
+
+with C built from the Christoffel symbols of M, so that Ṁ − 2C is skew-symmetric. ∂M/∂q_k is taken by the
+complex-step method on the analytic Jacobians (exact to round-off, no step-size trade-off). ``τ`` are the
+generalized torques on (q1, q2) in N·m; the wrist's input Jacobian J_u (Eq. 22) is the identity because
+the exoskeleton torques of :class:`wrist_gym.Wrist` act directly on (q1, q2).
+
+This is the oracle for the MuJoCo model's tests and a model the controllers may use.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import kinematics
+from .parameters import WristParameters
+
+_COMPLEX_STEP = 1e-30
+
+
+class ReducedWristModel:
+    """Reduced dynamics of one joint model with given parameters. All methods take q, q̇ of shape (2,)."""
+
+    def __init__(self, joint: str, params: WristParameters):
+        self.joint = kinematics.check_joint(joint)
+        self.params = params.validate()
+        self._semi_axes = params.semi_axes
+        self._com = params.com_vector
+        self._inertia = params.inertia_matrix
+        self._mass = params.mass
+        self._gravity = params.gravity_vector
+
+    # --- kinematics -------------------------------------------------------------------------------------
+    def jacobians(self, q):
+        """(J_b, J_d): body-frame angular (3, 2) and centre-of-mass linear (3, 2) velocity Jacobians."""
+        rotation, j_omega = kinematics.rotation_and_angular_jacobian(self.joint, q)
+        j_centre = kinematics.centre_velocity_jacobian(rotation, j_omega, self._semi_axes)
+        lever = rotation @ self._com
+        j_com = j_centre + np.stack([np.cross(j_omega[:, k], lever) for k in range(2)], axis=1)
+        return rotation.T @ j_omega, j_com
+
+    def com_position(self, q):
+        """Hand centre of mass d_m (3,) in the fixed frame (m), Eq. 16."""
+        rotation = kinematics.hand_rotation(self.joint, q)
+        return kinematics.centre_from_rotation(rotation, self._semi_axes) + rotation @ self._com
+
+    # --- dynamics ---------------------------------------------------------------------------------------
+    def mass_matrix(self, q):
+        """M(q) (2, 2), kg·m²."""
+        j_body, j_com = self.jacobians(q)
+        return j_body.T @ self._inertia @ j_body + self._mass * (j_com.T @ j_com)
+
+    def mass_matrix_derivatives(self, q):
+        """∂M/∂q_k stacked as (2, 2, 2) with the last index k."""
+        q = np.asarray(q, dtype=float)
+        out = np.empty((2, 2, 2))
+        for k in range(2):
+            qc = q.astype(complex)
+            qc[k] += 1j * _COMPLEX_STEP
+            out[:, :, k] = self.mass_matrix(qc).imag / _COMPLEX_STEP
+        return out
+
+    def coriolis_matrix(self, q, qd):
+        """C(q, q̇) (2, 2) from Christoffel symbols of the first kind: C_ij = Σ_k Γ_ijk q̇_k."""
+        dm = self.mass_matrix_derivatives(q)
+        # dm[a, b, c] = ∂M_ab/∂q_c;  Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk)
+        gamma = 0.5 * (dm + np.einsum("ikj->ijk", dm) - np.einsum("jki->ijk", dm))
+        return gamma @ np.asarray(qd, dtype=float)
+
+    def mass_matrix_rate(self, q, qd):
+        """Ṁ(q, q̇) = Σ_k ∂M/∂q_k q̇_k."""
+        return self.mass_matrix_derivatives(q) @ np.asarray(qd, dtype=float)
+
+    def gravity_torque(self, q):
+        """Generalized gravity force J_dᵀ m g on (q1, q2), N·m (moves the hand downhill)."""
+        _, j_com = self.jacobians(q)
+        return self._mass * (j_com.T @ self._gravity)
+
+    def input_jacobian(self, q):
+        """J_u of Eq. 22: maps input torques to generalized forces (identity for the bare wrist)."""
+        return np.eye(2)
+
+    def acceleration(self, q, qd, tau):
+        """q̈ from M q̈ = τ + g(q) − C(q, q̇) q̇."""
+        rhs = np.asarray(tau, float) + self.gravity_torque(q) - self.coriolis_matrix(q, qd) @ qd
+        return np.linalg.solve(self.mass_matrix(q), rhs)
+
+    def kinetic_energy(self, q, qd):
+        return 0.5 * qd @ self.mass_matrix(q) @ qd
+
+    def potential_energy(self, q):
+        return -self._mass * (self._gravity @ self.com_position(q))
+
+    def state_derivative(self, t, state, torque_fn):
+        """dx/dt for x = (q1, q2, q̇1, q̇2) under ``torque_fn(t, q, q̇) -> τ``: for scipy's solve_ivp."""
+        q, qd = state[:2], state[2:]
+        return np.concatenate([qd, self.acceleration(q, qd, torque_fn(t, q, qd))])

@@ -1,0 +1,212 @@
+"""The :class:`Wrist`: one MuJoCo forearm-hand model and its state, addressed in the paper's coordinates."""
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from . import kinematics
+from .model import SimulationOptions, build_model
+from .parameters import WristParameters, make_parameters
+from .reference import ReducedWristModel
+
+# Hand joints of each variant as linear functions of (q1, q2, θz).
+_HAND_JOINTS = {
+    "ellipsoidal": {"twist": (0.0, 0.0, 1.0), "fe": (1.0, 0.0, 0.0), "rud": (0.0, 1.0, 0.0)},
+    "fe-rud": {"fe": (1.0, 0.0, 0.0), "rud": (0.0, 1.0, 0.0)},
+    "rud-fe": {"fe": (1.0, 0.0, 0.0), "rud": (0.0, 1.0, 0.0)},
+    "double-universal": {"fe_rc": (0.5, 0.0, 0.0), "fe_mc": (0.5, 0.0, 0.0),
+                         "rud_rc": (0.0, 0.5, 0.0), "rud_mc": (0.0, 0.5, 0.0)},
+}
+_CENTRE_SLIDES = ("centre_x", "centre_y", "centre_z")
+
+
+def _gimbal_angles(direction, rest_direction):
+    """(α, β) with Rx(α) Ry(β) rest = direction, both unit vectors; the branch nearest (0, 0)."""
+    ux, uy, uz = direction
+    dx, dy, dz = rest_direction
+    r = math.hypot(uy, uz)
+    phi = math.atan2(uz, uy)
+    delta = math.acos(max(-1.0, min(1.0, dy / r)))
+    candidates = [phi + delta, phi - delta]
+    alpha = min(candidates, key=lambda a: abs(math.remainder(a, 2 * math.pi)))
+    alpha = math.remainder(alpha, 2 * math.pi)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    vx, vz = ux, -uy * sa + uz * ca          # Rx(-α) u, x and z components
+    beta = math.atan2(dz * vx - dx * vz, dx * vx + dz * vz)
+    return alpha, beta
+
+
+class Wrist:
+    """A forearm-hand MuJoCo model with one of the wrist joints, and its simulation state.
+
+    Args:
+        joint: ``"ellipsoidal"`` (default), ``"fe-rud"``, ``"rud-fe"`` or ``"double-universal"``.
+        hand: parameter preset, ``"paper"`` (Eq. 32) or ``"tawe"`` (measured hand).
+        timestep, integrator, armature: simulation options (see :class:`~wrist_gym.model.SimulationOptions`).
+        **params: parameter overrides (c0, kc, l0, m, phi0, kphi, com, inertia, gravity).
+
+    Coordinates: ``q1`` = FE (extension > 0), ``q2`` = RUD (radial > 0), radians; for ``ellipsoidal``
+    (q1, q2) = (θy, θx) of Eq. 1, for the universal variants the joint angles of Eqs. 2-4. Everything is
+    in the fixed frame (origin at the contact point, z along the forearm, x up; gravity -x).
+    """
+
+    def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", *, timestep: float | None = None,
+                 integrator: str | None = None, armature: float | None = None, **params):
+        self.joint = kinematics.check_joint(joint)
+        self.params: WristParameters = make_parameters(hand, **params)
+        self.hand = hand
+        defaults = SimulationOptions()
+        self.options = SimulationOptions(
+            timestep=defaults.timestep if timestep is None else timestep,
+            integrator=defaults.integrator if integrator is None else integrator,
+            armature=defaults.armature if armature is None else armature,
+        ).validate()
+        self.model = build_model(self.joint, self.params, self.options)
+        self.data = mujoco.MjData(self.model)
+        self._init_indices()
+        self.set_angles(0.0, 0.0)
+
+    # --- set-up -------------------------------------------------------------------------------------
+    def _qpos_index(self, name):
+        return int(self.model.jnt_qposadr[self.model.joint(name).id])
+
+    def _init_indices(self):
+        m = self.model
+        self._hand_body = m.body("hand").id
+        self._centre_body = m.body("centre").id
+        self._hand_joints = [(self._qpos_index(n), np.array(c)) for n, c in _HAND_JOINTS[self.joint].items()]
+        self._centre_index = np.array([self._qpos_index(n) for n in _CENTRE_SLIDES])
+        self._swing_index = ([self._qpos_index(n) for n in ("swing_a", "swing_b", "swing_a3")]
+                             if self.joint == "ellipsoidal" else None)
+        self._rods = []
+        for tag in ("pos", "neg"):
+            rest = np.array(m.joint(f"focal_rod_{tag}_slide").axis)
+            idx = [self._qpos_index(f"focal_rod_{tag}_{s}") for s in ("x", "y", "slide")]
+            self._rods.append((tag, rest, idx))
+        self._motor = np.array([m.actuator("fe_motor").id, m.actuator("rud_motor").id])
+        self._muscle = np.array([m.actuator("fe_muscle").id, m.actuator("rud_muscle").id])
+        # Fixed tendons fe_angle, rud_angle: q = T qpos, q̇ = T qvel (all joints are hinges/slides, nq = nv).
+        assert m.nq == m.nv
+        self.angle_map = np.zeros((2, m.nv))
+        for row, name in enumerate(("fe_angle", "rud_angle")):
+            tendon = m.tendon(name).id
+            for w in range(m.tendon_adr[tendon], m.tendon_adr[tendon] + m.tendon_num[tendon]):
+                assert m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT
+                self.angle_map[row, m.jnt_dofadr[m.wrap_objid[w]]] += m.wrap_prm[w]
+        self._kinematics_current = True
+
+    def reference_model(self) -> ReducedWristModel:
+        """The analytic reduced model with the same joint and parameters (the tests' oracle)."""
+        return ReducedWristModel(self.joint, self.params)
+
+    # --- state --------------------------------------------------------------------------------------
+    def configuration(self, q1: float, q2: float) -> np.ndarray:
+        """MuJoCo qpos (nq,) that puts the whole mechanism on its constraints at (q1, q2)."""
+        q = np.array([q1, q2], dtype=float)
+        rotation = kinematics.hand_rotation(self.joint, q)
+        theta_z = kinematics.twist_eq5(q1, q2) if self.joint == "ellipsoidal" else 0.0
+        qpos = self.model.qpos0.copy()
+        generalized = np.array([q1, q2, theta_z])
+        for index, coefficients in self._hand_joints:
+            qpos[index] = coefficients @ generalized
+        centre = kinematics.centre_from_rotation(rotation, self.params.semi_axes)
+        qpos[self._centre_index] = centre - np.array([0.0, 0.0, self.params.semi_axes[2]])
+        if self._swing_index is not None:
+            quat = np.empty(4)
+            mujoco.mju_mat2Quat(quat, rotation.ravel())
+            if quat[0] < 0:
+                quat = -quat
+            w, x, y = quat[:3]                       # z component is zero on the constraint (Eq. 5)
+            a = math.atan2(x, w)
+            b = 2.0 * math.atan2(y, math.hypot(w, x))
+            qpos[self._swing_index] = (a, b, a)
+        cb = self.params.semi_axes[1]
+        for sign, (tag, rest, idx) in zip((1.0, -1.0), self._rods):
+            focus = centre + rotation @ np.array([0.0, sign * self.params.focal_distance, 0.0])
+            length = float(np.linalg.norm(focus))
+            alpha, beta = _gimbal_angles(focus / length, rest)
+            qpos[idx] = (alpha, beta, length - cb)
+        return qpos
+
+    def set_angles(self, q1: float, q2: float, dq1: float = 0.0, dq2: float = 0.0) -> None:
+        """Set every MuJoCo coordinate and velocity consistently with the constraints at (q1, q2, q̇1, q̇2).
+
+        Positions come from the closed-form kinematics; velocities solve J_eq q̇ = 0 together with
+        T q̇ = (dq1, dq2), with MuJoCo's own equality-constraint Jacobian J_eq.
+        """
+        values = np.array([q1, q2, dq1, dq2], dtype=float)
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"angles and velocities must be finite, got {values}")
+        m, d = self.model, self.data
+        d.qpos[:] = self.configuration(q1, q2)
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        if dq1 != 0.0 or dq2 != 0.0:
+            rows = np.asarray(d.efc_type) == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+            j_eq = np.array(d.efc_J).reshape(d.nefc, m.nv)[rows]
+            system = np.vstack([j_eq, self.angle_map])
+            rhs = np.concatenate([np.zeros(j_eq.shape[0]), [dq1, dq2]])
+            d.qvel[:] = np.linalg.lstsq(system, rhs, rcond=None)[0]
+            mujoco.mj_forward(m, d)
+        self._kinematics_current = True
+
+    def angles(self) -> np.ndarray:
+        """(q1, q2) in rad, read back from the simulation."""
+        return self.angle_map @ self.data.qpos
+
+    def velocities(self) -> np.ndarray:
+        """(q̇1, q̇2) in rad/s, read back from the simulation."""
+        return self.angle_map @ self.data.qvel
+
+    def _update_kinematics(self):
+        if not self._kinematics_current:
+            mujoco.mj_kinematics(self.model, self.data)
+            self._kinematics_current = True
+
+    def hand_rotation(self) -> np.ndarray:
+        """Hand orientation (3, 3) in the fixed frame, from MuJoCo's forward kinematics."""
+        self._update_kinematics()
+        return self.data.xmat[self._hand_body].reshape(3, 3).copy()
+
+    def twist(self) -> float:
+        """θz (rad) of hand_rotation() = Rz(θz) Ry(θy) Rx(θx)."""
+        return float(kinematics.zyx_angles(self.hand_rotation())[2])
+
+    def centre(self) -> np.ndarray:
+        """q_d (3,): the ellipsoid centre in metres, fixed frame (origin at the contact point)."""
+        self._update_kinematics()
+        return self.data.xpos[self._centre_body].copy()
+
+    def twist_residual(self) -> float:
+        """Forearm-axis (z) component of the hand's rotation quaternion (zero under Eq. 5)."""
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, self.hand_rotation().ravel())
+        return float(quat[3] * np.sign(quat[0] or 1.0))
+
+    # --- inputs and stepping --------------------------------------------------------------------------
+    def apply_torque(self, tau1: float, tau2: float) -> None:
+        """Exoskeleton generalized torques on (q1, q2) in N·m; held until changed."""
+        if not (math.isfinite(tau1) and math.isfinite(tau2)):
+            raise ValueError(f"torques must be finite, got ({tau1}, {tau2})")
+        self.data.ctrl[self._motor] = (tau1, tau2)
+
+    def apply_muscle_torque(self, tau1: float, tau2: float) -> None:
+        """Muscle (e.g. tremor) generalized torques on (q1, q2) in N·m; held until changed."""
+        if not (math.isfinite(tau1) and math.isfinite(tau2)):
+            raise ValueError(f"torques must be finite, got ({tau1}, {tau2})")
+        self.data.ctrl[self._muscle] = (tau1, tau2)
+
+    def step(self, n: int = 1) -> None:
+        """Advance the simulation by n physics steps of ``model.opt.timestep`` seconds."""
+        mujoco.mj_step(self.model, self.data, nstep=int(n))
+        self._kinematics_current = False
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
