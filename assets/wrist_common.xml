@@ -11,7 +11,7 @@
 -->
 <mujoco>
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0005" integrator="implicitfast" gravity="-9.81 0 0" jacobian="dense">
+  <option timestep="0.001" integrator="RK4" gravity="-9.81 0 0" jacobian="dense">
     <flag contact="disable"/>
   </option>
 
@@ -31,7 +31,7 @@
     <default class="wrist">
       <geom contype="0" conaffinity="0" group="1"/>
       <joint damping="0" armature="0" limited="false"/>
-      <equality solref="0.001 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
+      <equality solref="0.002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
       <default class="slide">
         <joint type="slide"/>
       </default>

@@ -106,9 +106,11 @@ def twist_constraint_eq5(theta_x, theta_y, theta_z):
             - np.cos(theta_x / 2) * np.cos(theta_y / 2) * np.sin(theta_z / 2))
 
 
-def _skew(v):
-    zero = np.zeros_like(v[0])
-    return np.array([[zero, -v[2], v[1]], [v[2], zero, -v[0]], [-v[1], v[0], zero]])
+def cross_columns(columns, v):
+    """ω_k × v for each column ω_k of a (3, n) array; complex-safe."""
+    return np.array([columns[1] * v[2] - columns[2] * v[1],
+                     columns[2] * v[0] - columns[0] * v[2],
+                     columns[0] * v[1] - columns[1] * v[0]])
 
 
 def centre_from_rotation(rotation, semi_axes):
@@ -120,20 +122,21 @@ def centre_from_rotation(rotation, semi_axes):
 
 
 def centre_velocity_jacobian(rotation, angular_jacobian, semi_axes):
-    """∂q_d/∂q (3, 2) given R and J_ω (world frame), from differentiating :func:`centre_from_rotation`."""
+    """∂q_d/∂q (3, 2) given R and J_ω (world frame), from differentiating :func:`centre_from_rotation`.
+
+    With w = Rᵀẑ and s = sqrt(wᵀDw): q̇_d = ω×(R D w)/s + R D ẇ/s − R D w (wᵀD ẇ)/s³, ẇ = −Rᵀ(ω×ẑ).
+    """
     d = np.asarray(semi_axes) ** 2
     w = rotation[2, :]
     dw = d * w
     s2 = w @ dw
     s = np.sqrt(s2)
-    columns = []
-    for k in range(2):
-        omega = angular_jacobian[:, k]
-        w_dot = -rotation.T @ (_skew(omega) @ np.array([0.0, 0.0, 1.0]))
-        column = (_skew(omega) @ rotation @ dw) / s + rotation @ (d * w_dot) / s \
-            - rotation @ dw * (dw @ w_dot) / (s2 * s)
-        columns.append(column)
-    return np.stack(columns, axis=1)
+    omega = angular_jacobian
+    omega_cross_z = np.array([omega[1], -omega[0], np.zeros_like(omega[0])])
+    w_dot = -rotation.T @ omega_cross_z                       # (3, 2)
+    r_dw = rotation @ dw
+    return (cross_columns(omega, r_dw) / s + rotation @ (d[:, None] * w_dot) / s
+            - np.outer(r_dw, dw @ w_dot) / (s2 * s))
 
 
 def centre(joint: str, q, semi_axes):

@@ -40,13 +40,15 @@ POINT_INERTIA = 1e-9
 class SimulationOptions:
     """Integrator settings. ``timestep`` in s; equality ``solref`` = (timeconst, dampratio).
 
-    The defaults were chosen together (see assets/README.md): at 0.5 ms with implicitfast, a time
-    constant of 2·timestep and solimp (0.9999, 0.9999, 0.001, 0.5, 2) keep the ellipsoid centre within
-    a few µm of the analytic one under the paper's torque limits.
+    The defaults were chosen together (measurements in assets/README.md): RK4 at 1 ms follows the reduced
+    model within 1e-3 deg where semi-implicit Euler at 0.5 ms is off by 0.09 deg (its first-order error);
+    an equality time constant of 2·timestep with solimp (0.9999, 0.9999, 0.001, 0.5, 2) keeps the
+    ellipsoid centre within a few µm of the analytic one under the paper's torque limits.
+    ``mjd_transitionFD`` rejects RK4: linearise a copy built with ``integrator="implicitfast"``.
     """
 
-    timestep: float = 0.0005
-    integrator: str = "implicitfast"
+    timestep: float = 0.001
+    integrator: str = "rk4"
     solref_timeconst_steps: float = 2.0
     solimp: tuple = (0.9999, 0.9999, 0.001, 0.5, 2.0)
     armature: float = 1e-6

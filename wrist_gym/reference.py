@@ -40,8 +40,7 @@ class ReducedWristModel:
         """(J_b, J_d): body-frame angular (3, 2) and centre-of-mass linear (3, 2) velocity Jacobians."""
         rotation, j_omega = kinematics.rotation_and_angular_jacobian(self.joint, q)
         j_centre = kinematics.centre_velocity_jacobian(rotation, j_omega, self._semi_axes)
-        lever = rotation @ self._com
-        j_com = j_centre + np.stack([np.cross(j_omega[:, k], lever) for k in range(2)], axis=1)
+        j_com = j_centre + kinematics.cross_columns(j_omega, rotation @ self._com)
         return rotation.T @ j_omega, j_com
 
     def com_position(self, q):
@@ -50,10 +49,12 @@ class ReducedWristModel:
         return kinematics.centre_from_rotation(rotation, self._semi_axes) + rotation @ self._com
 
     # --- dynamics ---------------------------------------------------------------------------------------
+    def _mass_matrix_from(self, j_body, j_com):
+        return j_body.T @ self._inertia @ j_body + self._mass * (j_com.T @ j_com)
+
     def mass_matrix(self, q):
         """M(q) (2, 2), kg·m²."""
-        j_body, j_com = self.jacobians(q)
-        return j_body.T @ self._inertia @ j_body + self._mass * (j_com.T @ j_com)
+        return self._mass_matrix_from(*self.jacobians(q))
 
     def mass_matrix_derivatives(self, q):
         """∂M/∂q_k stacked as (2, 2, 2) with the last index k."""
@@ -87,8 +88,10 @@ class ReducedWristModel:
 
     def acceleration(self, q, qd, tau):
         """q̈ from M q̈ = τ + g(q) − C(q, q̇) q̇."""
-        rhs = np.asarray(tau, float) + self.gravity_torque(q) - self.coriolis_matrix(q, qd) @ qd
-        return np.linalg.solve(self.mass_matrix(q), rhs)
+        j_body, j_com = self.jacobians(q)
+        gravity = self._mass * (j_com.T @ self._gravity)
+        rhs = np.asarray(tau, float) + gravity - self.coriolis_matrix(q, qd) @ qd
+        return np.linalg.solve(self._mass_matrix_from(j_body, j_com), rhs)
 
     def kinetic_energy(self, q, qd):
         return 0.5 * qd @ self.mass_matrix(q) @ qd
@@ -100,3 +103,25 @@ class ReducedWristModel:
         """dx/dt for x = (q1, q2, q̇1, q̇2) under ``torque_fn(t, q, q̇) -> τ``: for scipy's solve_ivp."""
         q, qd = state[:2], state[2:]
         return np.concatenate([qd, self.acceleration(q, qd, torque_fn(t, q, qd))])
+
+    def simulate(self, q0, dq0, torque_fn, dt: float, steps: int) -> np.ndarray:
+        """Integrate with classical RK4 at step ``dt`` (s), the torque held over each step (zero-order hold).
+
+        ``torque_fn(t, q, q̇) -> τ`` is sampled at the start of each step, as a discrete controller driving
+        :class:`wrist_gym.Wrist` would be. Returns the states (steps + 1, 4) = (q1, q2, q̇1, q̇2).
+        """
+        states = np.empty((steps + 1, 4))
+        states[0] = np.concatenate([np.asarray(q0, float), np.asarray(dq0, float)])
+        for i in range(steps):
+            t, x = i * dt, states[i]
+            tau = np.asarray(torque_fn(t, x[:2], x[2:]), float)
+
+            def f(y):
+                return np.concatenate([y[2:], self.acceleration(y[:2], y[2:], tau)])
+
+            k1 = f(x)
+            k2 = f(x + 0.5 * dt * k1)
+            k3 = f(x + 0.5 * dt * k2)
+            k4 = f(x + dt * k3)
+            states[i + 1] = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return states

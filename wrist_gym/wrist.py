@@ -180,10 +180,9 @@ class Wrist:
         return self.data.xpos[self._centre_body].copy()
 
     def twist_residual(self) -> float:
-        """Forearm-axis (z) component of the hand's rotation quaternion (zero under Eq. 5)."""
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, self.hand_rotation().ravel())
-        return float(quat[3] * np.sign(quat[0] or 1.0))
+        """r_zθ of Eq. 5 on hand_rotation(): minus the forearm-axis (z) component of the rotation
+        quaternion (w ≥ 0). Zero for the ellipsoidal joint; ±sin(q1/2)sin(q2/2) (Eqs. 6-8) otherwise."""
+        return float(kinematics.twist_constraint_eq5(*kinematics.zyx_angles(self.hand_rotation())))
 
     # --- inputs and stepping --------------------------------------------------------------------------
     def apply_torque(self, tau1: float, tau2: float) -> None:
