@@ -51,7 +51,7 @@ class SimulationOptions:
     integrator: str = "rk4"
     solref_timeconst_steps: float = 2.0
     solimp: tuple = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-    armature: float = 1e-6
+    armature: float = 1e-5
 
     def validate(self):
         if not self.timestep > 0:

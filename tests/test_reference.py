@@ -1,0 +1,60 @@
+"""Properties of the analytic reduced model (the oracle itself must be right)."""
+import numpy as np
+import pytest
+
+import wrist_gym
+from wrist_gym.parameters import make_parameters
+from wrist_gym.reference import ReducedWristModel
+from conftest import rom_grid
+
+
+@pytest.fixture(params=["paper", "tawe"])
+def reference(request, joint):
+    return ReducedWristModel(joint, make_parameters(request.param))
+
+
+def test_mass_matrix_is_symmetric_positive_definite(reference):
+    for q in rom_grid(7):
+        mass = reference.mass_matrix(q)
+        np.testing.assert_allclose(mass, mass.T, atol=1e-15)
+        assert np.linalg.eigvalsh(mass)[0] > 0
+
+
+def test_mdot_minus_2c_is_skew_symmetric(reference):
+    rng = np.random.default_rng(0)
+    for q in rom_grid(5):
+        qd = rng.uniform(-4, 4, size=2)
+        skew = reference.mass_matrix_rate(q, qd) - 2 * reference.coriolis_matrix(q, qd)
+        np.testing.assert_allclose(skew + skew.T, 0.0, atol=1e-12)
+
+
+def test_mass_matrix_derivative_matches_finite_differences(reference):
+    h = 1e-6
+    for q in rom_grid(4):
+        exact = reference.mass_matrix_derivatives(q)
+        for k in range(2):
+            step = np.eye(2)[k] * h
+            central = (reference.mass_matrix(q + step) - reference.mass_matrix(q - step)) / (2 * h)
+            np.testing.assert_allclose(exact[:, :, k], central, atol=1e-9)
+
+
+def test_free_motion_conserves_energy(reference):
+    """Gravity on, no input: kinetic + potential energy is constant (checks C and g together)."""
+    q0, dq0 = np.array([0.3, -0.2]), np.array([1.0, 0.8])
+    states = reference.simulate(q0, dq0, lambda t, q, dq: np.zeros(2), dt=0.001, steps=250)
+    energy = [reference.kinetic_energy(x[:2], x[2:]) + reference.potential_energy(x[:2]) for x in states]
+    swing = np.ptp([reference.kinetic_energy(x[:2], x[2:]) for x in states])
+    assert swing > 0.05                       # gravity really exchanged energy
+    assert np.ptp(energy) < 1e-7 * swing
+
+
+def test_variants_agree_at_small_angles():
+    """All rotation models coincide to first order (paper Sec. 2.1): M(0) is the same for every joint."""
+    params = make_parameters("paper")
+    masses = [ReducedWristModel(j, params).mass_matrix(np.zeros(2)) for j in wrist_gym.JOINT_TYPES]
+    for mass in masses[1:]:
+        np.testing.assert_allclose(mass, masses[0], rtol=1e-12)
+    # and they differ at large angles (otherwise the comparison of Sec. 4.2 would be empty)
+    q = np.array([1.0, -0.6])
+    far = [ReducedWristModel(j, params).mass_matrix(q) for j in wrist_gym.JOINT_TYPES]
+    assert np.abs(far[1] - far[2]).max() > 1e-5
