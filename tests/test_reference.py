@@ -38,14 +38,22 @@ def test_mass_matrix_derivative_matches_finite_differences(reference):
             np.testing.assert_allclose(exact[:, :, k], central, atol=1e-9)
 
 
-def test_free_motion_conserves_energy(reference):
-    """Gravity on, no input: kinetic + potential energy is constant (checks C and g together)."""
-    q0, dq0 = np.array([0.3, -0.2]), np.array([1.0, 0.8])
-    states = reference.simulate(q0, dq0, lambda t, q, dq: np.zeros(2), dt=0.001, steps=250)
-    energy = [reference.kinetic_energy(x[:2], x[2:]) + reference.potential_energy(x[:2]) for x in states]
-    swing = np.ptp([reference.kinetic_energy(x[:2], x[2:]) for x in states])
-    assert swing > 0.05                       # gravity really exchanged energy
-    assert np.ptp(energy) < 1e-7 * swing
+def test_free_motion_conserves_kinetic_energy(joint):
+    """No gravity, no input: the kinetic energy is constant (checks the Coriolis terms)."""
+    reference = ReducedWristModel(joint, make_parameters("paper", gravity=False))
+    q0, dq0 = np.array([0.3, -0.2]), np.array([1.2, -0.9])
+    states = reference.simulate(q0, dq0, lambda t, q, dq: np.zeros(2), dt=0.001, steps=500)
+    energy = np.array([reference.kinetic_energy(x[:2], x[2:]) for x in states])
+    assert np.ptp(states[:, 2:], axis=0).max() > 0.05     # the velocities really changed
+    assert np.ptp(energy) < 1e-9 * energy[0]
+
+
+def test_gravity_torque_is_minus_the_potential_gradient(reference):
+    h = 1e-6
+    for q in rom_grid(4):
+        gradient = [(reference.potential_energy(q + h * e) - reference.potential_energy(q - h * e)) / (2 * h)
+                    for e in np.eye(2)]
+        np.testing.assert_allclose(reference.gravity_torque(q), -np.array(gradient), atol=1e-7)
 
 
 def test_variants_agree_at_small_angles():
