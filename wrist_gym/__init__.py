@@ -4,3 +4,15 @@ from .wrist import Wrist
 
 __all__ = ["JOINT_TYPES", "HAND_PRESETS", "WristParameters", "Wrist", "make_parameters"]
 __version__ = "0.1.0"
+
+
+def _register_environments():
+    """Gymnasium >= 1.0 has no plugin entry points: register on import (``gymnasium.register_envs(wrist_gym)``)."""
+    from gymnasium.envs.registration import register, registry
+
+    for env_id, entry_point in (("WristGym/Wrist-v0", "wrist_gym.envs.wrist_v0:WristEnv"),):
+        if env_id not in registry:
+            register(id=env_id, entry_point=entry_point)
+
+
+_register_environments()

@@ -85,8 +85,9 @@ class Wrist:
             rest = np.array(m.joint(f"focal_rod_{tag}_slide").axis)
             idx = [self._qpos_index(f"focal_rod_{tag}_{s}") for s in ("x", "y", "slide")]
             self._rods.append((tag, rest, idx))
-        self._motor = np.array([m.actuator("fe_motor").id, m.actuator("rud_motor").id])
-        self._muscle = np.array([m.actuator("fe_muscle").id, m.actuator("rud_muscle").id])
+        self._motor_fe, self._motor_rud = m.actuator("fe_motor").id, m.actuator("rud_motor").id
+        self._muscle_fe, self._muscle_rud = m.actuator("fe_muscle").id, m.actuator("rud_muscle").id
+        self._ctrl = self.data.ctrl          # a view into MjData, valid for its lifetime
         # Fixed tendons fe_angle, rud_angle: q = T qpos, q̇ = T qvel (all joints are hinges/slides, nq = nv).
         assert m.nq == m.nv
         self.angle_map = np.zeros((2, m.nv))
@@ -95,6 +96,9 @@ class Wrist:
             for w in range(m.tendon_adr[tendon], m.tendon_adr[tendon] + m.tendon_num[tendon]):
                 assert m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT
                 self.angle_map[row, m.jnt_dofadr[m.wrap_objid[w]]] += m.wrap_prm[w]
+        # the same map as (index, coefficient) terms, for scalar reads on the hot path
+        self._angle_terms = [[(int(i), float(row[i])) for i in np.flatnonzero(row)] for row in self.angle_map]
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel   # views into MjData
         self._kinematics_current = True
 
     def reference_model(self) -> ReducedWristModel:
@@ -160,6 +164,14 @@ class Wrist:
         """(q̇1, q̇2) in rad/s, read back from the simulation."""
         return self.angle_map @ self.data.qvel
 
+    def read_state(self, out: np.ndarray) -> np.ndarray:
+        """Write (q1, q2, q̇1, q̇2) into ``out`` (4,) without allocating; the same map as angles()/velocities()."""
+        qpos, qvel = self._qpos, self._qvel
+        for row, terms in enumerate(self._angle_terms):
+            out[row] = sum(c * qpos[i] for i, c in terms)
+            out[row + 2] = sum(c * qvel[i] for i, c in terms)
+        return out
+
     def _update_kinematics(self):
         if not self._kinematics_current:
             mujoco.mj_kinematics(self.model, self.data)
@@ -189,13 +201,15 @@ class Wrist:
         """Exoskeleton generalized torques on (q1, q2) in N·m; held until changed."""
         if not (math.isfinite(tau1) and math.isfinite(tau2)):
             raise ValueError(f"torques must be finite, got ({tau1}, {tau2})")
-        self.data.ctrl[self._motor] = (tau1, tau2)
+        ctrl = self._ctrl
+        ctrl[self._motor_fe], ctrl[self._motor_rud] = tau1, tau2
 
     def apply_muscle_torque(self, tau1: float, tau2: float) -> None:
         """Muscle (e.g. tremor) generalized torques on (q1, q2) in N·m; held until changed."""
         if not (math.isfinite(tau1) and math.isfinite(tau2)):
             raise ValueError(f"torques must be finite, got ({tau1}, {tau2})")
-        self.data.ctrl[self._muscle] = (tau1, tau2)
+        ctrl = self._ctrl
+        ctrl[self._muscle_fe], ctrl[self._muscle_rud] = tau1, tau2
 
     def step(self, n: int = 1) -> None:
         """Advance the simulation by n physics steps of ``model.opt.timestep`` seconds."""

@@ -1,0 +1,1 @@
+"""Gymnasium environments of wrist-gym (registered when ``wrist_gym`` is imported)."""

@@ -1,0 +1,293 @@
+"""``WristGym/Wrist-v0``: a person's wrist following a voluntary motion while a tremor shakes it, and the
+exoskeleton's torques on (FE, RUD) fighting the tremor without fighting the person.
+
+## Action space
+
+``Box(low=(-flexion, -ulnar), high=(extension, radial), dtype=float64)``, N·m, generalized torques on
+(q1, q2). Defaults are the MPC paper's limits: flexion 12, extension 7, radial 11, ulnar 9.5 N·m (q1 < 0 is
+flexion, q2 < 0 ulnar deviation). Out-of-range actions are clipped to the box (``info["applied_torque"]``
+is what acted); a NaN or infinite action raises ``ValueError``.
+
+| Num | Action                      | Min    | Max   | Unit |
+|-----|-----------------------------|--------|-------|------|
+| 0   | exoskeleton torque on FE q1 | -12.0  | 7.0   | N·m  |
+| 1   | exoskeleton torque on RUD q2| -9.5   | 11.0  | N·m  |
+
+## Observation space
+
+``Box(-inf, inf, (8,), float64)``; angles and velocities carry ``obs_noise`` (Gaussian, std in rad and rad/s).
+
+| Num | Observation                       | Unit  |
+|-----|-----------------------------------|-------|
+| 0   | q1, FE angle (extension > 0)      | rad   |
+| 1   | q2, RUD angle (radial > 0)        | rad   |
+| 2   | q̇1                               | rad/s |
+| 3   | q̇2                               | rad/s |
+| 4   | ρ1, voluntary FE reference        | rad   |
+| 5   | ρ2, voluntary RUD reference       | rad   |
+| 6   | ρ̇1                               | rad/s |
+| 7   | ρ̇2                               | rad/s |
+
+## Rewards
+
+The MPC paper's stage cost, negated, on the true (noise-free) state after the step:
+``reward_tracking = −Σ Q_i e_i²`` with e = (q − ρ, q̇ − ρ̇), Q = ``tracking_weights`` = (200, 1000, 0.1, 0.1);
+``reward_effort = −Σ R_i u_i²`` with u the applied torque, R = ``effort_weights`` = (0.4, 0.4).
+``reward = reward_tracking + reward_effort``.
+
+## Episode end
+
+Truncation after ``episode_seconds``; termination when q leaves the ROM (FE ±75°, RUD −45°..25°) by more than
+``termination_margin`` rad; a diverging simulation (MuJoCo's bad-acceleration warning, non-finite state, or a
+constraint residual above 1 mm) truncates with ``info["unstable"] = True``.
+
+## Info
+
+``reward_tracking``, ``reward_effort``, ``tremor_torque`` (the true tremor, for metrics only),
+``reference``, ``reference_velocity``, ``applied_torque`` (all (2,) in (FE, RUD) order), ``angles`` and
+``velocities`` (true state), ``limit_violation`` (state outside the ROM or |q̇| > 270°/s), ``unstable``, ``time``.
+
+## Arguments
+
+``joint``, ``hand`` and model parameters (``c0``, ``kc``, ``l0``, ``m``, ``phi0``, ``kphi``, ``com``,
+``inertia``, ``gravity``) go to :class:`wrist_gym.Wrist`; ``tremor`` / ``tremor_kwargs``
+(:mod:`wrist_gym.tremor`), ``reference`` / ``reference_kwargs`` (:mod:`wrist_gym.voluntary`),
+``control_hz`` (500), ``sim_dt`` (0.001 s, must divide the control period), ``episode_seconds`` (10),
+``torque_limits`` (dict: flexion, extension, radial, ulnar), ``obs_noise`` (std, a number or
+(angle, velocity)), ``tracking_weights``, ``effort_weights``, ``reset_noise_scale`` (uniform noise on the initial
+angles, rad), ``termination_margin``, ``render_mode``, ``width``, ``height``, ``camera_name``.
+"""
+from __future__ import annotations
+
+import math
+
+import gymnasium
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from ..tremor import make_tremor
+from ..voluntary import make_reference
+from ..wrist import Wrist
+
+ROM_LOW = np.radians([-75.0, -45.0])        # flexion, ulnar (MPC paper)
+ROM_HIGH = np.radians([75.0, 25.0])         # extension, radial
+VELOCITY_LIMIT = 1.5 * math.pi              # 270 °/s
+DEFAULT_TORQUE_LIMITS = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
+CONSTRAINT_DIVERGENCE = 1e-3                # m or rad: an equality residual this large means the solver broke
+_BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                 int(mujoco.mjtWarning.mjWARN_BADQPOS)]
+
+
+def torque_box(limits: dict | None):
+    """(low, high) of the action box from magnitudes {flexion, extension, radial, ulnar} in N·m."""
+    limits = dict(DEFAULT_TORQUE_LIMITS, **(limits or {}))
+    unknown = sorted(set(limits) - set(DEFAULT_TORQUE_LIMITS))
+    if unknown:
+        raise ValueError(f"unknown torque limit(s) {unknown}; valid: {', '.join(DEFAULT_TORQUE_LIMITS)}")
+    for key, value in limits.items():
+        if not (value > 0 and math.isfinite(value)):
+            raise ValueError(f"torque limit {key!r} must be a positive magnitude in N·m, got {value!r}")
+    return (np.array([-limits["flexion"], -limits["ulnar"]]), np.array([limits["extension"], limits["radial"]]))
+
+
+class WristEnv(gymnasium.Env):
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 500}
+
+    def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", tremor: str = "parkinsonian",
+                 tremor_kwargs: dict | None = None, reference: str = "hold", reference_kwargs: dict | None = None,
+                 control_hz: float = 500.0, sim_dt: float = 0.001, episode_seconds: float = 10.0,
+                 torque_limits: dict | None = None, obs_noise=0.0,
+                 tracking_weights=(200.0, 1000.0, 0.1, 0.1), effort_weights=(0.4, 0.4),
+                 reset_noise_scale: float = 0.01, termination_margin: float = 0.2,
+                 render_mode: str | None = None, width: int = 640, height: int = 480,
+                 camera_name: str = "side", **model_params):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {', '.join(self.metadata['render_modes'])}")
+        if not (control_hz > 0 and sim_dt > 0):
+            raise ValueError(f"control_hz and sim_dt must be positive, got {control_hz!r}, {sim_dt!r}")
+        substeps = round(1.0 / (control_hz * sim_dt))
+        if substeps < 1 or abs(substeps * sim_dt * control_hz - 1.0) > 1e-9:
+            raise ValueError(f"sim_dt={sim_dt} s must divide the control period 1/control_hz={1 / control_hz} s")
+        if not episode_seconds > 0:
+            raise ValueError(f"episode_seconds must be positive, got {episode_seconds!r}")
+        self.wrist = self._make_plant(joint=joint, hand=hand, timestep=sim_dt, **model_params)
+        self.tremor = make_tremor(tremor, **(tremor_kwargs or {}))
+        self.reference = make_reference(reference, **(reference_kwargs or {}))
+        self.control_dt = 1.0 / control_hz
+        self.substeps = int(substeps)
+        self.episode_steps = int(round(episode_seconds * control_hz))
+        self.render_mode = render_mode
+        self.metadata = dict(self.metadata, render_fps=int(round(control_hz)))
+
+        low, high = self._action_bounds(torque_limits)
+        self.action_space = spaces.Box(low=low, high=high, dtype=np.float64)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(8,), dtype=np.float64)
+        self.tracking_weights = np.asarray(tracking_weights, float)
+        self.effort_weights = np.asarray(effort_weights, float)
+        if self.tracking_weights.shape != (4,) or self.effort_weights.shape != (2,):
+            raise ValueError("tracking_weights needs 4 values (q1, q2, q̇1, q̇2), effort_weights 2 (FE, RUD)")
+        noise = np.broadcast_to(np.asarray(obs_noise, float), (2,))
+        if np.any(noise < 0):
+            raise ValueError(f"obs_noise must be non-negative, got {obs_noise!r}")
+        self.obs_noise = np.repeat(noise, 2)               # (q1, q2, q̇1, q̇2) standard deviations
+        self._tracking_w, self._effort_w = self.tracking_weights.tolist(), self.effort_weights.tolist()
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.termination_margin = float(termination_margin)
+
+        # Per-episode buffers (filled at reset) and per-step preallocations.
+        self._times = np.arange(self.episode_steps + 1) * self.control_dt
+        self._tremor_torque = np.zeros((self.episode_steps + 1, 2))
+        self._rho = np.zeros((self.episode_steps + 1, 2))
+        self._drho = np.zeros((self.episode_steps + 1, 2))
+        self._step_index = 0
+        self._state = np.zeros(4)
+        self._applied = np.zeros(2)
+        self._observation = np.zeros(8)
+        self._model, self._data = self.wrist.model, self.wrist.data
+        # equality rows come first in MuJoCo's constraint list; their count is fixed for this model
+        mujoco.mj_forward(self._model, self._data)
+        self._equality_rows = int((self._data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY).sum())
+        self._low, self._high = self.action_space.low.tolist(), self.action_space.high.tolist()
+        # cached views into MjData (valid for the data's lifetime) keep pybind lookups off the hot path
+        self._efc_pos, self._warning_numbers = self._data.efc_pos, self._data.warning.number
+        self._rom_low, self._rom_high = ROM_LOW.tolist(), ROM_HIGH.tolist()
+        self._renderer = None
+        self._camera_name, self._width, self._height = camera_name, int(width), int(height)
+
+    # --- plant hooks (TAWE-v0 overrides these) -----------------------------------------------------------
+    def _make_plant(self, **kwargs):
+        return Wrist(**kwargs)
+
+    def _action_bounds(self, torque_limits):
+        return torque_box(torque_limits)
+
+    def _apply_action(self, applied):
+        self.wrist.apply_torque(applied[0], applied[1])
+
+    # --- Gymnasium API -----------------------------------------------------------------------------------
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        self._tremor_torque = self.tremor.reset(rng, self.episode_steps, self.control_dt)
+        self.reference.reset(rng)
+        self._rho, self._drho, _ = self.reference.evaluate(self._times)
+        self._rho_list, self._drho_list = self._rho.tolist(), self._drho.tolist()
+        self._tremor_list = self._tremor_torque.tolist()
+        q0 = self._rho[0] + rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, 2)
+        mujoco.mj_resetData(self._model, self._data)
+        self.wrist.set_angles(q0[0], q0[1], self._drho[0, 0], self._drho[0, 1])
+        self._step_index = 0
+        self._warnings = self._warning_count()
+        self._read_state()
+        return self._observe(), self._info(0.0, 0.0, unstable=False)
+
+    def step(self, action):
+        action = np.asarray(action, dtype=float)
+        if action.shape != (2,):
+            raise ValueError(f"action must have shape (2,) (FE, RUD torques in N·m), got {action.shape}")
+        a0, a1 = float(action[0]), float(action[1])
+        if not (math.isfinite(a0) and math.isfinite(a1)):
+            raise ValueError(f"action must be finite, got {action}")
+        low, high = self._low, self._high
+        applied = self._applied
+        applied[0] = min(max(a0, low[0]), high[0])
+        applied[1] = min(max(a1, low[1]), high[1])
+        k = self._step_index
+        self._apply_action(applied)
+        self.wrist.apply_muscle_torque(*self._tremor_list[k])
+        previous = self._state.copy()
+        mujoco.mj_step(self._model, self._data, nstep=self.substeps)
+        self.wrist._kinematics_current = False
+        self._step_index = k + 1
+        self._read_state()
+        unstable = self._diverged()
+        if unstable:
+            self._state[:] = previous                   # report the last finite state, never the reset one
+        tracking, effort = self._reward_terms()
+        q1, q2 = float(self._state[0]), float(self._state[1])
+        margin = self.termination_margin
+        terminated = (not unstable) and not (self._rom_low[0] - margin <= q1 <= self._rom_high[0] + margin
+                                             and self._rom_low[1] - margin <= q2 <= self._rom_high[1] + margin)
+        truncated = unstable or self._step_index >= self.episode_steps
+        observation = self._observe()
+        info = self._info(tracking, effort, unstable)
+        if self.render_mode == "human":
+            self.render()
+        return observation, tracking + effort, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+            self._renderer = MujocoRenderer(self._model, self._data, width=self._width, height=self._height,
+                                            camera_name=self._camera_name)
+        mujoco.mj_forward(self._model, self._data)
+        return self._renderer.render(self.render_mode)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --- internals ---------------------------------------------------------------------------------------
+    def _warning_count(self):
+        numbers = self._warning_numbers
+        return int(numbers[_BAD_WARNINGS[0]]) + int(numbers[_BAD_WARNINGS[1]]) + int(numbers[_BAD_WARNINGS[2]])
+
+    def _diverged(self):
+        """MuJoCo's bad-state warnings (it resets the data itself), a non-finite state, or broken constraints."""
+        count = self._warning_count()
+        bad = count != self._warnings
+        self._warnings = count
+        if not bad:
+            bad = not math.isfinite(float(self._state.sum()))
+        if not bad and self._equality_rows:
+            bad = max(map(abs, self._efc_pos[: self._equality_rows].tolist())) > CONSTRAINT_DIVERGENCE
+        return bad
+
+    def _read_state(self):
+        self.wrist.read_state(self._state)
+
+    def _reward_terms(self):
+        k = self._step_index
+        q1, q2, v1, v2 = self._state.tolist()
+        r1, r2 = self._rho_list[k]
+        w1, w2 = self._drho_list[k]
+        w = self._tracking_w
+        tracking = -(w[0] * (q1 - r1) ** 2 + w[1] * (q2 - r2) ** 2 + w[2] * (v1 - w1) ** 2 + w[3] * (v2 - w2) ** 2)
+        u1, u2 = self._applied.tolist()
+        r = self._effort_w
+        return tracking, -(r[0] * u1 * u1 + r[1] * u2 * u2)
+
+    def _observe(self):
+        k = self._step_index
+        obs = self._observation
+        obs[:4] = self._state
+        if self.obs_noise.any():
+            obs[:4] += self.obs_noise * self.np_random.standard_normal(4)
+        obs[4:6] = self._rho[k]
+        obs[6:8] = self._drho[k]
+        return obs.copy()
+
+    def _info(self, tracking, effort, unstable):
+        k = self._step_index
+        q, dq = self._state[:2], self._state[2:]
+        violation = not (self._rom_low[0] <= q[0] <= self._rom_high[0] and self._rom_low[1] <= q[1] <= self._rom_high[1]
+                         and abs(dq[0]) <= VELOCITY_LIMIT and abs(dq[1]) <= VELOCITY_LIMIT)
+        previous = max(k - 1, 0)
+        return {
+            "reward_tracking": tracking,
+            "reward_effort": effort,
+            "tremor_torque": self._tremor_torque[previous].copy(),
+            "reference": self._rho[k].copy(),
+            "reference_velocity": self._drho[k].copy(),
+            "applied_torque": self._applied.copy(),
+            "angles": q.copy(),
+            "velocities": dq.copy(),
+            "limit_violation": violation,
+            "unstable": bool(unstable),
+            "time": k * self.control_dt,
+        }
