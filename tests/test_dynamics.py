@@ -47,6 +47,7 @@ CASES = [
     ("ellipsoidal", "pd", False, (0.2, 0.1), (0.0, 0.0)),
     ("ellipsoidal", "pd", False, (-0.5, -0.4), (1.0, -0.5)),
     ("ellipsoidal", "pd", True, (0.0, 0.0), (0.0, 0.0)),
+    ("ellipsoidal", "passive", False, (0.6, -0.3), (0.0, 2.0)),     # Charles-lab passive impedance
     ("fe-rud", "free", False, (0.3, -0.2), (0.4, -0.25)),
     ("fe-rud", "pd", False, (0.2, 0.1), (0.0, 0.0)),
     ("rud-fe", "free", False, (0.3, -0.2), (0.4, -0.25)),
@@ -59,9 +60,10 @@ CASES = [
 @pytest.mark.parametrize("joint,controller,gravity,q0,dq0", CASES)
 def test_mujoco_follows_the_reduced_model(joint, controller, gravity, q0, dq0):
     """2 s, torques sampled at 500 Hz and held (the same discrete controller drives both models)."""
-    wrist = wrist_gym.Wrist(joint, gravity=gravity)
+    passive = wrist_gym.PASSIVE_IMPEDANCE if controller == "passive" else {}
+    wrist = wrist_gym.Wrist(joint, gravity=gravity, **passive)
     reference = wrist.reference_model()
-    torque_fn = free_swing if controller == "free" else make_tracking(reference, gravity)
+    torque_fn = free_swing if controller in ("free", "passive") else make_tracking(reference, gravity)
     seconds = 2.0
     simulated = run_mujoco(wrist, q0, dq0, torque_fn, seconds)
     expected = reference.simulate(q0, dq0, torque_fn, CONTROL_DT, int(round(seconds / CONTROL_DT)))

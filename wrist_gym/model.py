@@ -135,6 +135,11 @@ def build_spec(joint: str, params: WristParameters, options: SimulationOptions |
         if jnt.classname.name == "coincident_hinge":
             jnt.armature = options.armature
 
+    for name, k, b in zip(("fe_angle", "rud_angle"), params.stiffness, params.damping):
+        tendon = spec.tendon(name)          # passive impedance as tendon spring/damper: exact on (q1, q2)
+        tendon.stiffness = [float(k), 0.0, 0.0]
+        tendon.damping = [float(b), 0.0, 0.0]
+        tendon.springlength = [0.0, 0.0]
     spec.body("centre").pos = [0.0, 0.0, cc]
     spec.geom("carpal_ellipsoid").size = [ca, cb, cc]
     spec.geom("palm").pos = params.com_vector

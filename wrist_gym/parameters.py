@@ -22,6 +22,10 @@ import math
 import numpy as np
 
 JOINT_TYPES = ("ellipsoidal", "fe-rud", "rud-fe", "double-universal")
+#: Passive wrist impedance measured by the Charles lab (shared/reference/tawe.md), diagonal terms only:
+#: stiffness FE 0.992, RUD 2.920 N·m/rad; damping FE 0.028, RUD 0.082 N·m·s/rad. Pass as
+#: ``Wrist(**PASSIVE_IMPEDANCE)``. (The small coupling terms are not modelled.)
+PASSIVE_IMPEDANCE = {"stiffness": (0.992, 2.920), "damping": (0.028, 0.082)}
 HAND_PRESETS = ("paper", "tawe")
 GRAVITY = 9.81  # m/s², along -x of the fixed frame (forearm horizontal, palm down)
 
@@ -46,6 +50,9 @@ class WristParameters:
         com: hand centre of mass ``d0`` in the hand frame, from the ellipsoid centre (m).
         inertia: hand rotational inertia ``Phi`` about its centre of mass, hand-frame axes (kg·m²), (3, 3).
         gravity: gravity on (``-x`` of the fixed frame) or off (the paper's comparisons).
+        stiffness: passive wrist stiffness on (q1, q2), N·m/rad (default 0: the paper lets the muscles
+            provide stiffness and damping as inputs). ``PASSIVE_IMPEDANCE`` has measured values.
+        damping: passive wrist damping on (q1, q2), N·m·s/rad.
     """
 
     c0: float = 0.02
@@ -54,6 +61,8 @@ class WristParameters:
     com: tuple = (0.0, 0.0, 0.10)
     inertia: tuple = ((3e-3, 0.0, 0.0), (0.0, 3e-3, 0.0), (0.0, 0.0, 1.5e-3))
     gravity: bool = True
+    stiffness: tuple = (0.0, 0.0)
+    damping: tuple = (0.0, 0.0)
 
     @property
     def semi_axes(self) -> np.ndarray:
@@ -93,6 +102,10 @@ class WristParameters:
         inertia = self.inertia_matrix
         if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T):
             raise ValueError(f"inertia must be a symmetric 3x3 matrix (kg·m²), got {self.inertia!r}")
+        for name in ("stiffness", "damping"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (2,) or not np.all(np.isfinite(value)) or np.any(value < 0):
+                raise ValueError(f"{name} must be two non-negative numbers (FE, RUD), got {getattr(self, name)!r}")
         principal = np.linalg.eigvalsh(inertia)
         if principal[0] <= 0.0:
             raise ValueError(f"inertia must be positive definite, principal moments {principal}")
@@ -131,19 +144,25 @@ def make_parameters(hand: str = "paper", **overrides) -> WristParameters:
 
     ``hand="paper"`` accepts c0, kc, l0, m, phi0, kphi, gravity (Eq. 32 defaults);
     ``hand="tawe"`` accepts c0, kc, m, gravity. Both also accept ``com`` and ``inertia`` replacing the
-    preset's centre of mass (m, hand frame) and inertia about it (kg·m²).
+    preset's centre of mass (m, hand frame) and inertia about it (kg·m²), and the passive ``stiffness``
+    (N·m/rad) and ``damping`` (N·m·s/rad) on (q1, q2), each a number or an (FE, RUD) pair.
     """
     if hand not in HAND_PRESETS:
         raise ValueError(f"unknown hand preset {hand!r}; valid presets: {', '.join(HAND_PRESETS)}")
     com = overrides.pop("com", None)
     inertia = overrides.pop("inertia", None)
+    impedance = {k: tuple(float(v) for v in np.broadcast_to(np.asarray(overrides.pop(k), float), (2,)))
+                 for k in ("stiffness", "damping") if k in overrides}
     builder = paper_hand if hand == "paper" else tawe_hand
     import inspect
     valid = tuple(inspect.signature(builder).parameters)
     unknown = sorted(set(overrides) - set(valid))
     if unknown:
-        raise ValueError(f"unknown parameter(s) {unknown} for hand={hand!r}; valid: {', '.join(valid + ('com', 'inertia'))}")
+        extra = ("com", "inertia", "stiffness", "damping")
+        raise ValueError(f"unknown parameter(s) {unknown} for hand={hand!r}; valid: {', '.join(valid + extra)}")
     params = builder(**overrides)
+    if impedance:
+        params = dataclasses.replace(params, **impedance).validate()
     if com is not None or inertia is not None:
         params = dataclasses.replace(
             params,

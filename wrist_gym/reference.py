@@ -4,7 +4,7 @@ The hand is one rigid body (mass m, centre of mass d0 in the hand frame, inertia
 kinematics of :mod:`wrist_gym.kinematics` the centre of mass moves as ``d_m = R d0 + q_d`` (Eq. 16) and
 the body-frame angular velocity is ``ω_b = Rᵀ J_ω q̇`` (Eq. 17). Then (Eqs. 18-22)
 
-    M(q) = J_bᵀ Φ J_b + m J_dᵀ J_d,          M q̈ + C(q, q̇) q̇ = τ + J_dᵀ m g,
+    M(q) = J_bᵀ Φ J_b + m J_dᵀ J_d,          M q̈ + C(q, q̇) q̇ = τ + J_dᵀ m g − K q − B q̇,
 
 with C built from the Christoffel symbols of M, so that Ṁ − 2C is skew-symmetric. ∂M/∂q_k is taken by the
 complex-step method on the analytic Jacobians (exact to round-off, no step-size trade-off). ``τ`` are the
@@ -34,6 +34,8 @@ class ReducedWristModel:
         self._inertia = params.inertia_matrix
         self._mass = params.mass
         self._gravity = params.gravity_vector
+        self._stiffness = np.asarray(params.stiffness, float)
+        self._damping = np.asarray(params.damping, float)
 
     # --- kinematics -------------------------------------------------------------------------------------
     def jacobians(self, q):
@@ -78,7 +80,7 @@ class ReducedWristModel:
         return self.mass_matrix_derivatives(q) @ np.asarray(qd, dtype=float)
 
     def gravity_torque(self, q):
-        """Generalized gravity force J_dᵀ m g on (q1, q2), N·m (moves the hand downhill)."""
+        """Generalized gravity force J_dᵀ m g on (q1, q2), N·m (moves the hand downhill; no springs)."""
         _, j_com = self.jacobians(q)
         return self._mass * (j_com.T @ self._gravity)
 
@@ -86,18 +88,24 @@ class ReducedWristModel:
         """J_u of Eq. 22: maps input torques to generalized forces (identity for the bare wrist)."""
         return np.eye(2)
 
+    def passive_torque(self, q, qd):
+        """Passive wrist impedance −K q − B q̇ on (q1, q2), N·m (zero by default)."""
+        return -self._stiffness * np.asarray(q, float) - self._damping * np.asarray(qd, float)
+
     def acceleration(self, q, qd, tau):
-        """q̈ from M q̈ = τ + g(q) − C(q, q̇) q̇."""
+        """q̈ from M q̈ = τ + g(q) − K q − B q̇ − C(q, q̇) q̇."""
         j_body, j_com = self.jacobians(q)
         gravity = self._mass * (j_com.T @ self._gravity)
-        rhs = np.asarray(tau, float) + gravity - self.coriolis_matrix(q, qd) @ qd
+        rhs = np.asarray(tau, float) + gravity + self.passive_torque(q, qd) - self.coriolis_matrix(q, qd) @ qd
         return np.linalg.solve(self._mass_matrix_from(j_body, j_com), rhs)
 
     def kinetic_energy(self, q, qd):
         return 0.5 * qd @ self.mass_matrix(q) @ qd
 
     def potential_energy(self, q):
-        return -self._mass * (self._gravity @ self.com_position(q))
+        """Gravity plus passive-spring potential energy (J)."""
+        q = np.asarray(q, float)
+        return -self._mass * (self._gravity @ self.com_position(q)) + 0.5 * self._stiffness @ q**2
 
     def state_derivative(self, t, state, torque_fn):
         """dx/dt for x = (q1, q2, q̇1, q̇2) under ``torque_fn(t, q, q̇) -> τ``: for scipy's solve_ivp."""

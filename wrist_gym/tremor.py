@@ -143,7 +143,7 @@ class RecordedTremor(Tremor):
     """Replays a CSV of (time s, FE torque N·m, RUD torque N·m), linearly resampled to the control rate.
 
     Episodes longer than the recording wrap around to its start (a recording is a sample of a stationary
-    tremor). ``rms`` rescales each axis as for the synthetic presets.
+    tremor; the period is its duration plus one sample interval). ``rms`` rescales each axis as for the synthetic presets.
     """
 
     name = "recorded"
@@ -174,9 +174,10 @@ class RecordedTremor(Tremor):
         self.band = None if band is None else tuple(band)
 
     def reset(self, rng, n_steps, dt):
-        period = self.times[-1]
-        t = np.mod(np.arange(n_steps + 1) * dt, period)
-        torque = np.stack([np.interp(t, self.times, self.values[:, j]) for j in range(2)], axis=1)
+        # the recording repeats with period = its duration plus one sample interval
+        period = self.times[-1] + float(np.median(np.diff(self.times)))
+        t = np.arange(n_steps + 1) * dt
+        torque = np.stack([np.interp(t, self.times, self.values[:, j], period=period) for j in range(2)], axis=1)
         if self.rms is not None:
             torque *= self.rms / np.maximum(np.sqrt((self.values**2).mean(axis=0)), 1e-300)
         self.torque = torque
