@@ -30,7 +30,7 @@
         <joint name="swing_a" class="coincident_hinge" axis="1 0 0"/>
         <joint name="swing_b" class="coincident_hinge" axis="0 1 0"/>
         <joint name="swing_a3" class="coincident_hinge" axis="1 0 0"/>
-        <inertial pos="0 0 0.1" mass="0.1" fullinertia="0.0003 0.0003 0.00015 0 0 0"/>
+        <inertial pos="0 0 0.1" mass="0.1" fullinertia="0.000295 0.00029 0.00015 0 0 0"/>
       </body>
     </body>
   </worldbody>

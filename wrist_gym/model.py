@@ -32,6 +32,11 @@ MODEL_FILES = {
 ROD_TIP_MASS_FRACTION = 0.01
 CENTRE_MASS_FRACTION = 0.01
 SWING_MASS_FRACTION = 0.10
+#: Armature of the coincident hinges seen as a rotational inertia of the hand at neutral, per unit armature:
+#: ellipsoidal swing x-y-x with ȧ = ȧ3 = ω_x/2, ḃ = ω_y gives ½·arm·(2ȧ² + ḃ²) = ½(arm/2·ω_x² + arm·ω_y²);
+#: double-universal y-x-y-x with ẏ = ω_y/2, ẋ = ω_x/2 gives diag(1/2, 1/2, 0). Subtracted from the body that
+#: carries the coincident hinges, so that the total inertia stays the hand's (exact at neutral).
+ARMATURE_INERTIA = {"ellipsoidal": (0.5, 1.0, 0.0), "double-universal": (0.5, 0.5, 0.0)}
 #: Rotational inertia given to point-mass bodies (kg·m²); MuJoCo needs a positive value.
 POINT_INERTIA = 1e-9
 
@@ -157,14 +162,17 @@ def build_spec(joint: str, params: WristParameters, options: SimulationOptions |
               (CENTRE_MASS_FRACTION * m, [0.0, 0.0, 0.0])]
     _set_inertial(spec.body("centre"), CENTRE_MASS_FRACTION * m, [0.0, 0.0, 0.0])
     share = 1.0
+    armature_inertia = options.armature * np.diag(ARMATURE_INERTIA.get(joint, (0.0, 0.0, 0.0)))
     swing = spec.body("swing") if joint == "ellipsoidal" else None
     if swing is not None:
         share = 1.0 - SWING_MASS_FRACTION
         _set_inertial(swing, SWING_MASS_FRACTION * m, params.com_vector,
-                      SWING_MASS_FRACTION * params.inertia_matrix)
+                      SWING_MASS_FRACTION * params.inertia_matrix - armature_inertia)
+        armature_inertia = np.zeros((3, 3))
     # The hand keeps (share * hand) minus the point masses: the swing takes the rest, same com and shape.
-    rest = split_inertia(share * m, params.com_vector, share * params.inertia_matrix, points)
-    _set_inertial(spec.body("hand"), *rest)
+    rest_mass, rest_com, rest_inertia = split_inertia(share * m, params.com_vector, share * params.inertia_matrix,
+                                                      points)
+    _set_inertial(spec.body("hand"), rest_mass, rest_com, rest_inertia - armature_inertia)
     return spec
 
 
