@@ -10,7 +10,8 @@ def _register_environments():
     """Gymnasium >= 1.0 has no plugin entry points: register on import (``gymnasium.register_envs(wrist_gym)``)."""
     from gymnasium.envs.registration import register, registry
 
-    for env_id, entry_point in (("WristGym/Wrist-v0", "wrist_gym.envs.wrist_v0:WristEnv"),):
+    for env_id, entry_point in (("WristGym/Wrist-v0", "wrist_gym.envs.wrist_v0:WristEnv"),
+                                ("WristGym/TAWE-v0", "wrist_gym.envs.tawe_v0:TaweEnv")):
         if env_id not in registry:
             register(id=env_id, entry_point=entry_point)
 

@@ -7,7 +7,8 @@ import mujoco
 import numpy as np
 
 from . import kinematics
-from .model import SimulationOptions, build_model
+from .exoskeleton import EXO_JOINTS, NEUTRAL_ANGLES, attach_tawe, check_exo
+from .model import SimulationOptions, build_spec
 from .parameters import WristParameters, make_parameters
 from .reference import ReducedWristModel
 
@@ -45,16 +46,20 @@ class Wrist:
         joint: ``"ellipsoidal"`` (default), ``"fe-rud"``, ``"rud-fe"`` or ``"double-universal"``.
         hand: parameter preset, ``"paper"`` (Eq. 32) or ``"tawe"`` (measured hand).
         timestep, integrator, armature: simulation options (see :class:`~wrist_gym.model.SimulationOptions`).
-        **params: parameter overrides (c0, kc, l0, m, phi0, kphi, com, inertia, gravity).
+        exo: ``None`` (bare forearm-hand) or ``"tawe"``: the TAWE exoskeleton welded to the hand, its loop
+            closed by :meth:`set_angles` (see :mod:`wrist_gym.exoskeleton`).
+        **params: parameter overrides (c0, kc, l0, m, phi0, kphi, com, inertia, gravity, stiffness, damping).
 
     Coordinates: ``q1`` = FE (extension > 0), ``q2`` = RUD (radial > 0), radians; for ``ellipsoidal``
     (q1, q2) = (θy, θx) of Eq. 1, for the universal variants the joint angles of Eqs. 2-4. Everything is
     in the fixed frame (origin at the contact point, z along the forearm, x up; gravity -x).
     """
 
-    def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", *, timestep: float | None = None,
-                 integrator: str | None = None, armature: float | None = None, **params):
+    def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", *, exo: str | None = None,
+                 timestep: float | None = None, integrator: str | None = None, armature: float | None = None,
+                 **params):
         self.joint = kinematics.check_joint(joint)
+        self.exo = check_exo(exo)
         self.params: WristParameters = make_parameters(hand, **params)
         self.hand = hand
         defaults = SimulationOptions()
@@ -63,7 +68,11 @@ class Wrist:
             integrator=defaults.integrator if integrator is None else integrator,
             armature=defaults.armature if armature is None else armature,
         ).validate()
-        self.model = build_model(self.joint, self.params, self.options)
+        spec = build_spec(self.joint, self.params, self.options)
+        if self.exo == "tawe":
+            timeconst = self.options.solref_timeconst_steps * self.options.timestep
+            attach_tawe(spec, self.params.c0, (timeconst, 1.0), self.options.solimp)
+        self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self._init_indices()
         self.set_angles(0.0, 0.0)
@@ -100,6 +109,13 @@ class Wrist:
         self._angle_terms = [[(int(i), float(row[i])) for i in np.flatnonzero(row)] for row in self.angle_map]
         self._qpos, self._qvel = self.data.qpos, self.data.qvel   # views into MjData
         self._kinematics_current = True
+        self._exo_index = None
+        if self.exo is not None:
+            self._exo_index = np.array([self._qpos_index(n) for n in EXO_JOINTS])
+            self._exo_motor = (m.actuator("tawe_j1_motor").id, m.actuator("tawe_j2_motor").id)
+            self._weld = m.equality("tawe_cuff_to_hand").id
+            self._cuff_sites = (m.site("tawe_cuff").id, m.site("hand_cuff").id)
+            self._exo_solution = (np.zeros(2), NEUTRAL_ANGLES.copy())   # (posture, exo angles) last solved
 
     def reference_model(self) -> ReducedWristModel:
         """The analytic reduced model with the same joint and parameters (the tests' oracle)."""
@@ -137,8 +153,9 @@ class Wrist:
     def set_angles(self, q1: float, q2: float, dq1: float = 0.0, dq2: float = 0.0) -> None:
         """Set every MuJoCo coordinate and velocity consistently with the constraints at (q1, q2, q̇1, q̇2).
 
-        Positions come from the closed-form kinematics; velocities solve J_eq q̇ = 0 together with
-        T q̇ = (dq1, dq2), with MuJoCo's own equality-constraint Jacobian J_eq.
+        Wrist positions come from the closed-form kinematics; with an exoskeleton its joint angles are solved
+        to close the loop (:meth:`loop_closure_error` reports the residual). Velocities are
+        :meth:`tangent_map` · (q̇1, q̇2).
         """
         values = np.array([q1, q2, dq1, dq2], dtype=float)
         if not np.all(np.isfinite(values)):
@@ -146,15 +163,91 @@ class Wrist:
         m, d = self.model, self.data
         d.qpos[:] = self.configuration(q1, q2)
         d.qvel[:] = 0.0
+        if self.exo is not None:
+            self._close_loop(np.array([q1, q2]))
         mujoco.mj_forward(m, d)
         if dq1 != 0.0 or dq2 != 0.0:
-            rows = np.asarray(d.efc_type) == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-            j_eq = np.array(d.efc_J).reshape(d.nefc, m.nv)[rows]
-            system = np.vstack([j_eq, self.angle_map])
-            rhs = np.concatenate([np.zeros(j_eq.shape[0]), [dq1, dq2]])
-            d.qvel[:] = np.linalg.lstsq(system, rhs, rcond=None)[0]
+            d.qvel[:] = self.tangent_map() @ np.array([dq1, dq2])
             mujoco.mj_forward(m, d)
         self._kinematics_current = True
+
+    def _equality_jacobian(self, equality_id=None):
+        """(efc_pos, efc_J) rows of all equalities (or of one), after mj_fwdPosition/mj_forward."""
+        d = self.data
+        rows = np.asarray(d.efc_type) == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        if equality_id is not None:
+            rows &= np.asarray(d.efc_id) == equality_id
+        return np.asarray(d.efc_pos)[rows], np.array(d.efc_J).reshape(d.nefc, self.model.nv)[rows]
+
+    def tangent_map(self) -> np.ndarray:
+        """G (nv, 2): MuJoCo velocities per unit (q̇1, q̇2) on the constraints, at the current positions.
+
+        Solves J_eq G = 0, T G = I with MuJoCo's equality Jacobian J_eq and the angle map T. Call after
+        mj_forward (set_angles does).
+        """
+        _, j_eq = self._equality_jacobian()
+        system = np.vstack([j_eq, self.angle_map])
+        rhs = np.vstack([np.zeros((j_eq.shape[0], 2)), np.eye(2)])
+        return np.linalg.lstsq(system, rhs, rcond=None)[0]
+
+    def _close_loop(self, q, tolerance=1e-12, max_iterations=30):
+        """Newton on the exo joint angles until the cuff weld holds, continuing from the last solution."""
+        m, d = self.model, self.data
+        wrist_qpos = d.qpos.copy()
+        last_q, angles = self._exo_solution
+        steps = max(1, int(np.ceil(np.abs(q - last_q).max() / 0.1)))
+        for fraction in np.linspace(0.0, 1.0, steps + 1)[1:]:
+            d.qpos[:] = self.configuration(*(last_q + fraction * (q - last_q))) if fraction < 1.0 else wrist_qpos
+            d.qpos[self._exo_index] = angles
+            dofs = self.model.jnt_dofadr[[self.model.joint(n).id for n in EXO_JOINTS]]
+            for _ in range(max_iterations):
+                mujoco.mj_fwdPosition(m, d)
+                residual, jacobian = self._equality_jacobian(self._weld)
+                if np.abs(residual).max() < tolerance:
+                    break
+                d.qpos[self._exo_index] -= np.linalg.lstsq(jacobian[:, dofs], residual, rcond=None)[0]
+            angles = d.qpos[self._exo_index].copy()
+        if np.abs(residual).max() > 1e-9:
+            raise RuntimeError(f"the exoskeleton loop did not close at q = {q} (residual {np.abs(residual).max():.1e})")
+        self._exo_solution = (q.copy(), angles)
+
+    def loop_closure_error(self) -> tuple:
+        """(metres, radians): distance and rotation angle between the exo cuff and the hand cuff frames."""
+        if self.exo is None:
+            raise ValueError("loop_closure_error() needs an exoskeleton: Wrist(..., exo='tawe')")
+        self._update_kinematics()
+        a, b = self._cuff_sites
+        d = self.data
+        distance = float(np.linalg.norm(d.site_xpos[a] - d.site_xpos[b]))
+        relative = d.site_xmat[a].reshape(3, 3).T @ d.site_xmat[b].reshape(3, 3)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, relative.ravel())
+        angle = float(2.0 * np.arctan2(np.linalg.norm(quat[1:]), abs(quat[0])))
+        return distance, angle
+
+    def exo_angles(self) -> np.ndarray:
+        """The six TAWE joint angles J1..J6 (rad)."""
+        if self.exo is None:
+            raise ValueError("exo_angles() needs an exoskeleton: Wrist(..., exo='tawe')")
+        return self.data.qpos[self._exo_index].copy()
+
+    def input_jacobian(self) -> np.ndarray:
+        """J_u (2, 2) = ∂(θ_J1, θ_J2)/∂(q1, q2) at the current posture: motor torques u give the wrist the
+        generalized torques J_uᵀ u (virtual work). Identity for the bare wrist."""
+        if self.exo is None:
+            return np.eye(2)
+        mujoco.mj_fwdPosition(self.model, self.data)        # constraint Jacobian at the current positions
+        tangent = self.tangent_map()
+        dofs = self.model.jnt_dofadr[[self.model.joint(n).id for n in EXO_JOINTS[:2]]]
+        return tangent[dofs]
+
+    def apply_exo_torque(self, u1: float, u2: float) -> None:
+        """Motor torques at TAWE joints J1 and J2 (N·m); held until changed."""
+        if self.exo is None:
+            raise ValueError("apply_exo_torque() needs an exoskeleton: Wrist(..., exo='tawe')")
+        if not (math.isfinite(u1) and math.isfinite(u2)):
+            raise ValueError(f"torques must be finite, got ({u1}, {u2})")
+        self._ctrl[self._exo_motor[0]], self._ctrl[self._exo_motor[1]] = u1, u2
 
     def angles(self) -> np.ndarray:
         """(q1, q2) in rad, read back from the simulation."""

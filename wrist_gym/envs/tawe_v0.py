@@ -1,0 +1,61 @@
+"""``WristGym/TAWE-v0``: the wrist of ``Wrist-v0`` inside the TAWE exoskeleton, driven by its motors J1, J2.
+
+Same kwargs, observation, reward and episode end as :mod:`wrist_gym.envs.wrist_v0`; the tremor still acts on
+the wrist (muscle torques on FE, RUD).
+
+## Action space
+
+``Box(low, high, (2,), float64)``: motor torques at TAWE joints J1 (about the RUD axis) and J2 (about the
+FE axis), N·m. The limits are derived from the wrist torque limits through the input Jacobian at neutral:
+the motor torques that reproduce the four corners of the wrist-torque box, u = J_u⁻ᵀ τ, and the box around
+them (so that every wrist torque inside the MPC paper's limits is reachable at neutral). Clipping, NaN and
+shape errors as in Wrist-v0.
+
+| Num | Action            | Unit |
+|-----|-------------------|------|
+| 0   | J1 motor torque   | N·m  |
+| 1   | J2 motor torque   | N·m  |
+
+## Info
+
+Everything of Wrist-v0 (``applied_torque`` is the motor torque), plus ``wrist_torque_equivalent``: the
+generalized torque J_uᵀ u on (FE, RUD) that the motors exert, with J_u = ∂(θ_J1, θ_J2)/∂(q1, q2) at the
+state where the torque was applied.
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from ..wrist import Wrist
+from .wrist_v0 import WristEnv, torque_box
+
+
+class TaweEnv(WristEnv):
+    def _make_plant(self, **kwargs):
+        return Wrist(exo="tawe", **kwargs)
+
+    def _action_bounds(self, torque_limits):
+        low, high = torque_box(torque_limits)
+        self.wrist.set_angles(0.0, 0.0)
+        jacobian = self.wrist.input_jacobian()
+        corners = np.array(list(itertools.product(*zip(low, high))))        # (4, 2) wrist torques
+        motor = np.linalg.solve(jacobian.T, corners.T).T                   # u = J_u^{-T} τ
+        self.neutral_input_jacobian = jacobian
+        return motor.min(axis=0), motor.max(axis=0)
+
+    def _apply_action(self, applied):
+        self._input_jacobian = self.wrist.input_jacobian()
+        self.wrist.apply_exo_torque(applied[0], applied[1])
+
+    def _info(self, tracking, effort, unstable):
+        info = super()._info(tracking, effort, unstable)
+        jacobian = getattr(self, "_input_jacobian", None)
+        info["wrist_torque_equivalent"] = (np.zeros(2) if jacobian is None or self._step_index == 0
+                                           else jacobian.T @ info["applied_torque"])
+        return info
+
+    def reset(self, *, seed=None, options=None):
+        self._input_jacobian = None
+        return super().reset(seed=seed, options=options)
