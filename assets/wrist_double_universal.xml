@@ -19,7 +19,7 @@
         <joint name="rud_mc" class="coincident_hinge" axis="1 0 0"/>
         <inertial pos="0 0 0.10309278350515465" mass="0.97" fullinertia="0.0026757216494845363 0.002685721649484536 0.00149 0 0 0"/>
         <geom name="carpal_ellipsoid" type="ellipsoid" size="0.02 0.03 0.02" material="carpal"/>
-        <geom name="palm" class="bone" type="box" pos="0 0 0.1" size="0.012 0.04 0.045"/>
+        <geom name="palm" class="bone" type="box" pos="0 0 0.1" size="0.012 0.04 0.08"/>
         <site name="focus_pos" class="rod" pos="0 0.022360679774997897 0"/>
         <site name="focus_neg" class="rod" pos="0 -0.022360679774997897 0"/>
       </body>

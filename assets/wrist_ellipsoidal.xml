@@ -22,7 +22,7 @@
         <joint name="rud" class="hinge" axis="1 0 0"/>
         <inertial pos="0 0 0.10344827586206898" mass="0.87" fullinertia="0.002379655172413793 0.0023896551724137925 0.00134 0 0 0"/>
         <geom name="carpal_ellipsoid" type="ellipsoid" size="0.02 0.03 0.02" material="carpal"/>
-        <geom name="palm" class="bone" type="box" pos="0 0 0.1" size="0.012 0.04 0.045"/>
+        <geom name="palm" class="bone" type="box" pos="0 0 0.1" size="0.012 0.04 0.08"/>
         <site name="focus_pos" class="rod" pos="0 0.022360679774997897 0"/>
         <site name="focus_neg" class="rod" pos="0 -0.022360679774997897 0"/>
       </body>

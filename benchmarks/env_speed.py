@@ -1,4 +1,4 @@
-"""Env steps/s of WristGym/Wrist-v0 against raw mj_step of the same model and substeps, in one run.
+"""Env steps/s of WristGym/Wrist-v0 and TAWE-v0 against raw mj_step of the same model and substeps, in one run.
 
     python -m wrist_gym.benchmarks.env_speed [--steps 5000] [--repeats 3]
 
@@ -59,10 +59,13 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args(argv)
     # tremor on, zero action, gravity off and the passive wrist impedance: the wrist stays in the ROM
-    r = measure(steps=args.steps, repeats=args.repeats, gravity=False, **wrist_gym.PASSIVE_IMPEDANCE)
-    print(f"{r['env_id']} ({r['substeps']} substeps/step): raw mj_step {r['raw_steps_per_s']:.0f} control steps/s, "
-          f"env {r['env_steps_per_s']:.0f} (ratio {r['ratio']:.2f}), "
-          f"gymnasium.make {r['made_env_steps_per_s']:.0f} (ratio {r['made_ratio']:.2f})")
+    results = [measure(env_id, steps=args.steps, repeats=args.repeats, gravity=False, **wrist_gym.PASSIVE_IMPEDANCE)
+               for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0")]
+    for r in results:
+        print(f"{r['env_id']} ({r['substeps']} substeps/step): raw mj_step {r['raw_steps_per_s']:.0f} control "
+              f"steps/s, env {r['env_steps_per_s']:.0f} (ratio {r['ratio']:.2f}), "
+              f"gymnasium.make {r['made_env_steps_per_s']:.0f} (ratio {r['made_ratio']:.2f})")
+    print(f"TAWE-v0 / Wrist-v0 env steps/s: {results[1]['env_steps_per_s'] / results[0]['env_steps_per_s']:.2f}")
 
 
 if __name__ == "__main__":

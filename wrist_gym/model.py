@@ -147,7 +147,9 @@ def build_spec(joint: str, params: WristParameters, options: SimulationOptions |
         tendon.springlength = [0.0, 0.0]
     spec.body("centre").pos = [0.0, 0.0, cc]
     spec.geom("carpal_ellipsoid").size = [ca, cb, cc]
-    spec.geom("palm").pos = params.com_vector
+    palm = spec.geom("palm")              # drawn from the ellipsoid's distal pole to as far past the COM
+    palm.pos = params.com_vector
+    palm.size = [palm.size[0], palm.size[1], max(params.com_vector[2] - cc, 0.045)]
     for sign, tag in ((1.0, "pos"), (-1.0, "neg")):
         focus_in_hand = np.array([0.0, sign * f, 0.0])
         spec.site(f"focus_{tag}").pos = focus_in_hand

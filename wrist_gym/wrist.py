@@ -75,6 +75,7 @@ class Wrist:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self._init_indices()
+        self._init_tangent_system()
         self.set_angles(0.0, 0.0)
 
     # --- set-up -------------------------------------------------------------------------------------
@@ -172,22 +173,47 @@ class Wrist:
         self._kinematics_current = True
 
     def _equality_jacobian(self, equality_id=None):
-        """(efc_pos, efc_J) rows of all equalities (or of one), after mj_fwdPosition/mj_forward."""
-        d = self.data
-        rows = np.asarray(d.efc_type) == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        if equality_id is not None:
-            rows &= np.asarray(d.efc_id) == equality_id
-        return np.asarray(d.efc_pos)[rows], np.array(d.efc_J).reshape(d.nefc, self.model.nv)[rows]
+        """(efc_pos, efc_J) rows of all equalities (or of one), after mj_fwdPosition/mj_forward.
+
+        Equality rows come first in MuJoCo's constraint list and their number is fixed for a model."""
+        d, nv = self.data, self.model.nv
+        n = self._n_equality_rows
+        jacobian = np.asarray(d.efc_J)[: n * nv].reshape(n, nv)
+        residual = np.asarray(d.efc_pos)[:n]
+        if equality_id is None:
+            return residual, jacobian
+        rows = np.asarray(d.efc_id)[:n] == equality_id
+        return residual[rows], jacobian[rows]
+
+    def _init_tangent_system(self):
+        """Find the equality rows that are not identically zero (a weld of two frames on one point has three);
+        with them and the angle map, the velocity system J_eq G = 0, T G = I is square (nv x nv)."""
+        d, m = self.data, self.model
+        mujoco.mj_forward(m, d)
+        self._n_equality_rows = int((np.asarray(d.efc_type) == mujoco.mjtConstraint.mjCNSTR_EQUALITY).sum())
+        self._square_tangent = False                          # until the rows are known
+        self.set_angles(0.31, -0.23)                          # a generic posture
+        _, jacobian = self._equality_jacobian()
+        self._independent_rows = np.flatnonzero(np.abs(jacobian).max(axis=1) > 0)
+        self._tangent_rhs = np.zeros((m.nv, 2))
+        self._tangent_rhs[-2:] = np.eye(2)
+        self._square_tangent = len(self._independent_rows) + 2 == m.nv
 
     def tangent_map(self) -> np.ndarray:
         """G (nv, 2): MuJoCo velocities per unit (q̇1, q̇2) on the constraints, at the current positions.
 
-        Solves J_eq G = 0, T G = I with MuJoCo's equality Jacobian J_eq and the angle map T. Call after
-        mj_forward (set_angles does).
+        Solves J_eq G = 0, T G = I with MuJoCo's equality Jacobian J_eq and the angle map T (least squares
+        where the system is not square or singular). Call after mj_fwdPosition/mj_forward (set_angles does).
         """
         _, j_eq = self._equality_jacobian()
-        system = np.vstack([j_eq, self.angle_map])
-        rhs = np.vstack([np.zeros((j_eq.shape[0], 2)), np.eye(2)])
+        if self._square_tangent:
+            system = np.concatenate([j_eq[self._independent_rows], self.angle_map])
+            try:
+                return np.linalg.solve(system, self._tangent_rhs)
+            except np.linalg.LinAlgError:
+                pass
+        system = np.concatenate([j_eq, self.angle_map])
+        rhs = np.concatenate([np.zeros((j_eq.shape[0], 2)), np.eye(2)])
         return np.linalg.lstsq(system, rhs, rcond=None)[0]
 
     def _close_loop(self, q, tolerance=1e-12, max_iterations=30):
