@@ -1,1 +1,37 @@
-"""Controllers for the wrist-gym environments (imported as ``wrist_gym.controllers``)."""
+"""Controllers for the wrist-gym environments (imported as ``wrist_gym.controllers``).
+
+    ctrl = wrist_gym.controllers.make(name, env, **kwargs)
+    ctrl.reset(seed=None)
+    action = ctrl.act(obs, info)        # env units and limits
+    ctrl.stats()                        # compute time per act(): mean, median, p99 (s); QP iterations ...
+
+Every controller gets a nominal copy of the plant (the env's MJCF without tremor; ``model_params`` for
+mismatched parameters), never the true tremor.
+"""
+from __future__ import annotations
+
+
+def _registry():
+    from .base import NoControl
+    from .feedback import ComputedTorqueController, PDController
+    from .mpc import MPCController
+
+    return {
+        "none": lambda env, **kw: NoControl(env, **kw),
+        "pd": lambda env, **kw: PDController(env, **kw),
+        "pd-bmflc": lambda env, **kw: PDController(env, **dict({"bmflc": "parkinsonian"}, **kw)),
+        "computed-torque": lambda env, **kw: ComputedTorqueController(env, **kw),
+        "mpc": lambda env, **kw: MPCController(env, **kw),
+        "mpc-bmflc": lambda env, **kw: MPCController(env, **dict({"bmflc": "parkinsonian"}, **kw)),
+    }
+
+
+CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc")
+
+
+def make(name: str, env, **kwargs):
+    """A controller by name for ``env`` (Wrist-v0 or TAWE-v0); kwargs go to its constructor."""
+    registry = _registry()
+    if name not in registry:
+        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(CONTROLLERS)}")
+    return registry[name](env, **kwargs)

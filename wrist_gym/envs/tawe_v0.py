@@ -33,6 +33,8 @@ from .wrist_v0 import WristEnv, torque_box
 
 
 class TaweEnv(WristEnv):
+    exo = "tawe"
+
     def _make_plant(self, **kwargs):
         return Wrist(exo="tawe", **kwargs)
 

@@ -93,6 +93,7 @@ def torque_box(limits: dict | None):
 
 class WristEnv(gymnasium.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 500}
+    exo = None
 
     def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", tremor: str = "parkinsonian",
                  tremor_kwargs: dict | None = None, reference: str = "hold", reference_kwargs: dict | None = None,
@@ -111,6 +112,8 @@ class WristEnv(gymnasium.Env):
             raise ValueError(f"sim_dt={sim_dt} s must divide the control period 1/control_hz={1 / control_hz} s")
         if not episode_seconds > 0:
             raise ValueError(f"episode_seconds must be positive, got {episode_seconds!r}")
+        #: what a controller needs to build its nominal copy of the plant (same MJCF, no tremor)
+        self.plant_kwargs = dict(joint=joint, hand=hand, **model_params)
         self.wrist = self._make_plant(joint=joint, hand=hand, timestep=sim_dt, **model_params)
         self.tremor = make_tremor(tremor, **(tremor_kwargs or {}))
         self.reference = make_reference(reference, **(reference_kwargs or {}))

@@ -1,0 +1,94 @@
+"""Band-limited multiple Fourier linear combiner (BMFLC; Veluvolu & Ang 2011) and the tremor estimator.
+
+BMFLC models a band-limited signal as ŝ(t) = Σ_i w_i sin(ω_i t) + w_{i+n} cos(ω_i t) on fixed frequencies
+ω_i = 2π(f₀ + (i−1)Δf) over the band, adapting w by LMS: ε = s − wᵀx, w ← w + 2μ x ε. Because the model is an
+explicit Fourier series it also *predicts*: ŝ(t + τ) with the current weights, which the MPC uses over its
+horizon.
+
+What is estimated. The tremor torque is never measured; the estimator sees it through the motion. Each step,
+the nominal model predicts the next state from the measured state and the applied action; the residual is
+what an unknown generalized torque on (FE, RUD) did: d̂ = B_d⁺ (x_meas − x_pred) (least squares through the
+disturbance input matrix). BMFLC filters d̂ into its tremor band and extrapolates it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+PRESETS = {
+    # band (Hz), Δf (Hz), μ
+    "parkinsonian": ((3.0, 6.0), 0.25, 0.01),
+    "essential": ((4.0, 12.0), 0.5, 0.008),
+}
+
+
+class BMFLC:
+    """Multichannel BMFLC. ``update(t, s)`` adapts on one sample (channels,) and returns the prior estimate."""
+
+    def __init__(self, band=(3.0, 6.0), df=0.25, mu=0.01, channels=2):
+        f0, f1 = float(band[0]), float(band[1])
+        if not (0 < f0 < f1) or df <= 0 or mu <= 0:
+            raise ValueError(f"need 0 < f0 < f1, df > 0, mu > 0; got band={band!r}, df={df!r}, mu={mu!r}")
+        self.frequencies = np.arange(f0, f1 + 0.5 * df, df)
+        self.omega = 2 * np.pi * self.frequencies
+        self.mu = float(mu)
+        self.weights = np.zeros((channels, 2 * self.frequencies.size))
+        self._basis = np.zeros(2 * self.frequencies.size)
+
+    def reset(self):
+        self.weights[:] = 0.0
+
+    def basis(self, t, out=None):
+        out = self._basis if out is None else out
+        n = self.frequencies.size
+        np.sin(self.omega * t, out=out[:n])
+        np.cos(self.omega * t, out=out[n:])
+        return out
+
+    def update(self, t: float, sample) -> np.ndarray:
+        x = self.basis(t)
+        estimate = self.weights @ x
+        error = np.asarray(sample, float) - estimate
+        self.weights += 2.0 * self.mu * np.outer(error, x)
+        return estimate
+
+    def predict(self, times) -> np.ndarray:
+        """ŝ at the given times (len, channels) with the current weights."""
+        times = np.asarray(times, float)
+        arg = np.outer(times, self.omega)
+        return np.sin(arg) @ self.weights[:, : self.frequencies.size].T + np.cos(arg) @ self.weights[:, self.frequencies.size:].T
+
+
+def make_bmflc(preset="parkinsonian", **overrides) -> BMFLC:
+    if preset not in PRESETS:
+        raise ValueError(f"unknown BMFLC preset {preset!r}; valid: {', '.join(PRESETS)}")
+    band, df, mu = PRESETS[preset]
+    options = dict(band=band, df=df, mu=mu)
+    options.update(overrides)
+    return BMFLC(**options)
+
+
+class TremorEstimator:
+    """d̂ from the nominal model's one-step residual, filtered and extrapolated by a BMFLC."""
+
+    def __init__(self, plant, bmflc: BMFLC):
+        self.plant = plant
+        self.bmflc = bmflc
+        self._previous = None                      # (state, action) of the last step
+
+    def reset(self):
+        self.bmflc.reset()
+        self._previous = None
+
+    def observe(self, t: float, state):
+        """Feed the state measured at time t (after the previous action acted)."""
+        if self._previous is not None:
+            previous_state, previous_action = self._previous
+            residual = state - self.plant.predict(previous_state, previous_action)
+            disturbance = self.plant.B_d_pinv @ residual
+            self.bmflc.update(t - self.plant.dt, disturbance)
+
+    def remember(self, state, action):
+        self._previous = (np.array(state, float), np.array(action, float))
+
+    def predict(self, times):
+        return self.bmflc.predict(times)

@@ -1,0 +1,100 @@
+"""PD with constant gravity feed-forward (the MPC paper's baseline), its BMFLC variant, and computed torque."""
+from __future__ import annotations
+
+import numpy as np
+
+from wrist_gym.reference import ReducedWristModel
+
+from .base import Controller
+from .bmflc import TremorEstimator, make_bmflc
+from .computed_torque import computed_torque
+from .plant import NominalPlant
+
+
+def _gain(value):
+    gain = np.broadcast_to(np.asarray(value, float), (2,)).copy()
+    if np.any(gain < 0) or not np.all(np.isfinite(gain)):
+        raise ValueError(f"gains must be non-negative and finite, got {value!r}")
+    return gain
+
+
+class PDController(Controller):
+    """u = −Kp (q − ρ) − Kd (q̇ − ρ̇) + g₀ [− d̂], g₀ the gravity torque at the first reference posture (constant).
+
+    Gains (diagonal, per axis): ``kp`` N·m/rad, ``kd`` N·m·s/rad; default 10 and 0.5 (a stiff exoskeleton PD;
+    the J. Biomech. Eng. passive PD is kp=0.1, kd=0.075). With ``bmflc`` (a preset name) the estimated tremor
+    torque is cancelled (``pd-bmflc``). On TAWE-v0 the wrist torque goes to the motors through J_u⁻ᵀ of the
+    nominal model, refreshed at ``relinearize_hz``.
+    """
+
+    name = "pd"
+
+    def __init__(self, env, kp=10.0, kd=0.5, gravity_feedforward=True, bmflc=None, bmflc_kwargs=None,
+                 relinearize_hz=100.0, model_params=None):
+        super().__init__(env)
+        self.kp, self.kd = _gain(kp), _gain(kd)
+        self.gravity_feedforward = bool(gravity_feedforward)
+        self.plant = NominalPlant(env, model_params)
+        self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **(bmflc_kwargs or {})))
+        self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
+        self.name = "pd-bmflc" if bmflc else "pd"
+
+    def _reset(self):
+        self._steps = 0
+        self._gravity = None
+        self._last_action = np.zeros(2)
+        if self.estimator is not None:
+            self.estimator.reset()
+
+    def _needs_model(self):
+        return self.estimator is not None or self.plant.exo is not None
+
+    def _wrist_torque(self, obs, info):
+        q, dq, rho, drho = obs[:2], obs[2:4], obs[4:6], obs[6:8]
+        return -self.kp * (q - rho) - self.kd * (dq - drho)
+
+    def _act(self, obs, info):
+        state = obs[:4]
+        if self._gravity is None:               # constant feed-forward at the reference posture
+            self.plant.linearize(np.concatenate([obs[4:6], np.zeros(2)]), np.zeros(2))
+            self._gravity = self.plant.gravity.copy() if self.gravity_feedforward else np.zeros(2)
+        if self._needs_model() and self._steps % self.relinearize_every == 0:
+            self.plant.linearize(state, self._last_action)
+        tau = self._wrist_torque(obs, info) + self._feedforward(obs, info)
+        if self.estimator is not None:
+            self.estimator.observe(self.time, state)
+            tau = tau - self.estimator.predict([self.time])[0]
+        action = np.clip(self.plant.to_action(tau), self.low, self.high)
+        if self.estimator is not None:
+            self.estimator.remember(state, action)
+        self._last_action = action
+        self._steps += 1
+        return action
+
+    def _feedforward(self, obs, info):
+        return self._gravity
+
+
+class ComputedTorqueController(PDController):
+    """Eq. 25 with u_c = J_u^{-T}(M ρ̈ − C(q, q̇) ρ̇) plus gravity, M and C from the nominal reduced wrist model.
+
+    ρ̈ comes from the environment's voluntary reference at the current time. Gravity is the nominal MuJoCo
+    model's at the current posture (on TAWE-v0 it includes the exoskeleton's links; M and C are the wrist's
+    alone, so the exo inertia is a model error). Default gains as PD (the paper's Kp = Kd = I are accepted).
+    """
+
+    name = "computed-torque"
+
+    def __init__(self, env, kp=10.0, kd=0.5, model_params=None, relinearize_hz=100.0):
+        super().__init__(env, kp=kp, kd=kd, relinearize_hz=relinearize_hz, model_params=model_params)
+        self.name = "computed-torque"
+        self.reduced = ReducedWristModel(self.plant.wrist.joint, self.plant.wrist.params)
+
+    def _needs_model(self):
+        return True
+
+    def _feedforward(self, obs, info):
+        q, dq = obs[:2], obs[2:4]
+        rho, drho, ddrho = self.env.reference(self.time)
+        law = computed_torque(self.reduced, q, dq, rho, drho, ddrho, kp=0.0, kd=0.0, gravity_compensation=False)
+        return law + self.plant.gravity
