@@ -1,26 +1,30 @@
-"""Linear MPC by successive linearisation on OSQP (Samal & Barry 2023), with optional BMFLC tremor prediction.
+"""Linear MPC by successive linearisation (Samal & Barry 2023), with optional BMFLC tremor prediction.
 
 Every ``relinearize_hz`` (100 Hz) the nominal plant is linearised about the measured state; every control step
 (500 Hz) the QP below is updated in place and solved warm-started:
 
-    min  Σ_{k=1..N} (x_k − r_k)ᵀ Q (x_k − r_k) + Σ_{k=0..N−1} (u_k − ū)ᵀ R (u_k − ū) + Σ_k (ρ₁ 1ᵀ s_k + ρ₂ s_kᵀ s_k)
-    s.t. x_{k+1} = A x_k + B u_k + c + B_d d̂_k,   x_0 = measured state,
-         u_min ≤ u_k ≤ u_max,   x_min − s_k ≤ x_k ≤ x_max + s_k,   s_k ≥ 0,
+    min  Σ_{k=1..N} (x_k − r_k)ᵀ Q (x_k − r_k) + Σ_{k=0..N−1} (u_k − ū)ᵀ R (u_k − ū)  [+ slack penalty]
+    s.t. x_{k+1} = A x_k + B u_k + w_k,  w_k = c + B_d d̂_k,   x_0 = measured state,
+         u_min ≤ u_k ≤ u_max,   x_min ≤ x_k ≤ x_max softened,
 
-N = 20, Q = P = diag(200, 1000, 0.1, 0.1), R = 0.4·I (the paper's values), x limits the ROM and 270°/s; ū is
-the action that holds the linearisation posture against gravity (our addition: with R on u itself, as in the
-paper, the MPC trades a steady 0.013 rad sag for less holding torque); the
-slack s makes every QP feasible (exact penalty ρ₁ = 1e4, ρ₂ = 1e3). d̂ is zero for ``mpc`` and the BMFLC
-prediction of the tremor torque over the horizon for ``mpc-bmflc`` (active suppression).
+N = 20, Q = P = diag(200, 1000, 0.1, 0.1), R = 0.4·I (the paper's values); x limits: the ROM and 270°/s.
+ū is the action that holds the linearisation posture against gravity (our addition: with R on u itself, as in
+the paper, the MPC trades a steady 0.013 rad sag for less holding torque). d̂ is zero for ``mpc`` and the
+BMFLC prediction of the tremor torque over the horizon for ``mpc-bmflc`` (active suppression).
 
-Sparse formulation, z = (u_0..u_{N−1}, x_1..x_N, s_1..s_N). OSQP is set up once; afterwards only the values of
-A and B in the constraint matrix (``update(Ax=...)``, at relinearisation), the bounds (``l``, ``u``) and the
-linear cost (``q``) change, all written into preallocated arrays.
+Backends (``backend=``):
+
+* ``"osqp"`` (default): sparse formulation z = (u_0..u_{N−1}, x_1..x_N, s_1..s_N) with slack s ≥ 0 on the
+  state limits (exact penalty ρ₁ = 1e4, ρ₂ = 1e3: every QP is feasible). Set up once; afterwards only the
+  A/B values in the constraint matrix (at relinearisation), the bounds and the linear cost change, written
+  into preallocated arrays. eps 1e-3 with polishing: the polished first move matched a 1e-10 solve to 6e-8 N·m
+  here, where eps 1e-4 without polishing was off by 4e-3 N·m.
+* ``"daqp"`` (optional extra ``pip install daqp``): the condensed form in u alone (Γ, H rebuilt at
+  relinearisation only), state limits as DAQP soft constraints, warm-started from the shifted last plan.
 """
 from __future__ import annotations
 
 import numpy as np
-import osqp
 import scipy.sparse as sp
 
 from wrist_gym.envs.wrist_v0 import ROM_HIGH, ROM_LOW, VELOCITY_LIMIT
@@ -28,152 +32,195 @@ from wrist_gym.envs.wrist_v0 import ROM_HIGH, ROM_LOW, VELOCITY_LIMIT
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc
 from .plant import NominalPlant
+from .qp import INFINITY, OSQPBackend
 
 PAPER_Q = (200.0, 1000.0, 0.1, 0.1)
 PAPER_R = (0.4, 0.4)
+BACKENDS = ("osqp", "daqp")
+
+
+class SparseOSQP:
+    """The sparse QP on OSQP."""
+
+    def __init__(self, N, Q, R, low, high, x_min, x_max, eps, polishing, max_iter, slack_linear, slack_quadratic):
+        nu, nx = 2, 4
+        self.N = N
+        self.iu = lambda k: k * nu
+        self.ix = lambda k: N * nu + k * nx
+        self.isl = lambda k: N * nu + N * nx + k * nx
+        nz = N * (nu + 2 * nx)
+        P = sp.diags(np.concatenate([np.tile(2 * R, N), np.tile(2 * Q, N), np.full(N * nx, 2 * slack_quadratic)]),
+                     format="csc")
+        rows, cols, vals, a_entries, b_entries = [], [], [], [], []
+
+        def add(r, c, v=1.0):
+            rows.append(r), cols.append(c), vals.append(v)
+
+        for k in range(N):          # dynamics: x_{k+1} − A x_k − B u_k = w_k (+ A x_0 for k = 0)
+            for i in range(nx):
+                add(k * nx + i, self.ix(k) + i)
+                for j in range(nu):
+                    add(k * nx + i, self.iu(k) + j, -1.0)
+                    b_entries.append((k * nx + i, self.iu(k) + j, i, j))
+                for j in range(nx if k > 0 else 0):
+                    add(k * nx + i, self.ix(k - 1) + j, -1.0)
+                    a_entries.append((k * nx + i, self.ix(k - 1) + j, i, j))
+        r0 = N * nx
+        for k in range(N):          # input bounds
+            for j in range(nu):
+                add(r0 + k * nu + j, self.iu(k) + j)
+        r1 = r0 + N * nu
+        for k in range(N):          # x + s ≥ x_min ; x − s ≤ x_max ; s ≥ 0
+            for i in range(nx):
+                add(r1 + k * nx + i, self.ix(k) + i), add(r1 + k * nx + i, self.isl(k) + i)
+                add(r1 + (N + k) * nx + i, self.ix(k) + i), add(r1 + (N + k) * nx + i, self.isl(k) + i, -1.0)
+                add(r1 + (2 * N + k) * nx + i, self.isl(k) + i)
+        m = r1 + 3 * N * nx
+        A = sp.csc_matrix((vals, (rows, cols)), shape=(m, nz))
+        A.sort_indices()
+
+        def position(r, c):
+            start, end = A.indptr[c], A.indptr[c + 1]
+            return start + int(np.searchsorted(A.indices[start:end], r))
+
+        self.a_pos = np.array([position(r, c) for r, c, _, _ in a_entries])
+        self.a_idx = np.array([(i, j) for _, _, i, j in a_entries])
+        self.b_pos = np.array([position(r, c) for r, c, _, _ in b_entries])
+        self.b_idx = np.array([(i, j) for _, _, i, j in b_entries])
+        self.Ax = A.data.copy()
+        self.l, self.u, self.q = np.zeros(m), np.zeros(m), np.zeros(nz)
+        self.l[r0:r1], self.u[r0:r1] = np.tile(low, N), np.tile(high, N)
+        self.l[r1:r1 + N * nx], self.u[r1:r1 + N * nx] = np.tile(x_min, N), INFINITY
+        self.l[r1 + N * nx:r1 + 2 * N * nx], self.u[r1 + N * nx:r1 + 2 * N * nx] = -INFINITY, np.tile(x_max, N)
+        self.l[r1 + 2 * N * nx:], self.u[r1 + 2 * N * nx:] = 0.0, INFINITY
+        self.q[self.isl(0):] = slack_linear
+        self.Q, self.R = Q, R
+        self.qp = OSQPBackend(P, self.q, A, self.l, self.u, eps_abs=eps, eps_rel=eps, polishing=polishing,
+                              warm_starting=True, verbose=False, max_iter=int(max_iter), check_termination=10)
+
+    def set_model(self, A, B, u_hold):
+        self.Ax[self.a_pos] = -A[self.a_idx[:, 0], self.a_idx[:, 1]]
+        self.Ax[self.b_pos] = -B[self.b_idx[:, 0], self.b_idx[:, 1]]
+        self.qp.update_matrix(self.Ax)
+        self.A = A
+        self.q[: self.ix(0)] = np.tile(-2.0 * self.R * u_hold, self.N)
+
+    def solve(self, x0, w, reference):
+        """w (N, 4) affine terms, reference (N, 4) targets for x_1..x_N → (first move, iterations, ok)."""
+        N = self.N
+        rhs = self.l[: N * 4].reshape(N, 4)
+        rhs[:] = w
+        rhs[0] += self.A @ x0
+        self.u[: N * 4] = self.l[: N * 4]
+        self.q[self.ix(0):self.isl(0)] = (-2.0 * self.Q * reference).ravel()
+        self.qp.update_vectors(self.q, self.l, self.u)
+        x, iterations, ok = self.qp.solve()
+        return x[:2], iterations, ok
+
+
+class CondensedDAQP:
+    """The condensed QP in U = (u_0..u_{N−1}) on DAQP; state limits as soft constraints."""
+
+    def __init__(self, N, Q, R, low, high, x_min, x_max, **_):
+        import daqp  # optional extra
+
+        self.daqp = daqp
+        self.N, self.Q, self.R = N, Q, R
+        self.Qbar = np.tile(Q, N)
+        self.Rbar = np.tile(R, N)
+        self.bounds_low, self.bounds_high = np.tile(low, N), np.tile(high, N)
+        self.x_min, self.x_max = np.tile(x_min, N), np.tile(x_max, N)
+        self.sense = np.concatenate([np.zeros(2 * N, dtype=np.int32), np.full(4 * N, 8, dtype=np.int32)])
+        self.previous = np.zeros(2 * N)
+
+    def set_model(self, A, B, u_hold):
+        N = self.N
+        powers = [np.eye(4)]
+        for _ in range(N):
+            powers.append(A @ powers[-1])
+        self.Phi = np.vstack(powers[1:])                         # (4N, 4)
+        self.Psi = np.zeros((4 * N, 4 * N))                      # affine terms w_k
+        self.Gamma = np.zeros((4 * N, 2 * N))
+        for k in range(N):
+            for j in range(k + 1):
+                self.Gamma[4 * k:4 * k + 4, 2 * j:2 * j + 2] = powers[k - j] @ B
+                self.Psi[4 * k:4 * k + 4, 4 * j:4 * j + 4] = powers[k - j]
+        qg = self.Qbar[:, None] * self.Gamma
+        self.H = 2.0 * (self.Gamma.T @ qg + np.diag(self.Rbar))
+        self.GQ = 2.0 * qg.T                                     # (2N, 4N)
+        self.f_hold = -2.0 * self.Rbar * np.tile(u_hold, N)
+
+    def solve(self, x0, w, reference):
+        free = self.Phi @ x0 + self.Psi @ w.ravel()
+        f = self.GQ @ (free - reference.ravel()) + self.f_hold
+        upper = np.concatenate([self.bounds_high, self.x_max - free])
+        lower = np.concatenate([self.bounds_low, self.x_min - free])
+        start = np.concatenate([self.previous[2:], self.previous[-2:]])
+        x, _, exitflag, info = self.daqp.solve(self.H, f, self.Gamma, upper, lower, self.sense, primal_start=start)
+        ok = exitflag >= 1
+        if ok:
+            self.previous = x
+        return x[:2], int(info["iterations"]), ok
 
 
 class MPCController(Controller):
     name = "mpc"
 
-    def __init__(self, env, horizon=20, Q=PAPER_Q, R=PAPER_R, relinearize_hz=100.0, eps=1e-5,
-                 slack_linear=1e4, slack_quadratic=1e3, bmflc=None, bmflc_kwargs=None, model_params=None,
-                 max_iter=4000, polishing=True, hold_input=True):
+    def __init__(self, env, horizon=20, Q=PAPER_Q, R=PAPER_R, relinearize_hz=100.0, backend="osqp", eps=1e-3,
+                 polishing=True, max_iter=4000, slack_linear=1e4, slack_quadratic=1e3, hold_input=True,
+                 velocity_limit=VELOCITY_LIMIT, bmflc=None, bmflc_kwargs=None, model_params=None,
+                 linearization="tangent"):
         super().__init__(env)
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown QP backend {backend!r}; valid: {', '.join(BACKENDS)}")
         self.N = int(horizon)
-        self.Q = np.asarray(Q, float)
-        self.R = np.asarray(R, float)
+        self.Q, self.R = np.asarray(Q, float), np.asarray(R, float)
         if self.N < 1 or self.Q.shape != (4,) or self.R.shape != (2,):
             raise ValueError("horizon >= 1, Q: 4 weights (q1, q2, q̇1, q̇2), R: 2 weights")
-        self.plant = NominalPlant(env, model_params)
+        self.plant = NominalPlant(env, model_params, method=linearization)
         self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
         self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **(bmflc_kwargs or {})))
         self.name = "mpc-bmflc" if bmflc else "mpc"
-        self.x_min = np.concatenate([ROM_LOW, [-VELOCITY_LIMIT] * 2])
-        self.x_max = np.concatenate([ROM_HIGH, [VELOCITY_LIMIT] * 2])
-        self.settings = dict(eps_abs=eps, eps_rel=eps, polishing=polishing, warm_starting=True, verbose=False,
-                             max_iter=int(max_iter), check_termination=10)
-        self.slack_linear, self.slack_quadratic = float(slack_linear), float(slack_quadratic)
         self.hold_input = bool(hold_input)
-        self._build()
+        x_min = np.concatenate([ROM_LOW, [-velocity_limit] * 2])
+        x_max = np.concatenate([ROM_HIGH, [velocity_limit] * 2])
+        formulation = SparseOSQP if backend == "osqp" else CondensedDAQP
+        self.qp = formulation(self.N, self.Q, self.R, self.low, self.high, x_min, x_max, eps=eps,
+                              polishing=polishing, max_iter=max_iter, slack_linear=slack_linear,
+                              slack_quadratic=slack_quadratic)
+        self.backend = backend
+        self._w = np.zeros((self.N, 4))
+        self._reference = np.zeros((self.N, 4))
+        self._future = np.arange(self.N) * self.dt
 
-    # --- QP structure, built once -------------------------------------------------------------------------
-    def _build(self):
-        N = self.N
-        nu, nx = 2, 4
-        self._iu = lambda k: k * nu                      # offsets of u_k, x_{k+1}, s_{k+1} in z
-        self._ix = lambda k: N * nu + k * nx
-        self._is = lambda k: N * nu + N * nx + k * nx
-        nz = N * (nu + 2 * nx)
-        diag = np.concatenate([np.tile(2 * self.R, N), np.tile(2 * self.Q, N), np.full(N * nx, 2 * self.slack_quadratic)])
-        P = sp.diags(diag, format="csc")
-        rows, cols, vals = [], [], []
-        self._a_entries, self._b_entries = [], []        # (k, i, j) of −A and −B blocks, in insertion order
-
-        def add(r, c, v):
-            rows.append(r), cols.append(c), vals.append(v)
-
-        # dynamics: x_{k+1} − A x_k − B u_k = c + B_d d_k (x_0 term moved to the bounds)
-        for k in range(N):
-            for i in range(nx):
-                add(k * nx + i, self._ix(k) + i, 1.0)
-                for j in range(nu):
-                    add(k * nx + i, self._iu(k) + j, -1.0)
-                    self._b_entries.append((k * nx + i, self._iu(k) + j, i, j))
-                if k > 0:
-                    for j in range(nx):
-                        add(k * nx + i, self._ix(k - 1) + j, -1.0)
-                        self._a_entries.append((k * nx + i, self._ix(k - 1) + j, i, j))
-        r0 = N * nx
-        for k in range(N):                                  # input bounds
-            for j in range(nu):
-                add(r0 + k * nu + j, self._iu(k) + j, 1.0)
-        r1 = r0 + N * nu
-        for k in range(N):                                  # x_k + s_k ≥ x_min ; x_k − s_k ≤ x_max ; s_k ≥ 0
-            for i in range(nx):
-                add(r1 + k * nx + i, self._ix(k) + i, 1.0), add(r1 + k * nx + i, self._is(k) + i, 1.0)
-                add(r1 + N * nx + k * nx + i, self._ix(k) + i, 1.0)
-                add(r1 + N * nx + k * nx + i, self._is(k) + i, -1.0)
-                add(r1 + 2 * N * nx + k * nx + i, self._is(k) + i, 1.0)
-        m = r1 + 3 * N * nx
-        A = sp.csc_matrix((vals, (rows, cols)), shape=(m, nz))
-        A.sort_indices()
-        # positions of the −A, −B values in A.data (CSC), to update them in place
-        def position(r, c):
-            start, end = A.indptr[c], A.indptr[c + 1]
-            return start + int(np.searchsorted(A.indices[start:end], r))
-        self._a_pos = np.array([position(r, c) for r, c, _, _ in self._a_entries], dtype=np.int64)
-        self._a_idx = np.array([(i, j) for _, _, i, j in self._a_entries], dtype=np.int64)
-        self._b_pos = np.array([position(r, c) for r, c, _, _ in self._b_entries], dtype=np.int64)
-        self._b_idx = np.array([(i, j) for _, _, i, j in self._b_entries], dtype=np.int64)
-        self._Ax = A.data.copy()
-        self._l = np.zeros(m)
-        self._u = np.zeros(m)
-        self._q = np.zeros(nz)
-        self._l[r0:r1] = np.tile(self.low, N)
-        self._u[r0:r1] = np.tile(self.high, N)
-        self._l[r1:r1 + N * nx] = np.tile(self.x_min, N)
-        self._u[r1:r1 + N * nx] = np.inf
-        self._l[r1 + N * nx:r1 + 2 * N * nx] = -np.inf
-        self._u[r1 + N * nx:r1 + 2 * N * nx] = np.tile(self.x_max, N)
-        self._l[r1 + 2 * N * nx:] = 0.0
-        self._u[r1 + 2 * N * nx:] = np.inf
-        self._q[self._is(0):] = self.slack_linear
-        self._rows = (r0, r1, m)
-        self._dyn_rhs = np.zeros(N * nx)
-        self._reference = np.zeros((N, nx))
-        self._disturbance = np.zeros((N, 2))
-        self._future = np.arange(N) * self.dt
-        self.solver = osqp.OSQP()
-        self.solver.setup(P=P, q=self._q, A=A, l=self._l, u=self._u, **self.settings)
-        self._P = P
-
-    # --- per step -----------------------------------------------------------------------------------------
     def _reset(self):
         self._steps = 0
         self._last_action = np.zeros(2)
         self.iterations = []
-        self.infeasible = 0
+        self.failures = 0
         if self.estimator is not None:
             self.estimator.reset()
 
-    def _write_model(self):
-        plant = self.plant
-        self._Ax[self._a_pos] = -plant.A[self._a_idx[:, 0], self._a_idx[:, 1]]
-        self._Ax[self._b_pos] = -plant.B[self._b_idx[:, 0], self._b_idx[:, 1]]
-        self.solver.update(Ax=self._Ax)
-        hold = np.clip(plant.to_action(plant.gravity), self.low, self.high) if self.hold_input else np.zeros(2)
-        self._q[: self._ix(0)] = np.tile(-2.0 * self.R * hold, self.N)
-
     def _act(self, obs, info):
         state = obs[:4]
+        plant = self.plant
         if self._steps % self.relinearize_every == 0:
-            self.plant.linearize(state, self._last_action)
-            self._write_model()
+            plant.linearize(state, self._last_action)
+            hold = np.clip(plant.to_action(plant.gravity), self.low, self.high) if self.hold_input else np.zeros(2)
+            self.qp.set_model(plant.A, plant.B, hold)
+        self._w[:] = plant.c
         if self.estimator is not None:
             self.estimator.observe(self.time, state)
-            self._disturbance[:] = self.estimator.predict(self.time + self._future)
-        plant, N = self.plant, self.N
-        # dynamics right-hand sides: c + B_d d_k, plus A x_0 on the first block
-        rhs = self._dyn_rhs.reshape(N, 4)
-        rhs[:] = plant.c
-        if self.estimator is not None:
-            rhs += self._disturbance @ plant.B_d.T
-        rhs[0] += plant.A @ state
-        self._l[:N * 4] = self._dyn_rhs
-        self._u[:N * 4] = self._dyn_rhs
-        # tracking cost: −2 Q r_k on x_{k+1}
-        rho, drho, _ = self.env.reference.evaluate(self.time + self.dt * (1 + np.arange(N)))
+            self._w += self.estimator.predict(self.time + self._future) @ plant.B_d.T
+        rho, drho, _ = self.env.reference.evaluate(self.time + self.dt * (1 + self._future / self.dt))
         self._reference[:, :2], self._reference[:, 2:] = rho, drho
-        self._q[self._ix(0):self._is(0)] = (-2.0 * self.Q * self._reference).ravel()
-        self.solver.update(q=self._q, l=self._l, u=self._u)
-        result = self.solver.solve(raise_error=False)
-        self.iterations.append(result.info.iter)
-        if result.x is None or not np.all(np.isfinite(result.x[:2])):
-            self.infeasible += 1
-            action = self._last_action
+        first, iterations, ok = self.qp.solve(state, self._w, self._reference)
+        self.iterations.append(iterations)
+        if ok and np.all(np.isfinite(first)):
+            action = first.copy()
         else:
-            action = result.x[:2].copy()
+            self.failures += 1
+            action = self._last_action
         if self.estimator is not None:
             self.estimator.remember(state, action)
         self._last_action = action
@@ -182,5 +229,5 @@ class MPCController(Controller):
 
     def _extra_stats(self):
         it = np.asarray(self.iterations)
-        return {"qp_iterations_mean": float(it.mean()) if it.size else 0.0,
-                "qp_iterations_max": int(it.max()) if it.size else 0, "qp_failures": int(self.infeasible)}
+        return {"backend": self.backend, "qp_iterations_mean": float(it.mean()) if it.size else 0.0,
+                "qp_iterations_max": int(it.max()) if it.size else 0, "qp_failures": int(self.failures)}

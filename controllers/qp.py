@@ -1,0 +1,46 @@
+"""QP backend for the MPC: OSQP, set up once, updated in place.
+
+OSQP 1.x's Python wrapper re-validates and re-packs its inputs on every ``update``/``solve`` (tens of µs,
+comparable to the solve itself on this problem), so the hot path calls its compiled solver object directly
+(``OSQP._solver.update_data_vec``, ``.solve()``, ``.solution``) after the public ``setup``; if a future OSQP
+renames those, the public API is used instead.
+"""
+from __future__ import annotations
+
+import numpy as np
+import osqp
+
+INFINITY = 1e30       # OSQP_INFTY: bounds beyond it are infinite
+
+
+class OSQPBackend:
+    def __init__(self, P, q, A, l, u, **settings):
+        self.solver = osqp.OSQP()
+        self.solver.setup(P=P, q=q, A=A, l=l, u=u, **settings)
+        self._ext = getattr(self.solver, "_solver", None)
+        self._fast = all(hasattr(self._ext, name) for name in ("update_data_vec", "update_data_mat", "solve"))
+        self._solved = osqp.SolverStatus.OSQP_SOLVED
+        self._solved_inaccurate = osqp.SolverStatus.OSQP_SOLVED_INACCURATE
+
+    def update_matrix(self, Ax):
+        if self._fast:
+            self._ext.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
+        else:
+            self.solver.update(Ax=Ax)
+
+    def update_vectors(self, q, l, u):
+        """q, l, u must already be clipped to ±INFINITY (the MPC keeps them so)."""
+        if self._fast:
+            self._ext.update_data_vec(q=q, l=l, u=u)
+        else:
+            self.solver.update(q=q, l=l, u=u)
+
+    def solve(self):
+        """(x, iterations, ok): the primal solution (a view, valid until the next solve)."""
+        if self._fast:
+            self._ext.solve()
+            info = self._ext.info
+            return self._ext.solution.x, int(info.iter), info.status_val in (self._solved, self._solved_inaccurate)
+        result = self.solver.solve(raise_error=False)
+        ok = result.info.status_val in (self._solved, self._solved_inaccurate)
+        return result.x, int(result.info.iter), ok
