@@ -13,7 +13,7 @@ $(BIN)/python:
 
 venv: $(BIN)/python
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test]'
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test,daqp]'
 
 demo: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m wrist_gym.demo --out $(OUT)

@@ -132,19 +132,20 @@ class CondensedDAQP:
         self.x_min, self.x_max = np.tile(x_min, N), np.tile(x_max, N)
         self.sense = np.concatenate([np.zeros(2 * N, dtype=np.int32), np.full(4 * N, 8, dtype=np.int32)])
         self.previous = np.zeros(2 * N)
+        k, j = np.meshgrid(np.arange(N), np.arange(N), indexing="ij")
+        self._lag = np.clip(k - j, 0, N - 1)
+        self._causal = (j <= k)[:, :, None, None].astype(float)
 
     def set_model(self, A, B, u_hold):
         N = self.N
-        powers = [np.eye(4)]
-        for _ in range(N):
-            powers.append(A @ powers[-1])
-        self.Phi = np.vstack(powers[1:])                         # (4N, 4)
-        self.Psi = np.zeros((4 * N, 4 * N))                      # affine terms w_k
-        self.Gamma = np.zeros((4 * N, 2 * N))
+        powers = np.empty((N + 1, 4, 4))
+        powers[0] = np.eye(4)
         for k in range(N):
-            for j in range(k + 1):
-                self.Gamma[4 * k:4 * k + 4, 2 * j:2 * j + 2] = powers[k - j] @ B
-                self.Psi[4 * k:4 * k + 4, 4 * j:4 * j + 4] = powers[k - j]
+            powers[k + 1] = A @ powers[k]
+        self.Phi = powers[1:].reshape(4 * N, 4)                               # x_{k+1} = A^{k+1} x_0 + ...
+        lag = self._lag                                                        # k − j for block (k, j)
+        self.Psi = (powers[lag] * self._causal).transpose(0, 2, 1, 3).reshape(4 * N, 4 * N)
+        self.Gamma = ((powers[:N] @ B)[lag] * self._causal).transpose(0, 2, 1, 3).reshape(4 * N, 2 * N)
         qg = self.Qbar[:, None] * self.Gamma
         self.H = 2.0 * (self.Gamma.T @ qg + np.diag(self.Rbar))
         self.GQ = 2.0 * qg.T                                     # (2N, 4N)

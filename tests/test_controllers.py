@@ -151,3 +151,19 @@ def test_linearisations_agree():
     np.testing.assert_allclose(tangent.A[2:], np.hstack([np.zeros((2, 2)), np.eye(2)]) + dt * jac, atol=1.5e-3)
     expected_b = dt * np.linalg.inv(reduced.mass_matrix(state[:2]))
     np.testing.assert_allclose(tangent.B[2:], expected_b, atol=0.02 * np.abs(expected_b).max())
+
+
+def test_daqp_backend_matches_osqp():
+    pytest.importorskip("daqp")
+    env = gymnasium.make(ENVS[0], tremor="parkinsonian", episode_seconds=1.0)
+    condensed, sparse = MPCController(env, backend="daqp"), MPCController(env)
+    obs, info = env.reset(seed=4)
+    condensed.reset(), sparse.reset()
+    worst = 0.0
+    for _ in range(300):
+        a, b = condensed.act(obs, info), sparse.act(obs, info)
+        worst = max(worst, np.abs(a - b).max())
+        obs, *_ = env.step(b)
+    assert worst < 1e-4
+    with pytest.raises(ValueError, match="valid: osqp, daqp"):
+        MPCController(env, backend="qpoases")
