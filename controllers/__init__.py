@@ -27,11 +27,26 @@ def _registry():
 
 
 CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc")
+POLICY_ALGOS = ("sac", "ppo")
+
+
+def available_policies() -> tuple:
+    """The RL controller names (``sac``, ``ppo``) with at least one policy shipped in the package."""
+    import importlib.resources
+    folder = importlib.resources.files("wrist_gym.policies")
+    names = {p.name.split("_")[0] for p in folder.iterdir() if p.name.endswith(".zip")}
+    return tuple(a for a in POLICY_ALGOS if a in names)
 
 
 def make(name: str, env, **kwargs):
-    """A controller by name for ``env`` (Wrist-v0 or TAWE-v0); kwargs go to its constructor."""
+    """A controller by name for ``env`` (Wrist-v0 or TAWE-v0); kwargs go to its constructor.
+
+    ``"sac"`` and ``"ppo"`` load the policy shipped for that environment (``path=`` loads another one)."""
+    if name in POLICY_ALGOS:
+        from .policy import PolicyController
+        return PolicyController(env, name, **kwargs)
     registry = _registry()
     if name not in registry:
-        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(CONTROLLERS)}")
+        valid = CONTROLLERS + available_policies()
+        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(valid)}")
     return registry[name](env, **kwargs)

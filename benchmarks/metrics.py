@@ -1,0 +1,57 @@
+"""Per-episode metrics, computed from the logged trajectory (definitions also in the README).
+
+* tremor-band power: Welch PSD (Hann, 1 s segments) of each wrist angle after the first second, integrated
+  over the scenario's tremor band (3-6 Hz Parkinsonian, 4-12 Hz essential; 3-12 Hz without tremor), summed
+  over FE and RUD (rad²). Its reduction against the no-control run of the same scenario and seed is
+  10·log10(P_none / P) dB and 100·(1 − P / P_none) %.
+* voluntary tracking: the error q − ρ low-passed below 2 Hz (4th-order Butterworth, zero phase), RMSE and max
+  over both axes after the first second, in degrees.
+* control: RMS of the applied action over both axes and its total variation Σ|Δu| (N·m).
+* violations: steps where the controller's action fell outside the input box (the env clipped it), and the
+  fraction of steps with the state outside the ROM or the velocity limit.
+* compute: controller time per step, mean and p99 (s); real-time factor = simulated time / wall time.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import butter, filtfilt, welch
+
+from wrist_gym.tremor import make_tremor
+
+FS_DEFAULT = 500.0
+VOLUNTARY_HZ = 2.0
+
+
+def tremor_band(tremor: str):
+    if tremor == "none":
+        return (3.0, 12.0)
+    return make_tremor(tremor).band
+
+
+def band_power(signal, fs, band):
+    f, p = welch(signal, fs=fs, nperseg=min(len(signal), int(fs)), axis=0)
+    inside = (f >= band[0]) & (f <= band[1])
+    return float(np.trapezoid(p[inside], f[inside], axis=0).sum())
+
+
+def psd(signal, fs):
+    return welch(signal, fs=fs, nperseg=min(len(signal), int(fs)), axis=0)
+
+
+def episode_metrics(log: dict, fs: float, tremor: str) -> dict:
+    skip = int(fs)
+    q, rho = log["angles"][skip:], log["reference"][skip:]
+    action, applied = log["action"], log["applied"]
+    error = q - rho
+    b, a = butter(4, VOLUNTARY_HZ / (fs / 2))
+    voluntary = filtfilt(b, a, error, axis=0) if len(error) > 30 else error
+    du = np.diff(applied, axis=0)
+    return {
+        "tremor_band_power": band_power(q, fs, tremor_band(tremor)),
+        "tracking_rmse_deg": float(np.degrees(np.sqrt((voluntary**2).mean()))),
+        "tracking_max_deg": float(np.degrees(np.abs(voluntary).max())),
+        "control_rms": float(np.sqrt((applied**2).mean())),
+        "control_total_variation": float(np.abs(du).sum()),
+        "input_violations": int(np.any(np.abs(action - applied) > 1e-12, axis=1).sum()),
+        "state_violation_fraction": float(np.mean(log["limit_violation"])),
+    }

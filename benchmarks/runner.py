@@ -1,0 +1,242 @@
+"""The benchmark runner behind ``wrist-gym bench``: episodes in parallel, results appended as they finish.
+
+Output folder:
+* ``results.jsonl``: one JSON line per finished episode (appended, flushed and fsync'd), keyed by
+  (suite@version, scenario, controller, seed). A rerun with the same folder skips the keys already there, so a
+  killed run resumes without repeating or losing episodes (a torn last line is ignored and redone).
+* ``trajectories/<key>.npz``: the logged episode (angles, reference, actions, tremor) for the plots.
+* ``summary.md``: mean ± sd over seeds per scenario and controller, with the tremor-power reduction against
+  the no-control run of the same scenario and seed; also printed.
+* ``psd_<scenario>.png`` (wrist-angle PSD per controller, tremor band shaded) and ``traces.png``.
+Results do not depend on ``--jobs`` (every episode is seeded); only the timing columns do.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import os
+import pathlib
+import time
+
+import numpy as np
+
+from .metrics import episode_metrics, psd, tremor_band
+from .suites import get_suite
+
+TIMING_FIELDS = ("compute_mean_s", "compute_p99_s", "realtime_factor", "wall_s")
+
+
+def episode_key(suite, scenario, controller, seed):
+    return f"{suite.name}@v{suite.version}|{scenario.name}|{controller}|{seed}"
+
+
+def _safe_name(key):
+    return key.replace("|", "__").replace("/", "_").replace(":", "-").replace("@", "_").replace("+", "_")
+
+
+def run_episode(task):
+    """Run one (scenario, controller, seed); returns its JSON record. Runs in a worker process."""
+    import gymnasium
+
+    import wrist_gym  # noqa: F401  (registers the environments)
+    from wrist_gym import controllers
+
+    suite, scenario, controller_name, seed, out, record = task
+    env = gymnasium.make(scenario.env_id, **scenario.env_kwargs())
+    if record:
+        from wrist_gym.recorder import RerunRecorder
+        path = pathlib.Path(out) / "recordings" / f"{_safe_name(episode_key(suite, scenario, controller_name, seed))}.rrd"
+        env = RerunRecorder(env, path, properties={"suite": suite.name, "scenario": scenario.name,
+                                                   "controller": controller_name, "seed": seed})
+    ctrl = controllers.make(controller_name, env)
+    obs, info = env.reset(seed=seed)
+    ctrl.reset(seed=seed)
+    rows = {k: [] for k in ("angles", "reference", "action", "applied", "tremor", "limit_violation")}
+    start = time.perf_counter()
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = ctrl.act(obs, info)
+        obs, reward, terminated, truncated, info = env.step(action)
+        rows["angles"].append(info["angles"]), rows["reference"].append(info["reference"])
+        rows["action"].append(action), rows["applied"].append(info["applied_torque"])
+        rows["tremor"].append(info["tremor_torque"]), rows["limit_violation"].append(info["limit_violation"])
+    wall = time.perf_counter() - start
+    env.close()
+    log = {k: np.asarray(v, float) for k, v in rows.items()}
+    fs = 1.0 / env.unwrapped.control_dt
+    key = episode_key(suite, scenario, controller_name, seed)
+    folder = pathlib.Path(out) / "trajectories"
+    folder.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(folder / f"{_safe_name(key)}.npz", fs=fs, **log)
+    stats = ctrl.stats()
+    return {"key": key, "suite": suite.name, "suite_version": suite.version, "scenario": scenario.name,
+            "env_id": scenario.env_id, "tremor": scenario.tremor, "reference": scenario.reference,
+            "controller": controller_name, "seed": seed, "steps": len(log["angles"]),
+            "terminated": bool(terminated), "unstable": bool(info.get("unstable", False)),
+            **episode_metrics(log, fs, scenario.tremor),
+            "compute_mean_s": stats.get("mean_s", 0.0), "compute_p99_s": stats.get("p99_s", 0.0),
+            "realtime_factor": len(log["angles"]) / fs / wall, "wall_s": wall}
+
+
+def read_results(path):
+    """Records of a results.jsonl; a torn last line (killed mid-write) is skipped."""
+    records = []
+    if pathlib.Path(path).exists():
+        for line in pathlib.Path(path).read_text().splitlines():
+            try:
+                records.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return records
+
+
+def _append(path, record):
+    with open(path, "a") as handle:
+        handle.write(json.dumps(record) + "\n")
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="out/bench", record=False,
+              progress=True):
+    """Run (or resume) a suite; returns the summary markdown."""
+    from tqdm import tqdm
+
+    from wrist_gym.controllers import CONTROLLERS, available_policies
+    suite = get_suite(suite_name)
+    names = tuple(controllers or suite.controllers)
+    valid = CONTROLLERS + available_policies()
+    unknown = [n for n in names if n not in valid]
+    if unknown:
+        raise ValueError(f"unknown controller(s) {unknown}; valid controllers: {', '.join(valid)}")
+    if "none" not in names:
+        names = ("none",) + names            # the reduction needs the no-control run
+    seeds = int(seeds or suite.seeds)
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = out / "results.jsonl"
+    done = {r["key"] for r in read_results(results)}
+    # rewrite the file without a torn tail so that appends start on a fresh line
+    if results.exists():
+        records = read_results(results)
+        results.write_text("".join(json.dumps(r) + "\n" for r in records))
+    tasks = [(suite, scenario, name, seed, str(out), record)
+             for scenario in suite.scenarios for name in names for seed in range(seeds)
+             if episode_key(suite, scenario, name, seed) not in done]
+    bar = tqdm(total=len(tasks), desc=f"{suite.name}: episodes", disable=not progress)
+    if jobs <= 1:
+        for task in tasks:
+            _append(results, run_episode(task))
+            bar.update()
+    else:
+        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
+            for record_ in _as_completed(pool, tasks):
+                _append(results, record_)
+                bar.update()
+    bar.close()
+    summary = summarize(read_results(results), suite, names, seeds)
+    (out / "summary.md").write_text(summary)
+    plot(out, suite, names)
+    print(summary)
+    print(f"results: {results.resolve()}\nsummary: {(out / 'summary.md').resolve()}")
+    return summary
+
+
+def _as_completed(pool, tasks):
+    futures = [pool.submit(run_episode, task) for task in tasks]
+    for future in concurrent.futures.as_completed(futures):
+        yield future.result()
+
+
+def summarize(records, suite, names, seeds) -> str:
+    """Markdown table: mean ± sd over seeds per scenario and controller."""
+    mine = [r for r in records if r["suite"] == suite.name and r["suite_version"] == suite.version
+            and r["controller"] in names and r["seed"] < seeds]
+    none = {(r["scenario"], r["seed"]): r["tremor_band_power"] for r in mine if r["controller"] == "none"}
+    lines = [f"## Benchmark `{suite.name}` v{suite.version} ({seeds} seed{'s' * (seeds > 1)}; mean ± sd)", "",
+             "| scenario | controller | tremor power reduction (dB) | reduction (%) | voluntary RMSE (deg) | "
+             "max error (deg) | control RMS (N·m) | control TV (N·m) | input viol. | state viol. (%) | "
+             "compute mean / p99 (ms) | real-time factor |",
+             "|" + "---|" * 12]
+
+    def fmt(values, digits=2):
+        values = np.asarray(values, float)
+        return f"{values.mean():.{digits}f} ± {values.std():.{digits}f}" if len(values) > 1 else f"{values.mean():.{digits}f}"
+
+    for scenario in suite.scenarios:
+        for name in names:
+            rows = [r for r in mine if r["scenario"] == scenario.name and r["controller"] == name]
+            if not rows:
+                continue
+            ratio = [r["tremor_band_power"] / none[(r["scenario"], r["seed"])] for r in rows
+                     if none.get((r["scenario"], r["seed"]), 0) > 0]
+            db = [-10 * np.log10(x) for x in ratio] if ratio else [np.nan]
+            pct = [100 * (1 - x) for x in ratio] if ratio else [np.nan]
+            lines.append(
+                f"| {scenario.name} | {name} | {fmt(db, 1)} | {fmt(pct, 1)} | {fmt([r['tracking_rmse_deg'] for r in rows])} | "
+                f"{fmt([r['tracking_max_deg'] for r in rows])} | {fmt([r['control_rms'] for r in rows])} | "
+                f"{fmt([r['control_total_variation'] for r in rows], 1)} | "
+                f"{fmt([r['input_violations'] for r in rows], 0)} | "
+                f"{fmt([100 * r['state_violation_fraction'] for r in rows], 1)} | "
+                f"{np.mean([r['compute_mean_s'] for r in rows]) * 1e3:.3f} / {np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f} | "
+                f"{np.mean([r['realtime_factor'] for r in rows]):.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(out, suite, names):
+    """PSD per controller for each hold scenario (tremor band shaded) and traces of one episode (PNG)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = pathlib.Path(out)
+
+    def load(scenario, name, seed=0):
+        path = out / "trajectories" / f"{_safe_name(episode_key(suite, scenario, name, seed))}.npz"
+        return np.load(path) if path.exists() else None
+
+    for scenario in suite.scenarios:
+        if scenario.tremor == "none":
+            continue
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+        band = tremor_band(scenario.tremor)
+        for name in names:
+            log = load(scenario, name)
+            if log is None:
+                continue
+            f, p = psd(log["angles"][int(log["fs"]):], float(log["fs"]))
+            for axis, ax in enumerate(axes):
+                ax.semilogy(f, p[:, axis], label=name)
+        for axis, ax in enumerate(axes):
+            ax.axvspan(*band, color="orange", alpha=0.15, label="tremor band" if axis == 0 else None)
+            ax.set_xlim(0, 20)
+            ax.set_xlabel("frequency [Hz]")
+            ax.set_title(("FE q1", "RUD q2")[axis])
+        axes[0].set_ylabel("PSD of the wrist angle [rad²/Hz]")
+        axes[0].legend(fontsize=8)
+        fig.suptitle(f"{scenario.name} (seed 0)")
+        fig.tight_layout()
+        fig.savefig(out / f"psd_{_safe_name(scenario.name)}.png", dpi=110)
+        plt.close(fig)
+    scenario = suite.scenarios[0]
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
+    for name in names:
+        log = load(scenario, name)
+        if log is None:
+            continue
+        t = np.arange(len(log["angles"])) / float(log["fs"])
+        for axis, ax in enumerate(axes):
+            ax.plot(t, np.degrees(log["angles"][:, axis]), label=name, lw=0.8)
+    log = load(scenario, names[0])
+    if log is not None:
+        t = np.arange(len(log["reference"])) / float(log["fs"])
+        for axis, ax in enumerate(axes):
+            ax.plot(t, np.degrees(log["reference"][:, axis]), "k--", lw=1, label="reference")
+    axes[0].set_ylabel("FE q1 [deg]")
+    axes[1].set_ylabel("RUD q2 [deg]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].legend(fontsize=7, ncol=4)
+    fig.suptitle(f"{scenario.name} (seed 0)")
+    fig.tight_layout()
+    fig.savefig(out / "traces.png", dpi=110)
+    plt.close(fig)

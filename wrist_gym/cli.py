@@ -1,0 +1,92 @@
+"""The ``wrist-gym`` console script: ``bench``, ``train``, ``replay``, ``info`` (each with ``--help``)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _train(args):
+    from .rl import train
+    path = train(args.algo, args.env, args.steps, args.out, seed=args.seed, n_envs=args.n_envs,
+                 progress_bar=not args.no_progress)
+    print(f"wrote {path} and {path.with_suffix('.json')}")
+
+
+def _info(args):
+    import gymnasium
+    import importlib.resources
+    import json
+
+    from . import JOINT_TYPES
+    from .rl import versions
+    from .tremor import PRESETS
+    from .voluntary import REFERENCES
+    from .controllers import CONTROLLERS
+    for key, value in versions().items():
+        print(f"{key:18s} {value}")
+    print("environments      ", ", ".join(e for e in gymnasium.registry if e.startswith("WristGym/")))
+    print("joints            ", ", ".join(JOINT_TYPES))
+    print("tremors           ", ", ".join(PRESETS))
+    print("references        ", ", ".join(REFERENCES))
+    print("controllers       ", ", ".join(CONTROLLERS))
+    folder = importlib.resources.files("wrist_gym.policies")
+    policies = sorted(p.name for p in folder.iterdir() if p.name.endswith(".json"))
+    for name in policies:
+        meta = json.loads(folder.joinpath(name).read_text())
+        print(f"policy            {meta['name']}: {meta['config']['steps']} steps, "
+              f"{meta['wall_time_s'] / 60:.1f} min, evaluation return {meta['evaluation']['mean_return']:.1f}")
+    if not policies:
+        print("policy             none shipped")
+
+
+def _bench(args):
+    from .benchmarks.runner import run_suite
+    run_suite(args.suite, controllers=args.controllers, seeds=args.seeds, jobs=args.jobs, out=args.out,
+              record=args.record)
+
+
+def _replay(args):
+    from .replay import replay
+    replay(args.file)
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="wrist-gym", description="Wrist tremor-suppression benchmarks.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    bench = sub.add_parser("bench", help="run a scenario suite for several controllers (resumable)")
+    bench.add_argument("--suite", default="default", help="scenario suite: default, smoke")
+    bench.add_argument("--controllers", nargs="+", default=None, help="controller names (default: the suite's)")
+    bench.add_argument("--seeds", type=int, default=None, help="seeds per scenario (default: the suite's)")
+    bench.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
+    bench.add_argument("--out", default="out/bench", help="output folder (results.jsonl, summary.md, PNGs)")
+    bench.add_argument("--record", action="store_true", help="write a rerun recording per episode")
+    bench.set_defaults(func=_bench)
+    train = sub.add_parser("train", help="train a stable-baselines3 policy")
+    train.add_argument("--algo", choices=("sac", "ppo"), required=True)
+    train.add_argument("--env", default="WristGym/Wrist-v0")
+    train.add_argument("--steps", type=int, default=60000)
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--n-envs", type=int, default=2)
+    train.add_argument("--out", default="out/train")
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.set_defaults(func=_train)
+    replay = sub.add_parser("replay", help="open a rerun recording (or print its summary)")
+    replay.add_argument("file")
+    replay.set_defaults(func=_replay)
+    info = sub.add_parser("info", help="versions, registered environments, shipped policies")
+    info.set_defaults(func=_info)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except ValueError as error:
+        print(f"wrist-gym: error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

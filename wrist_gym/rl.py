@@ -1,0 +1,129 @@
+"""Training stable-baselines3 policies on the wrist-gym environments, and loading the shipped ones.
+
+    wrist-gym train --algo sac --env WristGym/Wrist-v0 --steps 60000 --out out/train
+
+Conventions (SB3): actions normalised to [-1, 1] by ``gymnasium.wrappers.RescaleAction`` (the env's box is
+asymmetric), vectorised training envs (``make_vec_env``; SB3's vec envs reset in the same step), a saved
+``.zip`` plus a JSON with the library versions, the training configuration, steps, wall time and the
+evaluation score. Randomisation per episode: the tremor preset (parkinsonian, essential, jbme), its seed, the
+voluntary reference (hold, quasiperiodic) and the hand mass (± 20 %).
+
+Shipped policies live in ``wrist_gym/policies/<algo>_<env>.zip`` (+ ``.json``); ``wrist_gym.controllers.make
+("sac", env)`` loads the one trained on that env.
+"""
+from __future__ import annotations
+
+import importlib.resources
+import json
+import pathlib
+import platform
+import time
+
+import gymnasium
+import numpy as np
+
+ALGOS = ("sac", "ppo")
+TRAIN_EPISODE_SECONDS = 2.0
+
+
+class RandomizedWristEnv(gymnasium.Wrapper):
+    """Re-creates the underlying env on every reset with a random tremor, reference and hand mass."""
+
+    TREMORS = ("parkinsonian", "essential", "jbme")
+    REFERENCES = ("hold", "quasiperiodic")
+
+    def __init__(self, env_id: str, episode_seconds: float = TRAIN_EPISODE_SECONDS, mass_range=(0.8, 1.2), **kwargs):
+        self.env_id, self.kwargs = env_id, dict(kwargs, episode_seconds=episode_seconds)
+        self.mass_range = mass_range
+        self._rng = np.random.default_rng()
+        super().__init__(gymnasium.make(env_id, **self.kwargs))
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        tremor = self.TREMORS[self._rng.integers(len(self.TREMORS))]
+        reference = self.REFERENCES[self._rng.integers(len(self.REFERENCES))]
+        mass = float(self._rng.uniform(*self.mass_range))
+        hand = self.kwargs.get("hand", "paper")
+        self.env.close()
+        self.env = gymnasium.make(self.env_id, tremor=tremor, reference=reference, m=mass, **self.kwargs) \
+            if hand == "paper" else gymnasium.make(self.env_id, tremor=tremor, reference=reference, **self.kwargs)
+        return self.env.reset(seed=int(self._rng.integers(2**31)), options=options)
+
+
+def normalized(env):
+    return gymnasium.wrappers.RescaleAction(env, -1.0, 1.0)
+
+
+def versions() -> dict:
+    import mujoco
+    import stable_baselines3
+    import torch
+
+    import wrist_gym
+    return {"python": platform.python_version(), "wrist_gym": wrist_gym.__version__, "mujoco": mujoco.__version__,
+            "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__, "numpy": np.__version__}
+
+
+def evaluate(model, env_id: str, episodes: int = 3, seconds: float = 4.0, seed: int = 1000) -> float:
+    """Mean episode return (the env's reward) on hold + parkinsonian, deterministic actions."""
+    returns = []
+    for i in range(episodes):
+        env = normalized(gymnasium.make(env_id, tremor="parkinsonian", reference="hold", episode_seconds=seconds))
+        obs, _ = env.reset(seed=seed + i)
+        total, done = 0.0, False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            total += reward
+            done = terminated or truncated
+        returns.append(total)
+    return float(np.mean(returns))
+
+
+def train(algo: str, env_id: str, steps: int, out: str | pathlib.Path, seed: int = 0, n_envs: int = 2,
+          progress_bar: bool = True) -> pathlib.Path:
+    """Train and save ``<out>/<algo>_<env>.zip`` and its ``.json``; returns the zip path."""
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.env_util import make_vec_env
+
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
+    import wrist_gym  # noqa: F401
+    if env_id not in gymnasium.registry:
+        raise ValueError(f"unknown env {env_id!r}; valid: {', '.join(e for e in gymnasium.registry if e.startswith('WristGym/'))}")
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    vec = make_vec_env(lambda: normalized(RandomizedWristEnv(env_id)), n_envs=n_envs, seed=seed)
+    config = {"algo": algo, "env_id": env_id, "steps": int(steps), "seed": seed, "n_envs": n_envs,
+              "episode_seconds": TRAIN_EPISODE_SECONDS, "randomization": {"tremor": RandomizedWristEnv.TREMORS,
+              "reference": RandomizedWristEnv.REFERENCES, "hand_mass": [0.8, 1.2]}, "action_normalization": "[-1, 1]"}
+    if algo == "sac":
+        model = SAC("MlpPolicy", vec, seed=seed, verbose=0, learning_starts=2000, batch_size=256,
+                    policy_kwargs={"net_arch": [128, 128]}, train_freq=2, gradient_steps=1)
+    else:
+        model = PPO("MlpPolicy", vec, seed=seed, verbose=0, n_steps=1024, batch_size=256,
+                    policy_kwargs={"net_arch": [128, 128]})
+    start = time.perf_counter()
+    model.learn(total_timesteps=int(steps), progress_bar=progress_bar)
+    wall = time.perf_counter() - start
+    name = f"{algo}_{env_id.split('/')[-1]}"
+    path = out / f"{name}.zip"
+    model.save(path)
+    score = evaluate(model, env_id)
+    metadata = {"name": name, "config": config, "versions": versions(), "wall_time_s": wall,
+                "evaluation": {"scenario": "hold + parkinsonian, 4 s, 3 seeds", "mean_return": score}}
+    (out / f"{name}.json").write_text(json.dumps(metadata, indent=2))
+    return path
+
+
+def shipped_policy(algo: str, env_id: str):
+    """(zip Traversable, metadata) of the policy shipped for (algo, env), or a ValueError listing what ships."""
+    name = f"{algo}_{env_id.split('/')[-1]}"
+    folder = importlib.resources.files("wrist_gym.policies")
+    path = folder.joinpath(f"{name}.zip")
+    if not path.is_file():
+        available = sorted(p.name[:-4] for p in folder.iterdir() if p.name.endswith(".zip"))
+        raise ValueError(f"no shipped {algo} policy for {env_id}; shipped: {', '.join(available) or 'none'}")
+    return path, json.loads(folder.joinpath(f"{name}.json").read_text())
