@@ -1,12 +1,15 @@
 # Two commands do everything on a fresh machine (see README.md):
-#   make demo   -- create/update .venv from the lock file, then run the demo
+#   make bench  -- create/update .venv from the lock file, then run the default benchmark (1 seed)
 #   make test   -- create/update .venv from the lock file, then run the test suite
+# Also: make demo (the ellipsoidal-joint paper's Figs. 6-7), make bench-full (3 seeds).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= out/demo
 
-.PHONY: venv demo test clean
+BENCH_OUT ?= out/bench
+
+.PHONY: venv demo bench bench-full test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -17,6 +20,12 @@ venv: $(BIN)/python
 
 demo: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m wrist_gym.demo --out $(OUT)
+
+bench: venv
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite default --seeds 1 --jobs 2 --out $(BENCH_OUT)
+
+bench-full: venv
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite default --seeds 3 --jobs 2 --out $(BENCH_OUT)
 
 test: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q

@@ -53,3 +53,17 @@ def test_auxiliary_bodies_carry_exactly_the_hand_inertia(joint="ellipsoidal"):
     com = (model.body_mass[moving, None] * data.xipos[moving]).sum(axis=0) / total
     assert total == pytest.approx(params.mass, rel=1e-12)
     np.testing.assert_allclose(com, params.com_vector + [0.0, 0.0, params.c0], atol=1e-12)
+
+
+def test_every_subpackage_is_listed_for_the_wheel():
+    """Editable installs find unlisted subpackages; a wheel would silently miss them."""
+    import pathlib
+    import tomllib
+    root = pathlib.Path(__file__).resolve().parents[1]
+    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(config["packages"])
+    for init in (root / "wrist_gym").rglob("__init__.py"):
+        relative = init.parent.relative_to(root)
+        assert ".".join(relative.parts) in listed, f"{relative} is not in [tool.setuptools] packages"
+    for mapped in ("wrist_gym.assets", "wrist_gym.controllers", "wrist_gym.benchmarks", "wrist_gym.policies"):
+        assert mapped in listed

@@ -2,7 +2,15 @@
 from .parameters import HAND_PRESETS, JOINT_TYPES, PASSIVE_IMPEDANCE, WristParameters, make_parameters
 from .wrist import Wrist
 
-__all__ = ["JOINT_TYPES", "HAND_PRESETS", "PASSIVE_IMPEDANCE", "WristParameters", "Wrist", "make_parameters"]
+
+def __getattr__(name):
+    if name == "RerunRecorder":        # imported lazily: rerun-sdk is large
+        from .recorder import RerunRecorder
+        return RerunRecorder
+    raise AttributeError(name)
+
+__all__ = ["JOINT_TYPES", "HAND_PRESETS", "PASSIVE_IMPEDANCE", "WristParameters", "Wrist", "make_parameters",
+           "RerunRecorder"]
 __version__ = "0.1.0"
 
 
