@@ -22,7 +22,7 @@
 
   <default>
     <default class="exo">
-      <geom contype="0" conaffinity="0" group="3" material="metal"/>
+      <geom contype="0" conaffinity="0" group="1" material="metal"/>
       <joint type="hinge" damping="0.05" armature="0" limited="false"/>
       <site size="0.003" group="3"/>
       <default class="link">
