@@ -1,7 +1,8 @@
 """Per-episode metrics, computed from the logged trajectory (definitions also in the README).
 
-* tremor-band power: Welch PSD (Hann, 1 s segments) of each wrist angle after the first second, integrated
-  over the scenario's tremor band (3-6 Hz Parkinsonian, 4-12 Hz essential; 3-12 Hz without tremor), summed
+* tremor-band power: each wrist angle after the first second, high-passed above 2 Hz (4th-order Butterworth,
+  zero phase: the voluntary motion's leakage would otherwise dominate a tracking task), Welch PSD (Hann, 2 s
+  segments), integrated over the scenario's tremor band (3-6 Hz Parkinsonian, 4-12 Hz essential; 3-12 Hz without tremor), summed
   over FE and RUD (rad²). Its reduction against the no-control run of the same scenario and seed is
   10·log10(P_none / P) dB and 100·(1 − P / P_none) %.
 * voluntary tracking: the error q − ρ low-passed below 2 Hz (4th-order Butterworth, zero phase), RMSE and max
@@ -28,14 +29,21 @@ def tremor_band(tremor: str):
     return make_tremor(tremor).band
 
 
-def band_power(signal, fs, band):
-    f, p = welch(signal, fs=fs, nperseg=min(len(signal), int(fs)), axis=0)
-    inside = (f >= band[0]) & (f <= band[1])
-    return float(np.trapezoid(p[inside], f[inside], axis=0).sum())
+def high_pass(signal, fs, cutoff=VOLUNTARY_HZ):
+    b, a = butter(4, cutoff / (fs / 2), btype="high")
+    return filtfilt(b, a, signal, axis=0) if len(signal) > 30 else signal - signal.mean(axis=0)
 
 
 def psd(signal, fs):
-    return welch(signal, fs=fs, nperseg=min(len(signal), int(fs)), axis=0)
+    """Welch PSD (Hann, 2 s segments) of each column."""
+    return welch(signal, fs=fs, nperseg=min(len(signal), int(2 * fs)), axis=0)
+
+
+def band_power(signal, fs, band):
+    """Power of the high-passed signal inside the band, summed over columns (signal units²)."""
+    f, p = psd(high_pass(signal, fs), fs)
+    inside = (f >= band[0]) & (f <= band[1])
+    return float(np.trapezoid(p[inside], f[inside], axis=0).sum())
 
 
 def episode_metrics(log: dict, fs: float, tremor: str) -> dict:
