@@ -102,9 +102,10 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
     """Run (or resume) a suite; returns the summary markdown."""
     from tqdm import tqdm
 
-    from wrist_gym.controllers import CONTROLLERS, available_policies
+    from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS, available_policies
+    from wrist_gym.rl import has_shipped_policy
     suite = get_suite(suite_name)
-    names = tuple(controllers or suite.controllers)
+    names = tuple(controllers or (suite.controllers + available_policies()))
     valid = CONTROLLERS + available_policies()
     unknown = [n for n in names if n not in valid]
     if unknown:
@@ -120,9 +121,12 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
     if results.exists():
         records = read_results(results)
         results.write_text("".join(json.dumps(r) + "\n" for r in records))
+    def runnable(scenario, name):          # a learned policy runs only on the env it was trained for
+        return name not in POLICY_ALGOS or has_shipped_policy(name, scenario.env_id)
+
     tasks = [(suite, scenario, name, seed, str(out), record)
              for scenario in suite.scenarios for name in names for seed in range(seeds)
-             if episode_key(suite, scenario, name, seed) not in done]
+             if runnable(scenario, name) and episode_key(suite, scenario, name, seed) not in done]
     bar = tqdm(total=len(tasks), desc=f"{suite.name}: episodes", disable=not progress)
     if jobs <= 1:
         for task in tasks:

@@ -9,7 +9,7 @@ from .base import Controller
 
 
 class PolicyController(Controller):
-    """A trained SB3 policy; its actions in [-1, 1] (RescaleAction at training) are mapped to the env's box."""
+    """A trained SB3 policy, seeing the env through :class:`wrist_gym.rl.PolicyInterface`'s fixed scalings."""
 
     def __init__(self, env, algo: str, path=None, deterministic: bool = True):
         super().__init__(env)
@@ -24,13 +24,15 @@ class PolicyController(Controller):
             self.metadata = {}
         with importlib.resources.as_file(path) if not isinstance(path, str) else _nullcontext(path) as real:
             self.model = (SAC if algo == "sac" else PPO).load(str(real), device="cpu")
+        from wrist_gym.rl import action_scale
+        self._scale = action_scale(self.env)
         if self.model.observation_space.shape != self.env.observation_space.shape:
             raise ValueError(f"the {algo} policy expects observations of shape {self.model.observation_space.shape}")
 
     def _act(self, obs, info):
-        action, _ = self.model.predict(obs.astype(np.float32), deterministic=self.deterministic)
-        action = np.clip(np.asarray(action, float), -1.0, 1.0)
-        return self.low + 0.5 * (action + 1.0) * (self.high - self.low)
+        from wrist_gym.rl import OBSERVATION_SCALE
+        action, _ = self.model.predict((obs * OBSERVATION_SCALE).astype(np.float32), deterministic=self.deterministic)
+        return np.clip(np.asarray(action, float), -1.0, 1.0) * self._scale
 
 
 class _nullcontext:

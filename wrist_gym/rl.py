@@ -2,11 +2,15 @@
 
     wrist-gym train --algo sac --env WristGym/Wrist-v0 --steps 60000 --out out/train
 
-Conventions (SB3): actions normalised to [-1, 1] by ``gymnasium.wrappers.RescaleAction`` (the env's box is
-asymmetric), vectorised training envs (``make_vec_env``; SB3's vec envs reset in the same step), a saved
+Conventions (SB3): actions normalised to [-1, 1] with 0 meaning zero torque (:class:`PolicyInterface`: ±1 is
+the larger of the two limits of each axis, the env clips to its asymmetric box; a plain RescaleAction would
+make the untrained policy's mean action a 2.5 N·m flexion torque), observations scaled by fixed constants
+(angles ×10, velocities ×1) and rewards ×0.01 (fixed, so the shipped policy needs no running statistics),
+vectorised training envs (``make_vec_env``; SB3's vec envs reset in the same step), a saved
 ``.zip`` plus a JSON with the library versions, the training configuration, steps, wall time and the
 evaluation score. Randomisation per episode: the tremor preset (parkinsonian, essential, jbme), its seed, the
-voluntary reference (hold, quasiperiodic) and the hand mass (± 20 %).
+voluntary reference (hold, quasiperiodic) and the hand mass (± 20 %); the wrist has the Charles-lab passive
+impedance, as in the benchmark scenarios.
 
 Shipped policies live in ``wrist_gym/policies/<algo>_<env>.zip`` (+ ``.json``); ``wrist_gym.controllers.make
 ("sac", env)`` loads the one trained on that env.
@@ -33,7 +37,9 @@ class RandomizedWristEnv(gymnasium.Wrapper):
     REFERENCES = ("hold", "quasiperiodic")
 
     def __init__(self, env_id: str, episode_seconds: float = TRAIN_EPISODE_SECONDS, mass_range=(0.8, 1.2), **kwargs):
-        self.env_id, self.kwargs = env_id, dict(kwargs, episode_seconds=episode_seconds)
+        from .parameters import PASSIVE_IMPEDANCE
+        self.env_id = env_id
+        self.kwargs = dict(PASSIVE_IMPEDANCE, **kwargs, episode_seconds=episode_seconds)
         self.mass_range = mass_range
         self._rng = np.random.default_rng()
         super().__init__(gymnasium.make(env_id, **self.kwargs))
@@ -51,8 +57,40 @@ class RandomizedWristEnv(gymnasium.Wrapper):
         return self.env.reset(seed=int(self._rng.integers(2**31)), options=options)
 
 
+OBSERVATION_SCALE = np.array([10.0, 10.0, 1.0, 1.0, 10.0, 10.0, 1.0, 1.0])
+REWARD_SCALE = 0.01
+
+
+def action_scale(env) -> np.ndarray:
+    """Torque per unit normalised action on each axis: the larger of the two limits (N·m)."""
+    space = env.unwrapped.action_space
+    return np.maximum(np.abs(space.low), np.abs(space.high))
+
+
+class PolicyInterface(gymnasium.Wrapper):
+    """What a policy sees: scaled observations (float32), actions in [-1, 1] with 0 = no torque, scaled reward."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.scale = action_scale(env)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, shape=(8,), dtype=np.float32)
+
+    def observation(self, obs):
+        return (np.asarray(obs) * OBSERVATION_SCALE).astype(np.float32)
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return self.observation(obs), info
+
+    def step(self, action):
+        torque = np.clip(np.asarray(action, float), -1.0, 1.0) * self.scale
+        obs, reward, terminated, truncated, info = self.env.step(torque)
+        return self.observation(obs), REWARD_SCALE * reward, terminated, truncated, info
+
+
 def normalized(env):
-    return gymnasium.wrappers.RescaleAction(env, -1.0, 1.0)
+    return PolicyInterface(env)
 
 
 def versions() -> dict:
@@ -70,13 +108,15 @@ def evaluate(model, env_id: str, episodes: int = 3, seconds: float = 4.0, seed: 
     """Mean episode return (the env's reward) on hold + parkinsonian, deterministic actions."""
     returns = []
     for i in range(episodes):
-        env = normalized(gymnasium.make(env_id, tremor="parkinsonian", reference="hold", episode_seconds=seconds))
+        from .parameters import PASSIVE_IMPEDANCE
+        env = normalized(gymnasium.make(env_id, tremor="parkinsonian", reference="hold", episode_seconds=seconds,
+                                        **PASSIVE_IMPEDANCE))
         obs, _ = env.reset(seed=seed + i)
         total, done = 0.0, False
         while not done:
             action, _ = model.predict(obs, deterministic=True)
             obs, reward, terminated, truncated, _ = env.step(action)
-            total += reward
+            total += reward / REWARD_SCALE
             done = terminated or truncated
         returns.append(total)
     return float(np.mean(returns))
@@ -98,7 +138,9 @@ def train(algo: str, env_id: str, steps: int, out: str | pathlib.Path, seed: int
     vec = make_vec_env(lambda: normalized(RandomizedWristEnv(env_id)), n_envs=n_envs, seed=seed)
     config = {"algo": algo, "env_id": env_id, "steps": int(steps), "seed": seed, "n_envs": n_envs,
               "episode_seconds": TRAIN_EPISODE_SECONDS, "randomization": {"tremor": RandomizedWristEnv.TREMORS,
-              "reference": RandomizedWristEnv.REFERENCES, "hand_mass": [0.8, 1.2]}, "action_normalization": "[-1, 1]"}
+              "reference": RandomizedWristEnv.REFERENCES, "hand_mass": [0.8, 1.2]},
+              "passive_impedance": True, "action_normalization": "[-1, 1], 0 = no torque, 1 = max(|low|, |high|)",
+              "observation_scale": OBSERVATION_SCALE.tolist(), "reward_scale": REWARD_SCALE}
     if algo == "sac":
         model = SAC("MlpPolicy", vec, seed=seed, verbose=0, learning_starts=2000, batch_size=256,
                     policy_kwargs={"net_arch": [128, 128]}, train_freq=2, gradient_steps=1)
@@ -116,6 +158,11 @@ def train(algo: str, env_id: str, steps: int, out: str | pathlib.Path, seed: int
                 "evaluation": {"scenario": "hold + parkinsonian, 4 s, 3 seeds", "mean_return": score}}
     (out / f"{name}.json").write_text(json.dumps(metadata, indent=2))
     return path
+
+
+def has_shipped_policy(algo: str, env_id: str) -> bool:
+    name = f"{algo}_{env_id.split('/')[-1]}"
+    return importlib.resources.files("wrist_gym.policies").joinpath(f"{name}.zip").is_file()
 
 
 def shipped_policy(algo: str, env_id: str):
