@@ -47,7 +47,9 @@ def band_power(signal, fs, band):
 
 
 def episode_metrics(log: dict, fs: float, tremor: str) -> dict:
-    skip = int(fs)
+    """Metrics of one episode; an episode that ended early is measured on what it has (after half of it if
+    it is shorter than 2 s)."""
+    skip = min(int(fs), len(log["angles"]) // 2)
     q, rho = log["angles"][skip:], log["reference"][skip:]
     action, applied = log["action"], log["applied"]
     error = q - rho

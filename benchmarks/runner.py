@@ -34,6 +34,15 @@ def _safe_name(key):
     return key.replace("|", "__").replace("/", "_").replace(":", "-").replace("@", "_").replace("+", "_")
 
 
+def run_episode_safely(task):
+    """run_episode, or {"key", "error"} if it raised: one broken episode does not stop the others."""
+    try:
+        return run_episode(task)
+    except Exception as error:                      # reported at the end; not written, so a rerun retries it
+        suite, scenario, name, seed = task[:4]
+        return {"key": episode_key(suite, scenario, name, seed), "error": f"{type(error).__name__}: {error}"}
+
+
 def run_episode(task):
     """Run one (scenario, controller, seed); returns its JSON record. Runs in a worker process."""
     import gymnasium
@@ -128,26 +137,37 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
              for scenario in suite.scenarios for name in names for seed in range(seeds)
              if runnable(scenario, name) and episode_key(suite, scenario, name, seed) not in done]
     bar = tqdm(total=len(tasks), desc=f"{suite.name}: episodes", disable=not progress)
+    failures = []
+
+    def finish(record_):
+        if "error" in record_:
+            failures.append(record_)
+        else:
+            _append(results, record_)
+        bar.update()
+
     if jobs <= 1:
         for task in tasks:
-            _append(results, run_episode(task))
-            bar.update()
+            finish(run_episode_safely(task))
     else:
         with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
             for record_ in _as_completed(pool, tasks):
-                _append(results, record_)
-                bar.update()
+                finish(record_)
     bar.close()
     summary = summarize(read_results(results), suite, names, seeds)
     (out / "summary.md").write_text(summary)
     plot(out, suite, names)
     print(summary)
     print(f"results: {results.resolve()}\nsummary: {(out / 'summary.md').resolve()}")
+    if failures:
+        for failure in failures:
+            print(f"FAILED {failure['key']}: {failure['error']}")
+        raise RuntimeError(f"{len(failures)} episode(s) failed (not written; a rerun retries them)")
     return summary
 
 
 def _as_completed(pool, tasks):
-    futures = [pool.submit(run_episode, task) for task in tasks]
+    futures = [pool.submit(run_episode_safely, task) for task in tasks]
     for future in concurrent.futures.as_completed(futures):
         yield future.result()
 

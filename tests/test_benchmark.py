@@ -25,7 +25,8 @@ def test_smoke_suite_through_the_console_script(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "| Wrist-v0:hold+parkinsonian | mpc |" in result.stdout
     records = read_results(tmp_path / "results.jsonl")
-    assert sorted(r["controller"] for r in records) == ["mpc", "none", "pd"]
+    from wrist_gym.controllers import available_policies
+    assert sorted(r["controller"] for r in records) == sorted(["mpc", "none", "pd", *available_policies()])
     by_name = {r["controller"]: r for r in records}
     # the controllers really suppress tremor relative to no control
     assert by_name["mpc"]["tremor_band_power"] < 0.1 * by_name["none"]["tremor_band_power"]
@@ -103,3 +104,28 @@ def test_every_shipped_policy_runs_a_short_episode():
             obs, reward, terminated, truncated, info = env.step(ctrl.act(obs, info))
             done = terminated or truncated
         assert np.all(np.isfinite(obs))
+
+
+def test_an_episode_that_ends_early_still_gets_metrics():
+    from wrist_gym.benchmarks.metrics import episode_metrics
+    n = 120                                                    # 0.24 s at 500 Hz: shorter than the 1 s skip
+    t = np.arange(n) / 500.0
+    log = {"angles": np.stack([0.1 * np.sin(2 * np.pi * 4 * t), 0.0 * t], 1), "reference": np.zeros((n, 2)),
+           "action": np.zeros((n, 2)), "applied": np.zeros((n, 2)), "limit_violation": np.zeros(n, bool)}
+    metrics = episode_metrics(log, 500.0, "parkinsonian")
+    assert all(np.isfinite(v) for v in metrics.values())
+    assert metrics["tremor_band_power"] > 0
+
+
+def test_a_failing_episode_is_reported_and_the_others_are_kept(tmp_path, monkeypatch):
+    original = runner.run_episode
+
+    def flaky(task):
+        if task[2] == "pd":
+            raise RuntimeError("boom")
+        return original(task)
+
+    monkeypatch.setattr(runner, "run_episode", flaky)
+    with pytest.raises(RuntimeError, match="1 episode"):
+        run_suite("smoke", controllers=["pd"], out=tmp_path, progress=False)
+    assert [r["controller"] for r in read_results(tmp_path / "results.jsonl")] == ["none"]

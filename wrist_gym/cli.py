@@ -82,7 +82,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except ValueError as error:
+    except (ValueError, RuntimeError) as error:
         print(f"wrist-gym: error: {error}", file=sys.stderr)
         return 2
     return 0
