@@ -108,9 +108,9 @@ def test_every_shipped_policy_runs_a_short_episode():
 
 def test_an_episode_that_ends_early_still_gets_metrics():
     from wrist_gym.benchmarks.metrics import episode_metrics
-    n = 120                                                    # 0.24 s at 500 Hz: shorter than the 1 s skip
+    n = 400                                                    # 0.8 s at 500 Hz: shorter than the 1 s skip
     t = np.arange(n) / 500.0
-    log = {"angles": np.stack([0.1 * np.sin(2 * np.pi * 4 * t), 0.0 * t], 1), "reference": np.zeros((n, 2)),
+    log = {"angles": np.stack([0.1 * np.sin(2 * np.pi * 5 * t), 0.0 * t], 1), "reference": np.zeros((n, 2)),
            "action": np.zeros((n, 2)), "applied": np.zeros((n, 2)), "limit_violation": np.zeros(n, bool)}
     metrics = episode_metrics(log, 500.0, "parkinsonian")
     assert all(np.isfinite(v) for v in metrics.values())
