@@ -43,7 +43,7 @@ def band_power(signal, fs, band):
     """Power of the high-passed signal inside the band, summed over columns (signal units²)."""
     f, p = psd(high_pass(signal, fs), fs)
     inside = (f >= band[0]) & (f <= band[1])
-    return float(np.trapezoid(p[inside], f[inside], axis=0).sum())
+    return float(p[inside].sum() * (f[1] - f[0]))           # rectangle rule: also right for one bin
 
 
 def episode_metrics(log: dict, fs: float, tremor: str) -> dict:
