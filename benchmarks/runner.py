@@ -173,15 +173,18 @@ def _as_completed(pool, tasks):
 
 
 def summarize(records, suite, names, seeds) -> str:
-    """Markdown table: mean ± sd over seeds per scenario and controller."""
+    """Markdown table: mean ± sd over seeds per scenario and controller.
+
+    The reduction is n/a without tremor (nothing to reduce) and for episodes that ended early (terminated
+    out of the ROM or diverged: their spectrum is not comparable); "ended early" counts those."""
     mine = [r for r in records if r["suite"] == suite.name and r["suite_version"] == suite.version
             and r["controller"] in names and r["seed"] < seeds]
     none = {(r["scenario"], r["seed"]): r["tremor_band_power"] for r in mine if r["controller"] == "none"}
     lines = [f"## Benchmark `{suite.name}` v{suite.version} ({seeds} seed{'s' * (seeds > 1)}; mean ± sd)", "",
              "| scenario | controller | tremor power reduction (dB) | reduction (%) | voluntary RMSE (deg) | "
              "max error (deg) | control RMS (N·m) | control TV (N·m) | input viol. | state viol. (%) | "
-             "compute mean / p99 (ms) | real-time factor |",
-             "|" + "---|" * 12]
+             "ended early | compute mean / p99 (ms) | real-time factor |",
+             "|" + "---|" * 13]
 
     def fmt(values, digits=2):
         values = np.asarray(values, float)
@@ -192,16 +195,19 @@ def summarize(records, suite, names, seeds) -> str:
             rows = [r for r in mine if r["scenario"] == scenario.name and r["controller"] == name]
             if not rows:
                 continue
+            # a reduction needs tremor, a baseline, and a full episode (one that ended early has no spectrum)
             ratio = [r["tremor_band_power"] / none[(r["scenario"], r["seed"])] for r in rows
-                     if none.get((r["scenario"], r["seed"]), 0) > 0]
-            db = [-10 * np.log10(x) for x in ratio] if ratio else [np.nan]
-            pct = [100 * (1 - x) for x in ratio] if ratio else [np.nan]
+                     if scenario.tremor != "none" and not r["terminated"]
+                     and none.get((r["scenario"], r["seed"]), 0) > 0 and r["tremor_band_power"] > 0]
+            db = fmt([-10 * np.log10(x) for x in ratio], 1) if ratio else "n/a"
+            pct = fmt([100 * (1 - x) for x in ratio], 1) if ratio else "n/a"
+            early = sum(r["terminated"] or r.get("unstable", False) for r in rows)
             lines.append(
-                f"| {scenario.name} | {name} | {fmt(db, 1)} | {fmt(pct, 1)} | {fmt([r['tracking_rmse_deg'] for r in rows])} | "
+                f"| {scenario.name} | {name} | {db} | {pct} | {fmt([r['tracking_rmse_deg'] for r in rows])} | "
                 f"{fmt([r['tracking_max_deg'] for r in rows])} | {fmt([r['control_rms'] for r in rows])} | "
                 f"{fmt([r['control_total_variation'] for r in rows], 1)} | "
                 f"{fmt([r['input_violations'] for r in rows], 0)} | "
-                f"{fmt([100 * r['state_violation_fraction'] for r in rows], 1)} | "
+                f"{fmt([100 * r['state_violation_fraction'] for r in rows], 1)} | {early}/{len(rows)} | "
                 f"{np.mean([r['compute_mean_s'] for r in rows]) * 1e3:.3f} / {np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f} | "
                 f"{np.mean([r['realtime_factor'] for r in rows]):.1f} |")
     return "\n".join(lines) + "\n"
@@ -231,7 +237,9 @@ def plot(out, suite, names):
             f, p = psd(log["angles"][int(log["fs"]):], float(log["fs"]))
             for axis, ax in enumerate(axes):
                 ax.semilogy(f, p[:, axis], label=name)
+        top = max(line.get_ydata().max() for ax in axes for line in ax.get_lines())
         for axis, ax in enumerate(axes):
+            ax.set_ylim(top * 1e-9, top * 10)           # 90 dB of range: below it is numerical floor
             ax.axvspan(*band, color="orange", alpha=0.15, label="tremor band" if axis == 0 else None)
             ax.set_xlim(0, 20)
             ax.set_xlabel("frequency [Hz]")
