@@ -146,7 +146,6 @@ class NominalPlant:
         self._next = w.read_state(np.empty(4))
         d.qpos[:], d.qvel[:] = qpos, qvel
 
-
     def predict(self, state, action, disturbance=None):
         """One control step ahead with the current linearisation."""
         x = self.A @ state + self.B @ action + self.c
