@@ -114,16 +114,22 @@ def test_start_outside_the_state_limits_gives_a_bounded_action_and_feasible_qp(e
     assert ctrl.stats()["qp_failures"] == 0
 
 
+def worst_first_move_difference(first, second, seed, steps=300):
+    """Largest |a − b| (N·m) between two MPCs fed the same observations; the env follows the second."""
+    env = first.env
+    obs, info = env.reset(seed=seed)
+    first.reset(), second.reset()
+    worst = 0.0
+    for _ in range(steps):
+        a, b = first.act(obs, info), second.act(obs, info)
+        worst = max(worst, np.abs(a - b).max())
+        obs, reward, terminated, truncated, info = env.step(b)
+    return worst
+
+
 def test_osqp_first_move_matches_a_tight_solve():
     env = gymnasium.make(ENVS[0], tremor="parkinsonian", episode_seconds=1.0)
-    fast, tight = MPCController(env), MPCController(env, eps=1e-10, max_iter=100000)
-    obs, info = env.reset(seed=2)
-    fast.reset(), tight.reset()
-    worst = 0.0
-    for _ in range(300):
-        a, b = fast.act(obs, info), tight.act(obs, info)
-        worst = max(worst, np.abs(a - b).max())
-        obs, *_ = env.step(a)
+    worst = worst_first_move_difference(MPCController(env, eps=1e-10, max_iter=100000), MPCController(env), seed=2)
     print(f"first move vs tight solve: {worst:.1e} N·m")
     assert worst < 1e-3
 
@@ -156,14 +162,6 @@ def test_linearisations_agree():
 def test_daqp_backend_matches_osqp():
     pytest.importorskip("daqp")
     env = gymnasium.make(ENVS[0], tremor="parkinsonian", episode_seconds=1.0)
-    condensed, sparse = MPCController(env, backend="daqp"), MPCController(env)
-    obs, info = env.reset(seed=4)
-    condensed.reset(), sparse.reset()
-    worst = 0.0
-    for _ in range(300):
-        a, b = condensed.act(obs, info), sparse.act(obs, info)
-        worst = max(worst, np.abs(a - b).max())
-        obs, *_ = env.step(b)
-    assert worst < 1e-4
+    assert worst_first_move_difference(MPCController(env, backend="daqp"), MPCController(env), seed=4) < 1e-4
     with pytest.raises(ValueError, match="valid: osqp, daqp"):
         MPCController(env, backend="qpoases")
