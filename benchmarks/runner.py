@@ -234,7 +234,8 @@ def plot(out, suite, names):
             log = load(scenario, name)
             if log is None:
                 continue
-            f, p = psd(log["angles"][int(log["fs"]):], float(log["fs"]))
+            skip = min(int(log["fs"]), len(log["angles"]) // 2)          # as the metrics do
+            f, p = psd(log["angles"][skip:], float(log["fs"]))
             for axis, ax in enumerate(axes):
                 ax.semilogy(f, p[:, axis], label=name)
         top = max(line.get_ydata().max() for ax in axes for line in ax.get_lines())
