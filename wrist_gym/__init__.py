@@ -14,14 +14,23 @@ __all__ = ["JOINT_TYPES", "HAND_PRESETS", "PASSIVE_IMPEDANCE", "WristParameters"
 __version__ = "0.1.0"
 
 
+#: kwargs of the registered suppress ids: the person's task, with the Charles-lab passive impedance (a
+#: person's wrist is not a free hinge)
+SUPPRESS_DEFAULTS = {"task": "suppress", **PASSIVE_IMPEDANCE}
+
+
 def _register_environments():
     """Gymnasium >= 1.0 has no plugin entry points: register on import (``gymnasium.register_envs(wrist_gym)``)."""
     from gymnasium.envs.registration import register, registry
 
-    for env_id, entry_point in (("WristGym/Wrist-v0", "wrist_gym.envs.wrist_v0:WristEnv"),
-                                ("WristGym/TAWE-v0", "wrist_gym.envs.tawe_v0:TaweEnv")):
+    for env_id, entry_point, kwargs in (
+            ("WristGym/Wrist-v0", "wrist_gym.envs.wrist_v0:WristEnv", {}),
+            ("WristGym/TAWE-v0", "wrist_gym.envs.tawe_v0:TaweEnv", {}),
+            # the suppress task: the person moves by their own muscles, the device does not see the intent
+            ("WristGym/WristSuppress-v0", "wrist_gym.envs.wrist_v0:WristEnv", SUPPRESS_DEFAULTS),
+            ("WristGym/TAWESuppress-v0", "wrist_gym.envs.tawe_v0:TaweEnv", SUPPRESS_DEFAULTS)):
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point)
+            register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs))
 
 
 _register_environments()

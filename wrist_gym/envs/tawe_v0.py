@@ -51,8 +51,12 @@ class TaweEnv(WristEnv):
         self._input_jacobian = self.wrist.input_jacobian()
         self.wrist.apply_exo_torque(applied[0], applied[1])
 
-    def _info(self, tracking, effort, unstable):
-        info = super()._info(tracking, effort, unstable)
+    def _wrist_torque(self):
+        jacobian = getattr(self, "_input_jacobian", None)
+        return self._applied if jacobian is None else jacobian.T @ self._applied
+
+    def _info(self, terms, unstable):
+        info = super()._info(terms, unstable)
         jacobian = getattr(self, "_input_jacobian", None)
         info["wrist_torque_equivalent"] = (np.zeros(2) if jacobian is None or self._step_index == 0
                                            else jacobian.T @ info["applied_torque"])

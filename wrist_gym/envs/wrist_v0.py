@@ -66,6 +66,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from ..tasks import make_task
 from ..tremor import make_tremor
 from ..voluntary import make_reference
 from ..wrist import Wrist
@@ -102,7 +103,8 @@ class WristEnv(gymnasium.Env):
                  tracking_weights=(200.0, 1000.0, 0.1, 0.1), effort_weights=(0.4, 0.4),
                  reset_noise_scale: float = 0.01, termination_margin: float = 0.2,
                  render_mode: str | None = None, width: int = 640, height: int = 480,
-                 camera_name: str = "side", **model_params):
+                 camera_name: str = "side", task: str = "assist", tremor_weights=(1000.0, 1000.0),
+                 resistance_weights=(4.0, 4.0), person_kwargs: dict | None = None, **model_params):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {', '.join(self.metadata['render_modes'])}")
         if not (control_hz > 0 and sim_dt > 0):
@@ -125,16 +127,16 @@ class WristEnv(gymnasium.Env):
 
         low, high = self._action_bounds(torque_limits)
         self.action_space = spaces.Box(low=low, high=high, dtype=np.float64)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(8,), dtype=np.float64)
+        self.task = make_task(task, tracking_weights=tracking_weights, effort_weights=effort_weights,
+                              tremor_weights=tremor_weights, resistance_weights=resistance_weights,
+                              person_kwargs=person_kwargs)
+        self.observation_space = self.task.observation_space()
         self.tracking_weights = np.asarray(tracking_weights, float)
         self.effort_weights = np.asarray(effort_weights, float)
-        if self.tracking_weights.shape != (4,) or self.effort_weights.shape != (2,):
-            raise ValueError("tracking_weights needs 4 values (q1, q2, q̇1, q̇2), effort_weights 2 (FE, RUD)")
         noise = np.broadcast_to(np.asarray(obs_noise, float), (2,))
         if np.any(noise < 0):
             raise ValueError(f"obs_noise must be non-negative, got {obs_noise!r}")
         self.obs_noise = np.repeat(noise, 2)               # (q1, q2, q̇1, q̇2) standard deviations
-        self._tracking_w, self._effort_w = self.tracking_weights.tolist(), self.effort_weights.tolist()
         self.reset_noise_scale = float(reset_noise_scale)
         self.termination_margin = float(termination_margin)
 
@@ -157,6 +159,8 @@ class WristEnv(gymnasium.Env):
         self._rom_low, self._rom_high = ROM_LOW.tolist(), ROM_HIGH.tolist()
         self._renderer = None
         self._camera_name, self._width, self._height = camera_name, int(width), int(height)
+        if hasattr(self.task, "bind"):
+            self.task.bind(self)
 
     # --- plant hooks (TAWE-v0 overrides these) -----------------------------------------------------------
     def _make_plant(self, **kwargs):
@@ -183,7 +187,8 @@ class WristEnv(gymnasium.Env):
         self._step_index = 0
         self._warnings = self._warning_count()
         self._read_state()
-        return self._observe(), self._info(0.0, 0.0, unstable=False)
+        self.task.reset(self)
+        return self._observe(), self._info(self.task.zero_reward_terms(), unstable=False)
 
     def step(self, action):
         action = np.asarray(action, dtype=float)
@@ -198,7 +203,8 @@ class WristEnv(gymnasium.Env):
         applied[1] = min(max(a1, low[1]), high[1])
         k = self._step_index
         self._apply_action(applied)
-        self.wrist.apply_muscle_torque(*self._tremor_list[k])
+        muscle = self.task.muscle_torque(self, k)
+        self.wrist.apply_muscle_torque(muscle[0], muscle[1])
         previous = self._state.copy()
         mujoco.mj_step(self._model, self._data, nstep=self.substeps)
         self.wrist._kinematics_current = False
@@ -207,17 +213,17 @@ class WristEnv(gymnasium.Env):
         unstable = self._diverged()
         if unstable:
             self._state[:] = previous                   # report the last finite state, never the reset one
-        tracking, effort = self._reward_terms()
+        reward, terms = self.task.reward(self)
         q1, q2 = float(self._state[0]), float(self._state[1])
         margin = self.termination_margin
         terminated = (not unstable) and not (self._rom_low[0] - margin <= q1 <= self._rom_high[0] + margin
                                              and self._rom_low[1] - margin <= q2 <= self._rom_high[1] + margin)
         truncated = unstable or self._step_index >= self.episode_steps
         observation = self._observe()
-        info = self._info(tracking, effort, unstable)
+        info = self._info(terms, unstable)
         if self.render_mode == "human":
             self.render()
-        return observation, tracking + effort, terminated, truncated, info
+        return observation, reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode is None:
@@ -254,37 +260,21 @@ class WristEnv(gymnasium.Env):
     def _read_state(self):
         self.wrist.read_state(self._state)
 
-    def _reward_terms(self):
-        k = self._step_index
-        q1, q2, v1, v2 = self._state.tolist()
-        r1, r2 = self._rho_list[k]
-        w1, w2 = self._drho_list[k]
-        w = self._tracking_w
-        tracking = -(w[0] * (q1 - r1) ** 2 + w[1] * (q2 - r2) ** 2 + w[2] * (v1 - w1) ** 2 + w[3] * (v2 - w2) ** 2)
-        u1, u2 = self._applied.tolist()
-        r = self._effort_w
-        return tracking, -(r[0] * u1 * u1 + r[1] * u2 * u2)
+    def _wrist_torque(self):
+        """The device's generalized torque on (FE, RUD) in the step just taken (TAWE-v0: J_uᵀ u)."""
+        return self._applied
 
     def _observe(self):
-        k = self._step_index
-        obs = self._observation
-        obs[:4] = self._state
-        if self.obs_noise.any():
-            obs[:4] += self.obs_noise * self.np_random.standard_normal(4)
-        obs[4:6] = self._rho[k]
-        obs[6:8] = self._drho[k]
-        return obs.copy()
+        return self.task.observe(self)
 
-    def _info(self, tracking, effort, unstable):
+    def _info(self, terms, unstable):
         k = self._step_index
         q, dq = self._state[:2], self._state[2:]
         violation = not (self._rom_low[0] <= q[0] <= self._rom_high[0] and self._rom_low[1] <= q[1] <= self._rom_high[1]
                          and abs(dq[0]) <= VELOCITY_LIMIT and abs(dq[1]) <= VELOCITY_LIMIT)
-        previous = max(k - 1, 0)
         return {
-            "reward_tracking": tracking,
-            "reward_effort": effort,
-            "tremor_torque": self._tremor_torque[previous].copy(),
+            **terms,
+            **self.task.info(self),
             "reference": self._rho[k].copy(),
             "reference_velocity": self._drho[k].copy(),
             "applied_torque": self._applied.copy(),

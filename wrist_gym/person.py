@@ -1,0 +1,219 @@
+"""The person inside the simulation: a model of their motor control of the wrist.
+
+In the ``suppress`` task (``task="suppress"``) the wrist moves by the person's own muscles towards an intended
+motion ρ(t) that the exoskeleton does not see. :class:`Person` produces the muscle torque on (FE, RUD) from
+
+* **feed-forward** from the person's internal model of their *own* wrist: the reduced model of
+  :mod:`wrist_gym.reference` with the person's hand and passive impedance, *without* the exoskeleton (a person
+  does not know the device's inertia or weight). τ_ff = M(ρ) ρ̈ + C(ρ, ρ̇) ρ̇ − g(ρ) + K ρ + B ρ̇, evaluated
+  ``feedforward_lead`` ahead (the CNS anticipates its own activation lag) at knots every ``feedforward_knot``
+  seconds and interpolated linearly (ρ is slower than 2 Hz, so the interpolation error is negligible and the
+  0.4 ms model evaluation stays off most steps);
+* **delayed reflex feedback** on the error x − ρ between the sensed and the intended state: a short-latency
+  (spinal stretch) loop of stiffness and damping after ``short_latency_delay``, a long-latency (transcortical)
+  stiffness loop after ``long_latency_delay``, and a slow voluntary correction (integral of the error seen
+  after ``voluntary_delay``, the visual/voluntary reaction time) that removes a steady error such as the
+  unknown weight of a device within about a second;
+* **muscle activation dynamics**: each axis is driven by an antagonist pair (extensor/flexor, radial/ulnar
+  deviators). The net command τ_d is split into the pair's excitations e = max(±τ_d, 0)/T_max ∈ [0, 1]; each
+  activation follows the first-order dynamics ȧ = (e − a)/τ with τ = ``activation_time`` when e > a and
+  ``deactivation_time`` otherwise (Thelen 2003 / Millard 2012 style), discretised exactly at the control
+  period; the net torque is T_ext a_ext − T_flex a_flex. The **strength limits** T_max are the MPC paper's
+  maximal isometric torques (flexion 12, extension 7, radial 11, ulnar 9.5 N·m), so saturation is physical;
+* the **passive impedance** is not part of this class: it is the MuJoCo model's tendon stiffness and damping
+  (``Wrist(stiffness=..., damping=...)``), present with or without the person.
+
+Where the tremor enters (decision). Parkinsonian and essential tremor are generated centrally (basal
+ganglia–thalamo-cortical and olivo-cerebellar loops) and reach the wrist as an oscillation in the descending
+motor command. So the tremor preset's signal is added to the neural command τ_d, *before* activation: it
+passes through the activation low-pass (which attenuates an 8–12 Hz essential tremor more than a 4–6 Hz
+Parkinsonian one), it saturates with the strength limits, and the reflex loops respond to the motion it causes
+(they can damp or amplify it, as peripheral loops do in patients). The preset's amplitude is therefore the
+amplitude of the command in torque units (N·m at full activation scale), not of the torque at the wrist; the
+assist task keeps the old formulation (the preset torque added directly at the joint).
+
+Sources of the defaults (``shared/reference/person-in-the-loop.md``): activation 15 ms (Thelen 2003;
+Millard 2012 uses 10 ms), deactivation 45 ms (between Millard's 40 and Thelen's 50 ms), short-latency reflex
+25 ms (20–30 ms), long-latency 50 ms (50–80 ms), voluntary reaction 150 ms (150–200 ms). The reflex gains are
+our choice (no single published value exists for a wrist in a tremor task): total reflex stiffness about
+3 N·m/rad (wrist stiffness during posture is 1–10 N·m/rad, several times the passive 1–3 N·m/rad),
+damping 0.05 N·m·s/rad, chosen as the stiffest loop that stays well damped with the delays (the hold test's
+step response); the integral gain gives a 1 s correction time constant.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .reference import ReducedWristModel
+
+DEFAULT_STRENGTH = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
+
+
+def _pair(value, name, positive=False):
+    pair = np.broadcast_to(np.asarray(value, dtype=float), (2,)).astype(float)
+    if not np.all(np.isfinite(pair)) or np.any(pair < 0) or (positive and np.any(pair <= 0)):
+        raise ValueError(f"person parameter {name!r} must be {'positive' if positive else 'non-negative'} and "
+                         f"finite (a number or an (FE, RUD) pair), got {value!r}")
+    return tuple(pair.tolist())
+
+
+@dataclasses.dataclass(frozen=True)
+class PersonParameters:
+    """The person's motor-control constants (s, N·m/rad, N·m·s/rad, N·m). Override any by keyword through
+    ``person_kwargs={...}`` on the suppress environments."""
+
+    activation_time: float = 0.015
+    deactivation_time: float = 0.045
+    short_latency_delay: float = 0.025
+    short_latency_stiffness: tuple = (1.0, 1.0)
+    short_latency_damping: tuple = (0.1, 0.1)
+    long_latency_delay: float = 0.050
+    long_latency_stiffness: tuple = (0.3, 0.3)
+    voluntary_delay: float = 0.150
+    voluntary_integral_gain: tuple = (1.0, 1.0)     # N·m/(rad·s): correction rate per unit of error
+    feedforward_lead: float | None = None            # default: activation_time
+    feedforward_knot: float = 0.02
+    strength: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_STRENGTH))
+
+    def __post_init__(self):
+        for name in ("activation_time", "deactivation_time", "feedforward_knot"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"person parameter {name!r} must be a positive time in s, got {value!r}")
+        for name in ("short_latency_delay", "long_latency_delay", "voluntary_delay"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"person parameter {name!r} must be a non-negative delay in s, got {value!r}")
+        lead = self.feedforward_lead
+        if lead is not None and not (isinstance(lead, (int, float)) and math.isfinite(lead) and lead >= 0):
+            raise ValueError(f"person parameter 'feedforward_lead' must be a non-negative time in s, got {lead!r}")
+        for name in ("short_latency_stiffness", "short_latency_damping", "long_latency_stiffness",
+                     "voluntary_integral_gain"):
+            object.__setattr__(self, name, _pair(getattr(self, name), name))
+        strength = dict(DEFAULT_STRENGTH, **(self.strength or {}))
+        unknown = sorted(set(strength) - set(DEFAULT_STRENGTH))
+        if unknown:
+            raise ValueError(f"unknown strength key(s) {unknown}; valid: {', '.join(DEFAULT_STRENGTH)}")
+        for key, value in strength.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"person strength {key!r} must be a positive torque in N·m, got {value!r}")
+        object.__setattr__(self, "strength", strength)
+
+    @property
+    def lead(self) -> float:
+        return self.activation_time if self.feedforward_lead is None else float(self.feedforward_lead)
+
+
+def make_person_parameters(**kwargs) -> PersonParameters:
+    valid = {f.name for f in dataclasses.fields(PersonParameters)}
+    unknown = sorted(set(kwargs) - valid)
+    if unknown:
+        raise ValueError(f"unknown person parameter(s) {unknown}; valid: {', '.join(sorted(valid))}")
+    return PersonParameters(**kwargs)
+
+
+class Person:
+    """The person's motor control at the control period ``dt``; see the module docstring.
+
+    ``reset(state, rho, drho, rho_fn)`` puts the muscles in the steady state that holds the initial posture;
+    ``step(k, state, drive)`` takes the sensed state (q1, q2, q̇1, q̇2) at step k, the intended state at step k
+    and the tremor drive (N·m, in the command) and returns the net muscle torque (FE, RUD) to hold over the
+    step. Python scalars on the hot path; one reduced-model evaluation per feed-forward knot.
+    """
+
+    def __init__(self, internal_model: ReducedWristModel, dt: float, params: PersonParameters | None = None):
+        self.params = params or PersonParameters()
+        self.model = internal_model
+        self.dt = float(dt)
+        p = self.params
+        self.delays = {name: max(0, int(round(getattr(p, name) / self.dt)))
+                       for name in ("short_latency_delay", "long_latency_delay", "voluntary_delay")}
+        self._history = max(self.delays.values()) + 1
+        self._d_short, self._d_long, self._d_slow = (self.delays[n] for n in
+                                                     ("short_latency_delay", "long_latency_delay", "voluntary_delay"))
+        self._rise = 1.0 - math.exp(-self.dt / p.activation_time)
+        self._fall = 1.0 - math.exp(-self.dt / p.deactivation_time)
+        s = p.strength
+        self._positive = (s["extension"], s["radial"])          # torque of the muscle pulling q > 0
+        self._negative = (s["flexion"], s["ulnar"])
+        self._knot_steps = max(1, int(round(p.feedforward_knot / self.dt)))
+        self._lead = p.lead
+        self._ks, self._bs = p.short_latency_stiffness, p.short_latency_damping
+        self._kl, self._ki = p.long_latency_stiffness, p.voluntary_integral_gain
+        self.torque = np.zeros(2)
+        self.command = np.zeros(2)
+
+    # --- internal model -----------------------------------------------------------------------------
+    def feedforward(self, rho, drho, ddrho) -> np.ndarray:
+        """τ_ff (2,): what the person's model of their own wrist says holds it on (ρ, ρ̇, ρ̈)."""
+        m = self.model
+        rho, drho, ddrho = (np.asarray(v, float) for v in (rho, drho, ddrho))
+        return (m.mass_matrix(rho) @ ddrho + m.coriolis_matrix(rho, drho) @ drho - m.gravity_torque(rho)
+                - m.passive_torque(rho, drho))
+
+    def _knot(self, j):
+        rho, drho, ddrho = self._reference(j * self._knot_steps * self.dt + self._lead)
+        return self.feedforward(rho, drho, ddrho).tolist()
+
+    def _feedforward_at(self, k):
+        j = k // self._knot_steps
+        if j != self._knot_index:
+            if j == self._knot_index + 1:
+                self._knot_a = self._knot_b
+            else:
+                self._knot_a = self._knot(j)
+            self._knot_b = self._knot(j + 1)
+            self._knot_index = j
+        f = (k - j * self._knot_steps) / self._knot_steps
+        a, b = self._knot_a, self._knot_b
+        return a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])
+
+    # --- episode --------------------------------------------------------------------------------------
+    def reset(self, state, intended_state, reference) -> None:
+        """``reference(t) -> (ρ, ρ̇, ρ̈)`` is the person's intent; state and intended_state are (4,)."""
+        self._reference = reference
+        self._knot_index = -2
+        error = [float(state[i]) - float(intended_state[i]) for i in range(4)]
+        self._errors = [list(error) for _ in range(self._history)]       # ring buffer of x − ρ
+        self._integral = [0.0, 0.0]
+        ff = self._feedforward_at(0)
+        self._act_pos, self._act_neg = [0.0, 0.0], [0.0, 0.0]
+        for i in range(2):                      # steady state of the initial command
+            if ff[i] >= 0:
+                self._act_pos[i] = min(ff[i] / self._positive[i], 1.0)
+            else:
+                self._act_neg[i] = min(-ff[i] / self._negative[i], 1.0)
+        self.torque[:] = [self._positive[i] * self._act_pos[i] - self._negative[i] * self._act_neg[i]
+                          for i in range(2)]
+        self.command[:] = ff
+
+    def step(self, k: int, state, intended_state, drive) -> np.ndarray:
+        history = self._history
+        errors = self._errors
+        errors[k % history] = [float(state[i]) - float(intended_state[i]) for i in range(4)]
+        short = errors[(k - self._d_short) % history]      # entries older than step 0 hold the initial error
+        long_ = errors[(k - self._d_long) % history]
+        slow = errors[(k - self._d_slow) % history]
+        ff = self._feedforward_at(k)
+        dt = self.dt
+        out = self.torque
+        for i in range(2):
+            limit = self._positive[i] if self._integral[i] < 0 else self._negative[i]
+            self._integral[i] = max(-limit, min(limit, self._integral[i] + self._ki[i] * slow[i] * dt))
+            command = (ff[i] - self._ks[i] * short[i] - self._bs[i] * short[i + 2] - self._kl[i] * long_[i]
+                       - self._integral[i] + float(drive[i]))
+            self.command[i] = command
+            pos_max, neg_max = self._positive[i], self._negative[i]
+            e_pos = min(command / pos_max, 1.0) if command > 0 else 0.0
+            e_neg = min(-command / neg_max, 1.0) if command < 0 else 0.0
+            a = self._act_pos[i]
+            a += (e_pos - a) * (self._rise if e_pos > a else self._fall)
+            self._act_pos[i] = a
+            b = self._act_neg[i]
+            b += (e_neg - b) * (self._rise if e_neg > b else self._fall)
+            self._act_neg[i] = b
+            out[i] = pos_max * a - neg_max * b
+        return out
