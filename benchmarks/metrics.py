@@ -65,3 +65,58 @@ def episode_metrics(log: dict, fs: float, tremor: str) -> dict:
         "input_violations": int(np.any(np.abs(action - applied) > 1e-12, axis=1).sum()),
         "state_violation_fraction": float(np.mean(log["limit_violation"])),
     }
+
+
+# --- the suppress task: the cost to the person -------------------------------------------------------------
+LAG_WINDOW_S = 0.3          # lags searched in ±0.3 s
+MIN_VOLUNTARY_DEG = 0.5     # below this much intended motion (std, deg) a lag is undefined (hold)
+
+
+def low_pass(signal, fs, cutoff=VOLUNTARY_HZ):
+    """4th-order Butterworth low-pass, zero phase (the voluntary band)."""
+    b, a = butter(4, cutoff / (fs / 2))
+    return filtfilt(b, a, signal, axis=0) if len(signal) > 30 else signal
+
+
+def voluntary_lag_ms(motion, intended, fs, window_s=LAG_WINDOW_S):
+    """Lag (ms, > 0: the motion is late) maximising the cross-correlation of two low-passed motions, summed
+    over axes; None when the intended motion is too small to define one (a hold)."""
+    x = motion - motion.mean(axis=0)
+    y = intended - intended.mean(axis=0)
+    if np.degrees(y.std(axis=0)).max() < MIN_VOLUNTARY_DEG:
+        return None
+    n = len(x)
+    max_lag = min(int(window_s * fs), n // 4)
+    lags = np.arange(-max_lag, max_lag + 1)
+    scores = [float((x[max(l, 0):n + min(l, 0)] * y[max(-l, 0):n - max(l, 0)]).sum()) for l in lags]
+    return float(1e3 * lags[int(np.argmax(scores))] / fs)
+
+
+def suppress_metrics(log: dict, fs: float, tremor: str, no_device: dict | None = None,
+                     intent: dict | None = None) -> dict:
+    """The cost to the person of one suppress-task episode (definitions in the README).
+
+    ``log`` holds angles, velocities, the device's wrist-equivalent torque (``wrist_torque``) and the person's
+    muscle torque (``muscle``); ``no_device`` is the same person and seed without the device, ``intent`` the
+    same person without tremor and without the device (their own voluntary motion). All after the first second.
+    """
+    skip = min(int(fs), len(log["angles"]) // 2)
+    q = log["angles"][skip:]
+    metrics = {"tremor_band_power": band_power(q, fs, tremor_band(tremor))}
+    torque = log["wrist_torque"][skip:]
+    metrics["resistance_nm"] = float(np.sqrt((low_pass(torque, fs) ** 2).mean()))
+    muscle_rms = float(np.sqrt((log["muscle"][skip:] ** 2).mean()))
+    metrics["muscle_rms_nm"] = muscle_rms
+    metrics["extra_effort_nm"] = None
+    metrics["distortion_rmse_deg"] = metrics["distortion_lag_ms"] = metrics["velocity_error_dps"] = None
+    if no_device is not None:
+        n = min(len(log["muscle"]), len(no_device["muscle"]))
+        metrics["extra_effort_nm"] = muscle_rms - float(np.sqrt((no_device["muscle"][skip:n] ** 2).mean()))
+    if intent is not None:
+        n = min(len(log["angles"]), len(intent["angles"]))
+        mine, theirs = low_pass(log["angles"][skip:n], fs), low_pass(intent["angles"][skip:n], fs)
+        metrics["distortion_rmse_deg"] = float(np.degrees(np.sqrt(((mine - theirs) ** 2).mean())))
+        metrics["distortion_lag_ms"] = voluntary_lag_ms(mine, theirs, fs)
+        rate = low_pass(log["velocities"][skip:n], fs) - low_pass(intent["velocities"][skip:n], fs)
+        metrics["velocity_error_dps"] = float(np.degrees(np.sqrt((rate ** 2).mean())))
+    return metrics

@@ -12,21 +12,47 @@ from __future__ import annotations
 
 
 def _registry():
+    """name -> (factory, tasks it supports)."""
     from .base import NoControl
     from .feedback import ComputedTorqueController, PDController
     from .mpc import MPCController
+    from .suppress import BMFLCCanceller, DampingController, LowpassPD
 
+    both, assist, suppress = ("assist", "suppress"), ("assist",), ("suppress",)
     return {
-        "none": lambda env, **kw: NoControl(env, **kw),
-        "pd": lambda env, **kw: PDController(env, **kw),
-        "pd-bmflc": lambda env, **kw: PDController(env, **dict({"bmflc": "parkinsonian"}, **kw)),
-        "computed-torque": lambda env, **kw: ComputedTorqueController(env, **kw),
-        "mpc": lambda env, **kw: MPCController(env, **kw),
-        "mpc-bmflc": lambda env, **kw: MPCController(env, **dict({"bmflc": "parkinsonian"}, **kw)),
+        "none": (lambda env, **kw: NoControl(env, **kw), both),
+        "pd": (lambda env, **kw: PDController(env, **kw), assist),
+        "pd-bmflc": (lambda env, **kw: PDController(env, **dict({"bmflc": "parkinsonian"}, **kw)), assist),
+        "computed-torque": (lambda env, **kw: ComputedTorqueController(env, **kw), assist),
+        "mpc": (lambda env, **kw: MPCController(env, **kw), assist),
+        "mpc-bmflc": (lambda env, **kw: MPCController(env, **dict(_suppress_defaults(env, "mpc-bmflc"),
+                                                                  bmflc="parkinsonian", **kw)), both),
+        "damping": (lambda env, **kw: DampingController(env, **kw), suppress),
+        "bmflc": (lambda env, **kw: BMFLCCanceller(env, **kw), suppress),
+        "pd-lowpass": (lambda env, **kw: LowpassPD(env, **kw), suppress),
     }
 
 
-CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc")
+def _suppress_defaults(env, name) -> dict:
+    """Tuned defaults that apply in the suppress task only (see controllers/suppress.py)."""
+    from .base import task_of
+    return dict(SUPPRESS_TUNED.get(name, {})) if task_of(env) == "suppress" else {}
+
+
+#: the suppress task's tuned settings where they differ from a controller's class defaults
+SUPPRESS_TUNED: dict = {}
+
+CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "damping", "bmflc", "pd-lowpass")
+
+
+def controller_tasks(name: str) -> tuple:
+    """The tasks a controller supports ("assist", "suppress"); learned policies: assist (their training task)."""
+    if name in POLICY_ALGOS:
+        return ("assist",)
+    registry = _registry()
+    if name not in registry:
+        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(CONTROLLERS)}")
+    return registry[name][1]
 POLICY_ALGOS = ("sac", "ppo")
 
 
@@ -42,11 +68,24 @@ def make(name: str, env, **kwargs):
     """A controller by name for ``env`` (Wrist-v0 or TAWE-v0); kwargs go to its constructor.
 
     ``"sac"`` and ``"ppo"`` load the policy shipped for that environment (``path=`` loads another one)."""
+    from .base import task_of
+    task = task_of(env)
     if name in POLICY_ALGOS:
+        if task != "assist":
+            raise ValueError(f"controller {name!r} (a policy trained on the assist task) does not support task "
+                             f"{task!r}; suppress controllers: {', '.join(_for_task('suppress'))}")
         from .policy import PolicyController
         return PolicyController(env, name, **kwargs)
     registry = _registry()
     if name not in registry:
         valid = CONTROLLERS + available_policies()
         raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(valid)}")
-    return registry[name](env, **kwargs)
+    factory, tasks = registry[name]
+    if task not in tasks:
+        raise ValueError(f"controller {name!r} supports task(s) {', '.join(tasks)}, not {task!r}; controllers for "
+                         f"{task!r}: {', '.join(_for_task(task))}")
+    return factory(env, **kwargs)
+
+
+def _for_task(task):
+    return tuple(n for n, (_, tasks) in _registry().items() if task in tasks)

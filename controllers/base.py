@@ -14,9 +14,18 @@ class Controller:
     """
 
     name = "base"
+    #: the tasks this controller can run (``make`` refuses other pairings): "assist" controllers need the
+    #: voluntary reference in the observation, "suppress" controllers only what a worn device senses
+    tasks = ("assist",)
 
     def __init__(self, env):
-        self.env = env.unwrapped
+        task = task_of(env)
+        if task not in self.tasks:
+            raise ValueError(f"controller {self.name!r} supports task(s) {', '.join(self.tasks)}, not {task!r}")
+        self.task = task
+        # in suppress, a controller gets a view of the env with only what a device designer knows (the
+        # plant's model and the action box): never the person's intent or the tremor
+        self.env = env.unwrapped if task == "assist" else DeviceView(env)
         self.low = self.env.action_space.low.copy()
         self.high = self.env.action_space.high.copy()
         self.dt = self.env.control_dt
@@ -43,6 +52,10 @@ class Controller:
         return {"calls": int(t.size), "mean_s": float(t.mean()), "median_s": float(np.median(t)),
                 "p99_s": float(np.percentile(t, 99)), "max_s": float(t.max()), **self._extra_stats()}
 
+    def _now(self, info) -> float:
+        """The env's time (``info["time"]``, s) when it is given, else the controller's own clock."""
+        return float(info["time"]) if "time" in info else self.time
+
     def _reset(self):
         pass
 
@@ -53,10 +66,37 @@ class Controller:
         return {}
 
 
+def task_of(env) -> str:
+    return getattr(getattr(env.unwrapped, "task", None), "name", "assist")
+
+
+class DeviceView:
+    """What a suppress-task controller may know of the env: the plant model's kwargs, the exoskeleton, the
+    control period, the spaces and the spec. Everything else (reference, tremor, person, wrist) raises."""
+
+    _ALLOWED = ("plant_kwargs", "exo", "control_dt", "action_space", "observation_space", "spec",
+                "neutral_input_jacobian")
+
+    def __init__(self, env):
+        object.__setattr__(self, "_env", env.unwrapped)
+        object.__setattr__(self, "task_name", task_of(env))
+
+    def __getattr__(self, name):
+        if name in DeviceView._ALLOWED:
+            return getattr(self._env, name)
+        raise AttributeError(f"a {self.task_name}-task controller cannot read env.{name}: a worn device knows only "
+                             f"{', '.join(DeviceView._ALLOWED)} (ground truth stays out of the controller's reach)")
+
+    @property
+    def unwrapped(self):
+        return self
+
+
 class NoControl(Controller):
     """Zero action: the baseline every metric is compared with."""
 
     name = "none"
+    tasks = ("assist", "suppress")
 
     def _act(self, obs, info):
         return np.zeros(2)

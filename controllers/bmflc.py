@@ -24,11 +24,18 @@ PRESETS = {
 class BMFLC:
     """Multichannel BMFLC. ``update(t, s)`` adapts on one sample (channels,) and returns the prior estimate."""
 
-    def __init__(self, band=(3.0, 6.0), df=0.25, mu=0.01, channels=2):
+    def __init__(self, band=(3.0, 6.0), df=0.25, mu=0.01, channels=2, voluntary_frequencies=()):
         f0, f1 = float(band[0]), float(band[1])
         if not (0 < f0 < f1) or df <= 0 or mu <= 0:
             raise ValueError(f"need 0 < f0 < f1, df > 0, mu > 0; got band={band!r}, df={df!r}, mu={mu!r}")
-        self.frequencies = np.arange(f0, f1 + 0.5 * df, df)
+        tremor = np.arange(f0, f1 + 0.5 * df, df)
+        voluntary = np.asarray(voluntary_frequencies, float)
+        if voluntary.size and (np.any(voluntary < 0) or np.any(voluntary >= f0) or not np.all(np.isfinite(voluntary))):
+            raise ValueError(f"voluntary_frequencies must lie in [0, {f0}) Hz, got {voluntary_frequencies!r}")
+        # the tremor components come first; optional voluntary (slow) components absorb the person's own
+        # low-frequency torque so that it does not leak into the tremor weights (suppress task)
+        self.n_tremor = tremor.size
+        self.frequencies = np.concatenate([tremor, voluntary])
         self.omega = 2 * np.pi * self.frequencies
         self.mu = float(mu)
         self.weights = np.zeros((channels, 2 * self.frequencies.size))
@@ -51,11 +58,26 @@ class BMFLC:
         self.weights += 2.0 * self.mu * np.outer(error, x)
         return estimate
 
-    def predict(self, times) -> np.ndarray:
-        """ŝ at the given times (len, channels) with the current weights."""
+    def predict(self, times, part="all") -> np.ndarray:
+        """ŝ at the given times (len, channels) with the current weights; ``part`` = "all", "tremor" (the
+        tremor-band components only) or "voluntary" (the slow components only)."""
         times = np.asarray(times, float)
-        arg = np.outer(times, self.omega)
-        return np.sin(arg) @ self.weights[:, : self.frequencies.size].T + np.cos(arg) @ self.weights[:, self.frequencies.size:].T
+        n = self.frequencies.size
+        select = {"all": slice(0, n), "tremor": slice(0, self.n_tremor), "voluntary": slice(self.n_tremor, n)}[part]
+        arg = np.outer(times, self.omega[select])
+        w_sin, w_cos = self.weights[:, :n][:, select], self.weights[:, n:][:, select]
+        return np.sin(arg) @ w_sin.T + np.cos(arg) @ w_cos.T
+
+
+    def predict_rate(self, times, part="all") -> np.ndarray:
+        """dŝ/dt at the given times (len, channels), analytic from the Fourier model."""
+        times = np.asarray(times, float)
+        n = self.frequencies.size
+        select = {"all": slice(0, n), "tremor": slice(0, self.n_tremor), "voluntary": slice(self.n_tremor, n)}[part]
+        omega = self.omega[select]
+        arg = np.outer(times, omega)
+        w_sin, w_cos = self.weights[:, :n][:, select], self.weights[:, n:][:, select]
+        return (np.cos(arg) * omega) @ w_sin.T - (np.sin(arg) * omega) @ w_cos.T
 
 
 def make_bmflc(preset="parkinsonian", **overrides) -> BMFLC:
@@ -90,5 +112,5 @@ class TremorEstimator:
     def remember(self, state, action):
         self._previous = (np.array(state, float), np.array(action, float))
 
-    def predict(self, times):
-        return self.bmflc.predict(times)
+    def predict(self, times, part="all"):
+        return self.bmflc.predict(times, part)

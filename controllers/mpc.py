@@ -165,22 +165,43 @@ class CondensedDAQP:
 
 
 class MPCController(Controller):
+    """See the module docstring. In the suppress task (``mpc-bmflc`` only) the reference over the horizon is
+    the voluntary motion estimated by a causal low-pass of the sensed state (``cutoff_hz``), extrapolated at
+    its velocity, and the BMFLC (with slow components) predicts the person's whole muscle torque; ū is the
+    exoskeleton's own weight (zero on Wrist-v0): the person holds their own hand."""
+
     name = "mpc"
+    tasks = ("assist", "suppress")
 
     def __init__(self, env, horizon=20, Q=PAPER_Q, R=PAPER_R, relinearize_hz=100.0, backend="osqp", eps=1e-3,
                  polishing=True, max_iter=4000, slack_linear=1e4, slack_quadratic=1e3, hold_input=True,
                  velocity_limit=VELOCITY_LIMIT, bmflc=None, bmflc_kwargs=None, model_params=None,
-                 linearization="tangent"):
+                 linearization="tangent", cutoff_hz=1.5, q_scale=1.0):
         super().__init__(env)
+        self.suppress = self.task == "suppress"
+        if self.suppress and bmflc is None:
+            raise ValueError("the MPC needs the voluntary reference in the assist task; in 'suppress' use "
+                             "'mpc-bmflc' (the intent estimated from the sensed motion)")
         if backend not in BACKENDS:
             raise ValueError(f"unknown QP backend {backend!r}; valid: {', '.join(BACKENDS)}")
         self.N = int(horizon)
         self.Q, self.R = np.asarray(Q, float), np.asarray(R, float)
         if self.N < 1 or self.Q.shape != (4,) or self.R.shape != (2,):
             raise ValueError("horizon >= 1, Q: 4 weights (q1, q2, q̇1, q̇2), R: 2 weights")
-        self.plant = NominalPlant(env, model_params, method=linearization)
+        self.plant = NominalPlant(self.env, model_params, method=linearization)
         self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
-        self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **(bmflc_kwargs or {})))
+        bmflc_options = dict(bmflc_kwargs or {})
+        if self.suppress:
+            from .suppress import VOLUNTARY_FREQUENCIES, LowPass
+            bmflc_options.setdefault("voluntary_frequencies", VOLUNTARY_FREQUENCIES)
+            self.filter = LowPass(cutoff_hz, self.dt)
+            kwargs = dict(self.env.plant_kwargs, **(model_params or {}))
+            from wrist_gym.wrist import Wrist
+            self._bare = Wrist(exo=None, timestep=self.dt, integrator="implicitfast", **kwargs) if env.unwrapped.exo else None
+            if not (np.isfinite(q_scale) and q_scale > 0):
+                raise ValueError(f"q_scale must be a positive number, got {q_scale!r}")
+            self.Q = self.Q * float(q_scale)
+        self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **bmflc_options))
         self.name = "mpc-bmflc" if bmflc else "mpc"
         self.hold_input = bool(hold_input)
         x_min = np.concatenate([ROM_LOW, [-velocity_limit] * 2])
@@ -197,12 +218,16 @@ class MPCController(Controller):
     def _reset(self):
         self._steps = 0
         self._last_action = np.zeros(2)
+        if self.suppress:
+            self.filter.reset()
         self.iterations = []
         self.failures = 0
         if self.estimator is not None:
             self.estimator.reset()
 
     def _act(self, obs, info):
+        if self.suppress:
+            return self._act_suppress(obs, info)
         state = obs[:4]
         plant = self.plant
         if self._steps % self.relinearize_every == 0:
@@ -224,6 +249,36 @@ class MPCController(Controller):
             action = self._last_action
         if self.estimator is not None:
             self.estimator.remember(state, action)
+        self._last_action = action
+        self._steps += 1
+        return action
+
+    def _act_suppress(self, obs, info):
+        from .plant import holding_torque
+        state = obs[:4]
+        plant = self.plant
+        now = self._now(info)
+        if self._steps % self.relinearize_every == 0:
+            plant.linearize(state, self._last_action)
+            hold = np.zeros(2)
+            if self._bare is not None:
+                hold = np.clip(plant.to_action(plant.gravity - holding_torque(self._bare, state[:2])), self.low, self.high)
+            self.qp.set_model(plant.A, plant.B, hold)
+        voluntary = self.filter(state)
+        self.estimator.observe(now, state)
+        self._w[:] = plant.c
+        self._w += self.estimator.predict(now + self._future, "all") @ plant.B_d.T
+        ahead = (self._future + self.dt)[:, None]
+        self._reference[:, :2] = voluntary[:2] + voluntary[2:] * ahead
+        self._reference[:, 2:] = voluntary[2:]
+        first, iterations, ok = self.qp.solve(state, self._w, self._reference)
+        self.iterations.append(iterations)
+        if ok and np.all(np.isfinite(first)):
+            action = first.copy()
+        else:
+            self.failures += 1
+            action = self._last_action
+        self.estimator.remember(state, action)
         self._last_action = action
         self._steps += 1
         return action

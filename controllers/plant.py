@@ -165,3 +165,13 @@ def mujoco_difference(model, base, other):
     out = np.zeros(model.nv)
     mujoco.mj_differentiatePos(model, out, 1.0, base, other)
     return out
+
+
+def holding_torque(wrist, q) -> np.ndarray:
+    """The generalized torque on (q1, q2) that holds ``wrist`` still at posture q against gravity and its
+    passive springs (its state is overwritten)."""
+    wrist.set_angles(float(q[0]), float(q[1]))
+    d = wrist.data
+    d.ctrl[:] = 0.0
+    mujoco.mj_forward(wrist.model, d)
+    return wrist.tangent_map().T @ (d.qfrc_bias - d.qfrc_passive)

@@ -8,7 +8,13 @@ name               motion
                    a = ``amplitude`` / n on FE (peak ≤ 0.4 rad) and × ``rud_scale`` = 0.5 on RUD, drawn at
                    reset from the episode's generator (RA-L 2021 authors' voluntary motion), plus ``centre``
 ``hold``           a constant ``posture`` (default (0, 0)), the MPC paper's tremor tests
+``reach``          point-to-point minimum-jerk reaches (Flash & Hogan 1985) from ``start`` to ``target``
+                   (default (0, 0) → (0.5, 0.15) rad, i.e. 29° extension, 9° radial) in ``duration`` = 0.6 s,
+                   dwelling ``dwell`` = 0.9 s at each end, back and forth
 =================  ==========================================================================================
+
+:class:`Onset` (used by the suppress task) makes any motion start from rest at its ``rest`` posture: the
+person's intent is ρ_rest + s(t)(ρ(t) − ρ_rest), s a minimum-jerk ramp from 0 to 1 over ``onset`` seconds.
 
 ``evaluate(t)`` takes an array of times (s) and returns (ρ, ρ̇, ρ̈), each (len(t), 2); ``ref(t)`` is the same
 for one time, each (2,).
@@ -17,11 +23,13 @@ from __future__ import annotations
 
 import numpy as np
 
-REFERENCES = ("eq33", "quasiperiodic", "hold")
+REFERENCES = ("eq33", "quasiperiodic", "hold", "reach")
 
 
 class Reference:
     name = "base"
+    #: the posture the motion starts from at rest (the suppress task's onset ramp starts there)
+    rest = (0.0, 0.0)
 
     def reset(self, rng: np.random.Generator) -> None:
         """Draw the random parts (if any) from the episode's generator."""
@@ -63,6 +71,7 @@ class HoldReference(Reference):
         self.posture = np.asarray(posture, float)
         if self.posture.shape != (2,) or not np.all(np.isfinite(self.posture)):
             raise ValueError(f"posture must be a finite (FE, RUD) pair in rad, got {posture!r}")
+        self.rest = tuple(self.posture.tolist())
 
     def evaluate(self, t):
         n = np.size(t)
@@ -82,6 +91,9 @@ class QuasiperiodicReference(Reference):
         self.n_components, self.band = int(n_components), (float(band[0]), float(band[1]))
         self.amplitude, self.rud_scale = float(amplitude), float(rud_scale)
         self.centre = np.asarray(centre, float)
+        if self.centre.shape != (2,) or not np.all(np.isfinite(self.centre)):
+            raise ValueError(f"centre must be a finite (FE, RUD) pair in rad, got {centre!r}")
+        self.rest = tuple(self.centre.tolist())
         self.reset(np.random.default_rng(0))
 
     def reset(self, rng):
@@ -99,8 +111,70 @@ class QuasiperiodicReference(Reference):
         return rho, drho, ddrho
 
 
+def _min_jerk(tau):
+    """s, ṡ, s̈ (per unit time of the normalised τ) of 10τ³ − 15τ⁴ + 6τ⁵, τ clipped to [0, 1]."""
+    tau = np.clip(tau, 0.0, 1.0)
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    ds = 30 * tau**2 * (1 - tau) ** 2
+    dds = 60 * tau * (1 - tau) * (1 - 2 * tau)
+    return s, ds, dds
+
+
+class ReachReference(Reference):
+    """Minimum-jerk reaches back and forth between ``start`` and ``target`` (rad): dwell, reach, dwell, return."""
+
+    name = "reach"
+
+    def __init__(self, start=(0.0, 0.0), target=(0.5, 0.15), duration=0.6, dwell=0.9):
+        self.start, self.target = np.asarray(start, float), np.asarray(target, float)
+        for label, value in (("start", self.start), ("target", self.target)):
+            if value.shape != (2,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"{label} must be a finite (FE, RUD) pair in rad, got {value!r}")
+        if not (np.isfinite(duration) and duration > 0 and np.isfinite(dwell) and dwell >= 0):
+            raise ValueError(f"duration must be > 0 and dwell >= 0 (s), got duration={duration!r}, dwell={dwell!r}")
+        self.duration, self.dwell = float(duration), float(dwell)
+        self.rest = tuple(self.start.tolist())
+
+    def evaluate(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        half = self.dwell + self.duration                     # one dwell and one movement
+        phase = np.mod(t, 2 * half)
+        outbound = phase < half
+        local = np.where(outbound, phase, phase - half) - self.dwell
+        s, ds, dds = _min_jerk(local / self.duration)
+        ds, dds = ds / self.duration, dds / self.duration**2
+        sign = np.where(outbound, 1.0, -1.0)[:, None]
+        origin = np.where(outbound[:, None], self.start, self.target)
+        delta = self.target - self.start
+        return origin + sign * s[:, None] * delta, sign * ds[:, None] * delta, sign * dds[:, None] * delta
+
+
+class Onset(Reference):
+    """``reference`` started from rest at its ``rest`` posture over ``onset`` seconds (minimum-jerk blend)."""
+
+    def __init__(self, reference: Reference, onset: float = 1.0):
+        if not (np.isfinite(onset) and onset >= 0):
+            raise ValueError(f"intent_onset must be a non-negative time in s, got {onset!r}")
+        self.inner, self.onset = reference, float(onset)
+        self.name, self.rest = reference.name, reference.rest
+
+    def reset(self, rng):
+        self.inner.reset(rng)
+
+    def evaluate(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        rho, drho, ddrho = self.inner.evaluate(t)
+        if self.onset == 0:
+            return rho, drho, ddrho
+        s, ds, dds = _min_jerk(t / self.onset)
+        s, ds, dds = s[:, None], ds[:, None] / self.onset, dds[:, None] / self.onset**2
+        offset = rho - np.asarray(self.rest)
+        return (self.rest + s * offset, ds * offset + s * drho, dds * offset + 2 * ds * drho + s * ddrho)
+
+
 def make_reference(name: str = "hold", **kwargs) -> Reference:
-    classes = {"eq33": Eq33Reference, "quasiperiodic": QuasiperiodicReference, "hold": HoldReference}
+    classes = {"eq33": Eq33Reference, "quasiperiodic": QuasiperiodicReference, "hold": HoldReference,
+               "reach": ReachReference}
     if name not in classes:
         raise ValueError(f"unknown reference {name!r}; valid references: {', '.join(REFERENCES)}")
     try:

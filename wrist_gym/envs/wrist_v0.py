@@ -68,7 +68,7 @@ from gymnasium import spaces
 
 from ..tasks import make_task
 from ..tremor import make_tremor
-from ..voluntary import make_reference
+from ..voluntary import Onset, make_reference
 from ..wrist import Wrist
 
 ROM_LOW = np.radians([-75.0, -45.0])        # flexion, ulnar (MPC paper)
@@ -104,7 +104,8 @@ class WristEnv(gymnasium.Env):
                  reset_noise_scale: float = 0.01, termination_margin: float = 0.2,
                  render_mode: str | None = None, width: int = 640, height: int = 480,
                  camera_name: str = "side", task: str = "assist", tremor_weights=(1000.0, 1000.0),
-                 resistance_weights=(4.0, 4.0), person_kwargs: dict | None = None, **model_params):
+                 resistance_weights=(4.0, 4.0), person_kwargs: dict | None = None, intent_onset: float = 1.0,
+                 **model_params):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {', '.join(self.metadata['render_modes'])}")
         if not (control_hz > 0 and sim_dt > 0):
@@ -119,6 +120,8 @@ class WristEnv(gymnasium.Env):
         self.wrist = self._make_plant(joint=joint, hand=hand, timestep=sim_dt, **model_params)
         self.tremor = make_tremor(tremor, **(tremor_kwargs or {}))
         self.reference = make_reference(reference, **(reference_kwargs or {}))
+        if task == "suppress":            # the person's intent starts from rest (see voluntary.Onset)
+            self.reference = Onset(self.reference, intent_onset)
         self.control_dt = 1.0 / control_hz
         self.substeps = int(substeps)
         self.episode_steps = int(round(episode_seconds * control_hz))
@@ -176,8 +179,20 @@ class WristEnv(gymnasium.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         rng = self.np_random
-        self._tremor_torque = self.tremor.reset(rng, self.episode_steps, self.control_dt)
-        self.reference.reset(rng)
+        if self.task.name == "assist":        # one stream, in this order: the environments' historical draws
+            tremor_rng = intent_rng = rng
+        else:                                 # independent streams: the intent never shifts the tremor
+            tremor_rng, intent_rng, rng = rng.spawn(3)
+            options = options or {}
+            for key in ("tremor_seed", "intent_seed"):
+                if key in options and not isinstance(options[key], (int, np.integer)):
+                    raise ValueError(f"options[{key!r}] must be an int seed, got {options[key]!r}")
+            if "tremor_seed" in options:
+                tremor_rng = np.random.default_rng(options["tremor_seed"])
+            if "intent_seed" in options:
+                intent_rng = np.random.default_rng(options["intent_seed"])
+        self._tremor_torque = self.tremor.reset(tremor_rng, self.episode_steps, self.control_dt)
+        self.reference.reset(intent_rng)
         self._rho, self._drho, _ = self.reference.evaluate(self._times)
         self._rho_list, self._drho_list = self._rho.tolist(), self._drho.tolist()
         self._tremor_list = self._tremor_torque.tolist()

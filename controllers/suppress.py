@@ -1,0 +1,207 @@
+"""Controllers for the suppress task: they see only what a worn device senses (wrist angles and velocities
+from its encoders) and never the person's intent.
+
+* ``damping``: viscous damping u = −B q̇ (Kulkarni et al. 2024's passive-device idea, actively rendered).
+* ``bmflc``: tremor cancellation on sensed motion, no position feedback: the nominal model's one-step
+  residual is the person's total muscle torque; a BMFLC with slow components (absorbing the voluntary torque)
+  and tremor-band components estimates its tremor part, and the device applies minus that estimate.
+* ``pd-lowpass``: the voluntary motion estimated by a causal low-pass of the sensed motion
+  (2nd-order Butterworth), tracked by PD: u = −Kp (q − q̂_v) − Kd (q̇ − q̂̇_v); the device resists what is
+  faster than the cut-off.
+* ``mpc-bmflc`` in suppress mode (:class:`controllers.mpc.MPCController`): the MPC tracks the low-pass
+  voluntary estimate extrapolated over its horizon, with the BMFLC's prediction of the muscle torque (tremor
+  and voluntary parts) as a known disturbance (the MPC paper's stated future work).
+
+On TAWE-v0 each adds a feed-forward for the exoskeleton's own weight (the holding torque of the nominal
+model with the exo minus that of the bare wrist: the device knows its own links, not the person's hand) and
+maps wrist torques to the motors through J_u⁻ᵀ of the nominal model, refreshed at ``relinearize_hz``.
+
+Tuning (the same procedure and budget for all, ``python -m wrist_gym.benchmarks.tune_suppress``): one main
+gain per controller over 6 values on a log grid, on tuning seeds that the benchmark does not use; the chosen
+value maximises the tremor-power reduction on hold + Parkinsonian subject to a voluntary distortion of at most
+2° on quasiperiodic + Parkinsonian (both Wrist-v0); the defaults below are its result.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wrist_gym.wrist import Wrist
+
+from .base import Controller
+from .bmflc import TremorEstimator, make_bmflc
+from .plant import NominalPlant, holding_torque
+
+#: slow BMFLC components (Hz) that absorb the person's own voluntary torque in the one-step residual
+VOLUNTARY_FREQUENCIES = (0.0, 0.5, 1.0, 1.5)
+
+
+def _positive(value, name):
+    gain = np.broadcast_to(np.asarray(value, float), (2,)).copy()
+    if np.any(gain < 0) or not np.all(np.isfinite(gain)):
+        raise ValueError(f"{name} must be non-negative and finite (a number or an (FE, RUD) pair), got {value!r}")
+    return gain
+
+
+class LowPass:
+    """Causal 2nd-order Butterworth low-pass per channel (bilinear transform), at sampling period dt."""
+
+    def __init__(self, cutoff_hz, dt, channels=4):
+        from scipy.signal import butter
+        if not (math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.5 / dt):
+            raise ValueError(f"cutoff_hz must be in (0, {0.5 / dt}) Hz, got {cutoff_hz!r}")
+        b, a = butter(2, cutoff_hz / (0.5 / dt))
+        self.b, self.a = b, a
+        self.channels = channels
+        self.reset()
+
+    def reset(self, initial=None):
+        self.z = None if initial is None else self._steady(np.asarray(initial, float))
+
+    def _steady(self, x):
+        b, a = self.b, self.a                       # state of a filter that has seen x forever
+        z1 = x * (b[2] - a[2])
+        z0 = x * (b[1] - a[1]) + z1
+        return np.stack([z0, z1])
+
+    def __call__(self, x):
+        x = np.asarray(x, float)
+        if self.z is None:
+            self.z = self._steady(x)
+        b, a, z = self.b, self.a, self.z
+        y = b[0] * x + z[0]
+        z[0] = b[1] * x - a[1] * y + z[1]
+        z[1] = b[2] * x - a[2] * y
+        return y
+
+
+class SuppressController(Controller):
+    """Shared parts: the nominal plant, the exo-weight feed-forward and the map to the motors."""
+
+    tasks = ("suppress",)
+
+    def __init__(self, env, relinearize_hz=100.0, exo_weight_compensation=True, model_params=None):
+        super().__init__(env)
+        self.plant = NominalPlant(self.env, model_params)
+        if not (math.isfinite(relinearize_hz) and relinearize_hz > 0):
+            raise ValueError(f"relinearize_hz must be a positive rate in Hz, got {relinearize_hz!r}")
+        self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
+        self.exo_weight_compensation = bool(exo_weight_compensation) and self.plant.exo is not None
+        self._bare = None
+        if self.exo_weight_compensation:
+            kwargs = dict(self.env.plant_kwargs, **(model_params or {}))
+            self._bare = Wrist(exo=None, timestep=self.dt, integrator="implicitfast", **kwargs)
+
+    def _reset(self):
+        self._steps = 0
+        self._last_action = np.zeros(2)
+        self._exo_weight = np.zeros(2)
+
+    def _needs_model(self):
+        return self.plant.exo is not None
+
+    def _refresh(self, state):
+        """At the relinearisation rate: the nominal model about the sensed state, and the exo's weight."""
+        if self._steps % self.relinearize_every:
+            return
+        if self._needs_model():
+            self.plant.linearize(state, self._last_action)
+        if self.exo_weight_compensation:
+            self._exo_weight = self.plant.gravity - holding_torque(self._bare, state[:2])
+
+    def _to_action(self, wrist_torque):
+        action = np.clip(self.plant.to_action(wrist_torque + self._exo_weight), self.low, self.high)
+        self._last_action = action
+        self._steps += 1
+        return action
+
+
+class DampingController(SuppressController):
+    """u = −B q̇ (N·m·s/rad per axis), plus the exo-weight feed-forward on TAWE-v0."""
+
+    name = "damping"
+
+    def __init__(self, env, damping=0.3, **kwargs):
+        super().__init__(env, **kwargs)
+        self.damping = _positive(damping, "damping")
+
+    def _act(self, obs, info):
+        self._refresh(obs[:4])
+        return self._to_action(-self.damping * obs[2:4])
+
+
+class BMFLCCanceller(SuppressController):
+    """BMFLC on the sensed motion, no position feedback (``estimate="motion"``, default): a BMFLC with slow
+    components (absorbing the voluntary motion) and tremor-band components tracks each sensed angular
+    velocity; the device damps the *tremor part* of the motion only, u = −B q̂̇_tr (``tremor_damping`` B,
+    N·m·s/rad). Voluntary motion below the band meets little resistance.
+
+    ``estimate="torque"``: cancel the tremor part of the nominal model's one-step residual instead (the
+    assist task's ``pd-bmflc`` estimator), u = −gain · d̂_tr. Kept for studies: with a reflexive person it
+    is unstable — the residual holds the person's reflex torque, and cancelling it with the LMS's lag
+    removes the reflex loop's damping near its 2–3 Hz resonance (measured: the hand leaves the ROM within 1 s
+    even without tremor). ``damping`` adds plain viscous damping u −= B_v q̇ in either mode.
+    """
+
+    name = "bmflc"
+    ESTIMATES = ("motion", "torque")
+
+    def __init__(self, env, bmflc="parkinsonian", bmflc_kwargs=None, gain=1.0, tremor_damping=1.0,
+                 damping=0.0, estimate="motion", **kwargs):
+        super().__init__(env, **kwargs)
+        if estimate not in self.ESTIMATES:
+            raise ValueError(f"unknown estimate {estimate!r}; valid: {', '.join(self.ESTIMATES)}")
+        self.estimate = estimate
+        self.damping = _positive(damping, "damping")
+        self.tremor_damping = _positive(tremor_damping, "tremor_damping")
+        options = dict({"voluntary_frequencies": VOLUNTARY_FREQUENCIES}, **(bmflc_kwargs or {}))
+        self.bmflc = make_bmflc(bmflc, **options)
+        self.estimator = TremorEstimator(self.plant, self.bmflc)
+        if not (math.isfinite(gain) and gain >= 0):
+            raise ValueError(f"gain must be a non-negative number, got {gain!r}")
+        self.gain = float(gain)
+
+    def _needs_model(self):
+        return self.estimate == "torque" or self.plant.exo is not None
+
+    def _reset(self):
+        super()._reset()
+        self.estimator.reset()
+
+    def _act(self, obs, info):
+        state = obs[:4]
+        t = self._now(info)
+        self._refresh(state)
+        if self.estimate == "motion":
+            self.bmflc.update(t, state[2:])
+            tau = -self.tremor_damping * self.bmflc.predict([t], "tremor")[0]
+        else:
+            self.estimator.observe(t, state)
+            tau = -self.gain * self.estimator.predict([t], "tremor")[0]
+        action = self._to_action(tau - self.damping * state[2:])
+        if self.estimate == "torque":
+            self.estimator.remember(state, action)
+        return action
+
+
+class LowpassPD(SuppressController):
+    """u = −Kp (q − q̂_v) − Kd (q̇ − q̂̇_v), (q̂_v, q̂̇_v) the sensed (q, q̇) low-passed at ``cutoff_hz``."""
+
+    name = "pd-lowpass"
+
+    def __init__(self, env, kp=1.0, kd=None, cutoff_hz=1.5, **kwargs):
+        super().__init__(env, **kwargs)
+        self.kp = _positive(kp, "kp")
+        self.kd = _positive(0.05 * self.kp if kd is None else kd, "kd")
+        self.filter = LowPass(cutoff_hz, self.dt)
+
+    def _reset(self):
+        super()._reset()
+        self.filter.reset()
+
+    def _act(self, obs, info):
+        state = obs[:4]
+        self._refresh(state)
+        voluntary = self.filter(state)
+        return self._to_action(-self.kp * (state[:2] - voluntary[:2]) - self.kd * (state[2:] - voluntary[2:]))
