@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 
-from .metrics import episode_metrics, psd, tremor_band
-from .suites import get_suite
+from .metrics import episode_metrics, psd, suppress_metrics, tremor_band
+from .suites import INTENT, NO_DEVICE, get_suite
 
-TIMING_FIELDS = ("compute_mean_s", "compute_p99_s", "realtime_factor", "wall_s")
+TIMING_FIELDS = ("compute_mean_s", "compute_median_s", "compute_p99_s", "realtime_factor", "wall_s")
 
 
 def episode_key(suite, scenario, controller, seed):
@@ -50,25 +50,36 @@ def run_episode(task):
     import wrist_gym  # noqa: F401  (registers the environments)
     from wrist_gym import controllers
 
+    from wrist_gym.tasks import device_info
+
     suite, scenario, controller_name, seed, out, record = task
-    env = gymnasium.make(scenario.env_id, **scenario.env_kwargs())
+    env_id, env_kwargs, runs = scenario.run_spec(controller_name)
+    suppress = scenario.task == "suppress"
+    env = gymnasium.make(env_id, **env_kwargs)
     if record:
         from wrist_gym.recorder import RerunRecorder
         path = pathlib.Path(out) / "recordings" / f"{_safe_name(episode_key(suite, scenario, controller_name, seed))}.rrd"
         env = RerunRecorder(env, path, properties={"suite": suite.name, "scenario": scenario.name,
                                                    "controller": controller_name, "seed": seed})
-    ctrl = controllers.make(controller_name, env)
+    ctrl = controllers.make(runs, env)
     obs, info = env.reset(seed=seed)
     ctrl.reset(seed=seed)
-    rows = {k: [] for k in ("angles", "reference", "action", "applied", "tremor", "limit_violation")}
+    fields = ("angles", "reference", "action", "applied", "tremor", "limit_violation")
+    if suppress:
+        fields += ("velocities", "wrist_torque", "muscle")
+    rows = {k: [] for k in fields}
     start = time.perf_counter()
     terminated = truncated = False
     while not (terminated or truncated):
-        action = ctrl.act(obs, info)
+        # in suppress, a controller gets only what a worn device knows (no intent, no tremor)
+        action = ctrl.act(obs, device_info(info) if suppress else info)
         obs, reward, terminated, truncated, info = env.step(action)
         rows["angles"].append(info["angles"]), rows["reference"].append(info["reference"])
         rows["action"].append(action), rows["applied"].append(info["applied_torque"])
         rows["tremor"].append(info["tremor_torque"]), rows["limit_violation"].append(info["limit_violation"])
+        if suppress:
+            rows["velocities"].append(info["velocities"]), rows["muscle"].append(info["muscle_torque"])
+            rows["wrist_torque"].append(info.get("wrist_torque_equivalent", info["applied_torque"]))
     wall = time.perf_counter() - start
     env.close()
     log = {k: np.asarray(v, float) for k, v in rows.items()}
@@ -78,12 +89,21 @@ def run_episode(task):
     folder.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(folder / f"{_safe_name(key)}.npz", fs=fs, **log)
     stats = ctrl.stats()
+    metrics = episode_metrics(log, fs, scenario.tremor)
+    if suppress:
+        def baseline(name):
+            if name == controller_name:
+                return None
+            path = folder / f"{_safe_name(episode_key(suite, scenario, name, seed))}.npz"
+            return dict(np.load(path)) if path.exists() else None
+        metrics.update(suppress_metrics(log, fs, scenario.tremor, baseline(NO_DEVICE), baseline(INTENT)))
     return {"key": key, "suite": suite.name, "suite_version": suite.version, "scenario": scenario.name,
-            "env_id": scenario.env_id, "tremor": scenario.tremor, "reference": scenario.reference,
+            "env_id": env_id, "tremor": scenario.tremor, "reference": scenario.reference, "task": scenario.task,
             "controller": controller_name, "seed": seed, "steps": len(log["angles"]),
             "terminated": bool(terminated), "unstable": bool(info.get("unstable", False)),
-            **episode_metrics(log, fs, scenario.tremor),
-            "compute_mean_s": stats.get("mean_s", 0.0), "compute_p99_s": stats.get("p99_s", 0.0),
+            **metrics,
+            "compute_mean_s": stats.get("mean_s", 0.0), "compute_median_s": stats.get("median_s", 0.0),
+            "compute_p99_s": stats.get("p99_s", 0.0),
             "realtime_factor": len(log["angles"]) / fs / wall, "wall_s": wall}
 
 
@@ -111,16 +131,22 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
     """Run (or resume) a suite; returns the summary markdown."""
     from tqdm import tqdm
 
-    from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS, available_policies
+    from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS, available_policies, controller_tasks
     from wrist_gym.rl import has_shipped_policy
     suite = get_suite(suite_name)
-    names = tuple(controllers or (suite.controllers + available_policies()))
+    policies = available_policies() if suite.task == "assist" else ()
+    names = tuple(controllers or (suite.controllers + policies))
     valid = CONTROLLERS + available_policies()
     unknown = [n for n in names if n not in valid]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; valid controllers: {', '.join(valid)}")
-    if "none" not in names:
-        names = ("none",) + names            # the reduction needs the no-control run
+    wrong = [n for n in names if suite.task not in controller_tasks(n)]
+    if wrong:
+        fitting = [n for n in CONTROLLERS if suite.task in controller_tasks(n)]
+        raise ValueError(f"controller(s) {wrong} do not support the {suite.task!r} task of suite {suite.name!r}; "
+                         f"valid: {', '.join(fitting)}")
+    # the reference runs every metric needs come first (suppress: no device, and the intent alone)
+    names = tuple(b for b in suite.baselines if b not in names) + names
     seeds = int(seeds or suite.seeds)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -133,10 +159,15 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
     def runnable(scenario, name):          # a learned policy runs only on the env it was trained for
         return name not in POLICY_ALGOS or has_shipped_policy(name, scenario.env_id)
 
-    tasks = [(suite, scenario, name, seed, str(out), record)
-             for scenario in suite.scenarios for name in names for seed in range(seeds)
-             if runnable(scenario, name) and episode_key(suite, scenario, name, seed) not in done]
-    bar = tqdm(total=len(tasks), desc=f"{suite.name}: episodes", disable=not progress)
+    def todo(group):
+        return [(suite, scenario, name, seed, str(out), record)
+                for scenario in suite.scenarios for name in names for seed in range(seeds)
+                if (name in suite.baselines) == group and runnable(scenario, name)
+                and episode_key(suite, scenario, name, seed) not in done]
+
+    # the baselines first: the suppress metrics of every other episode are measured against them
+    phases = [todo(True), todo(False)] if suite.task == "suppress" else [todo(True) + todo(False)]
+    bar = tqdm(total=sum(map(len, phases)), desc=f"{suite.name}: episodes", disable=not progress)
     failures = []
 
     def finish(record_):
@@ -146,13 +177,14 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
             _append(results, record_)
         bar.update()
 
-    if jobs <= 1:
-        for task in tasks:
-            finish(run_episode_safely(task))
-    else:
-        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
-            for record_ in _as_completed(pool, tasks):
-                finish(record_)
+    for tasks in phases:
+        if jobs <= 1:
+            for task in tasks:
+                finish(run_episode_safely(task))
+        else:
+            with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
+                for record_ in _as_completed(pool, tasks):
+                    finish(record_)
     bar.close()
     summary = summarize(read_results(results), suite, names, seeds)
     (out / "summary.md").write_text(summary)
@@ -172,11 +204,52 @@ def _as_completed(pool, tasks):
         yield future.result()
 
 
+def _fmt(values, digits=2):
+    values = np.asarray([v for v in values if v is not None], float)
+    if values.size == 0:
+        return "n/a"
+    return f"{values.mean():.{digits}f} ± {values.std():.{digits}f}" if len(values) > 1 else f"{values.mean():.{digits}f}"
+
+
+def summarize_suppress(records, suite, names, seeds) -> str:
+    """The suppress table: reduction against the same person without the device, and the cost to the person."""
+    mine = [r for r in records if r["suite"] == suite.name and r["suite_version"] == suite.version
+            and r["controller"] in names and r["seed"] < seeds]
+    base = {(r["scenario"], r["seed"]): r["tremor_band_power"] for r in mine if r["controller"] == NO_DEVICE}
+    lines = [f"## Benchmark `{suite.name}` v{suite.version} ({seeds} seed{'s' * (seeds > 1)}; mean ± sd)", "",
+             "| scenario | controller | tremor power reduction (dB) | reduction (%) | voluntary distortion (deg) | "
+             "lag (ms) | velocity error (deg/s) | resistance (N·m) | extra muscle effort (N·m) | ended early | "
+             "compute median / p99 (ms) |", "|" + "---|" * 11]
+    for scenario in suite.scenarios:
+        for name in names:
+            if name == INTENT:
+                continue
+            rows = [r for r in mine if r["scenario"] == scenario.name and r["controller"] == name]
+            if not rows:
+                continue
+            ratio = [r["tremor_band_power"] / base[(r["scenario"], r["seed"])] for r in rows
+                     if scenario.tremor != "none" and not r["terminated"] and not r.get("unstable", False)
+                     and base.get((r["scenario"], r["seed"]), 0) > 0 and r["tremor_band_power"] > 0]
+            db = _fmt([-10 * np.log10(x) for x in ratio], 1) if ratio else "n/a"
+            pct = _fmt([100 * (1 - x) for x in ratio], 1) if ratio else "n/a"
+            early = sum(r["terminated"] or r.get("unstable", False) for r in rows)
+            timing = (f"{np.mean([r.get('compute_median_s', r['compute_mean_s']) for r in rows]) * 1e3:.3f} / "
+                      f"{np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f}")
+            lines.append(
+                f"| {scenario.name} | {name} | {db} | {pct} | {_fmt([r['distortion_rmse_deg'] for r in rows])} | "
+                f"{_fmt([r['distortion_lag_ms'] for r in rows], 0)} | {_fmt([r['velocity_error_dps'] for r in rows])} | "
+                f"{_fmt([r['resistance_nm'] for r in rows], 3)} | {_fmt([r['extra_effort_nm'] for r in rows], 3)} | "
+                f"{early}/{len(rows)} | {timing} |")
+    return "\n".join(lines) + "\n"
+
+
 def summarize(records, suite, names, seeds) -> str:
     """Markdown table: mean ± sd over seeds per scenario and controller.
 
     The reduction is n/a without tremor (nothing to reduce) and for episodes that ended early (terminated
     out of the ROM or diverged: their spectrum is not comparable); "ended early" counts those."""
+    if suite.task == "suppress":
+        return summarize_suppress(records, suite, names, seeds)
     mine = [r for r in records if r["suite"] == suite.name and r["suite_version"] == suite.version
             and r["controller"] in names and r["seed"] < seeds]
     none = {(r["scenario"], r["seed"]): r["tremor_band_power"] for r in mine if r["controller"] == "none"}

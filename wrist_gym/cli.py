@@ -54,7 +54,7 @@ def build_parser():
     parser = argparse.ArgumentParser(prog="wrist-gym", description="Wrist tremor-suppression benchmarks.")
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", help="run a scenario suite for several controllers (resumable)")
-    bench.add_argument("--suite", default="default", help="scenario suite: default, smoke")
+    bench.add_argument("--suite", default="suppress", help="scenario suite: suppress (default), default (the assist task), smoke, suppress-smoke")
     bench.add_argument("--controllers", nargs="+", default=None, help="controller names (default: the suite's)")
     bench.add_argument("--seeds", type=int, default=None, help="seeds per scenario (default: the suite's)")
     bench.add_argument("--jobs", type=int, default=1, help="parallel worker processes")

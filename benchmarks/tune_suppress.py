@@ -1,0 +1,79 @@
+"""Tune every suppress-task controller with the same procedure and the same budget.
+
+    python -m wrist_gym.benchmarks.tune_suppress [--seeds 100 101]
+
+Procedure (identical for all): one main gain per controller, 6 values on a log grid spanning 30×; each value
+is run on WristSuppress-v0 with tuning seeds the benchmark never uses (100, 101) on hold + Parkinsonian and
+quasiperiodic + Parkinsonian (5 s). The chosen value maximises the mean tremor-power reduction on hold subject
+to a mean voluntary distortion of at most 2° on quasiperiodic (and no episode ending early). Metrics are those of
+:mod:`wrist_gym.benchmarks.metrics`, against the same person without the device and the same seed.
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+GRIDS = {  # controller: (kwarg, grid)
+    "damping": ("damping", np.geomspace(0.03, 1.0, 6)),
+    "bmflc": ("tremor_damping", np.geomspace(0.1, 3.0, 6)),
+    "pd-lowpass": ("kp", np.geomspace(0.3, 10.0, 6)),
+    "mpc-bmflc": ("q_scale", np.geomspace(0.01, 0.3, 6)),
+}
+MAX_DISTORTION_DEG = 2.0
+ENV_ID = "WristGym/WristSuppress-v0"
+
+
+def episode(reference, tremor, name, seed, seconds=5.0, **kwargs):
+    import gymnasium
+
+    import wrist_gym  # noqa: F401
+    from wrist_gym import controllers
+    from wrist_gym.tasks import device_info
+    env = gymnasium.make(ENV_ID, reference=reference, tremor=tremor, episode_seconds=seconds)
+    ctrl = controllers.make(name, env, **kwargs)
+    obs, info = env.reset(seed=seed)
+    ctrl.reset(seed=seed)
+    rows = {k: [] for k in ("angles", "velocities", "wrist_torque", "muscle")}
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info)))
+        rows["angles"].append(info["angles"]), rows["velocities"].append(info["velocities"])
+        rows["wrist_torque"].append(info["applied_torque"]), rows["muscle"].append(info["muscle_torque"])
+    return {k: np.asarray(v) for k, v in rows.items()}, bool(terminated or info["unstable"])
+
+
+def evaluate(name, seeds, **kwargs):
+    from .metrics import suppress_metrics
+    reductions, distortions, early = [], [], False
+    for seed in seeds:
+        for reference, target in (("hold", reductions), ("quasiperiodic", distortions)):
+            base, _ = episode(reference, "parkinsonian", "none", seed)
+            intent, _ = episode(reference, "none", "none", seed)
+            log, ended = episode(reference, "parkinsonian", name, seed, **kwargs)
+            early |= ended
+            m = suppress_metrics(log, 500.0, "parkinsonian", base, intent)
+            p0 = suppress_metrics(base, 500.0, "parkinsonian")["tremor_band_power"]
+            target.append(10 * np.log10(p0 / m["tremor_band_power"]) if reference == "hold" else m["distortion_rmse_deg"])
+    return float(np.mean(reductions)), float(np.mean(distortions)), early
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[100, 101], help="tuning seeds")
+    parser.add_argument("--controllers", nargs="+", default=list(GRIDS), help="controllers to tune")
+    args = parser.parse_args(argv)
+    print("| controller | gain | value | hold reduction (dB) | quasiperiodic distortion (deg) | ended early | chosen |")
+    print("|---|---|---|---|---|---|---|")
+    for name in args.controllers:
+        key, grid = GRIDS[name]
+        results = [(value, *evaluate(name, args.seeds, **{key: float(value)})) for value in grid]
+        feasible = [r for r in results if r[2] <= MAX_DISTORTION_DEG and not r[3]]
+        best = max(feasible, key=lambda r: r[1]) if feasible else None
+        for value, reduction, distortion, early in results:
+            mark = "**yes**" if best is not None and value == best[0] else ""
+            print(f"| {name} | {key} | {value:.3g} | {reduction:.1f} | {distortion:.2f} | {early} | {mark} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
