@@ -88,7 +88,12 @@ def voluntary_lag_ms(motion, intended, fs, window_s=LAG_WINDOW_S):
     n = len(x)
     max_lag = min(int(window_s * fs), n // 4)
     lags = np.arange(-max_lag, max_lag + 1)
-    scores = [float((x[max(l, 0):n + min(l, 0)] * y[max(-l, 0):n - max(l, 0)]).sum()) for l in lags]
+    def score(lag):                      # correlation coefficient over the overlapping part
+        a, b = x[max(lag, 0):n + min(lag, 0)], y[max(-lag, 0):n - max(lag, 0)]
+        a, b = a - a.mean(axis=0), b - b.mean(axis=0)
+        return float((a * b).sum() / max(np.sqrt((a * a).sum() * (b * b).sum()), 1e-300))
+
+    scores = [score(lag) for lag in lags]
     return float(1e3 * lags[int(np.argmax(scores))] / fs)
 
 

@@ -132,10 +132,10 @@ class DampingController(SuppressController):
 
 
 class BMFLCCanceller(SuppressController):
-    """BMFLC on the sensed motion, no position feedback (``estimate="motion"``, default): a BMFLC with slow
-    components (absorbing the voluntary motion) and tremor-band components tracks each sensed angular
-    velocity; the device damps the *tremor part* of the motion only, u = −B q̂̇_tr (``tremor_damping`` B,
-    N·m·s/rad). Voluntary motion below the band meets little resistance.
+    """BMFLC on the sensed motion, no position feedback (``estimate="motion"``, default): each sensed angular
+    velocity, high-passed (first order, ``highpass_hz`` = 1.5 Hz) to keep the voluntary velocity out, is
+    tracked by a BMFLC over the tremor band; the device damps the *tremor part* of the motion only,
+    u = −B q̂̇_tr (``tremor_damping`` B, N·m·s/rad). Voluntary motion below the band meets little resistance.
 
     ``estimate="torque"``: cancel the tremor part of the nominal model's one-step residual instead (the
     assist task's ``pd-bmflc`` estimator), u = −gain · d̂_tr. Kept for studies: with a reflexive person it
@@ -148,14 +148,22 @@ class BMFLCCanceller(SuppressController):
     ESTIMATES = ("motion", "torque")
 
     def __init__(self, env, bmflc="parkinsonian", bmflc_kwargs=None, gain=1.0, tremor_damping=1.0,
-                 damping=0.0, estimate="motion", **kwargs):
+                 damping=0.0, estimate="motion", highpass_hz=1.5, **kwargs):
         super().__init__(env, **kwargs)
+        if not (math.isfinite(highpass_hz) and highpass_hz >= 0):
+            raise ValueError(f"highpass_hz must be a non-negative frequency in Hz (0: off), got {highpass_hz!r}")
+        # first-order causal high-pass of the velocity before the BMFLC (0 = off): keeps the voluntary
+        # velocity (0.2-2 Hz) out of the tremor weights; its phase lead is 18° at 3 Hz, 11° at 5 Hz
+        self._hp_alpha = 1.0 / (1.0 + 2 * math.pi * highpass_hz * self.dt) if highpass_hz > 0 else None
         if estimate not in self.ESTIMATES:
             raise ValueError(f"unknown estimate {estimate!r}; valid: {', '.join(self.ESTIMATES)}")
         self.estimate = estimate
         self.damping = _positive(damping, "damping")
         self.tremor_damping = _positive(tremor_damping, "tremor_damping")
-        options = dict({"voluntary_frequencies": VOLUNTARY_FREQUENCIES}, **(bmflc_kwargs or {}))
+        # slow components absorb the voluntary torque in the torque residual; on the high-passed velocity they
+        # are not needed, and adapting them destabilised the loop on quasiperiodic motion (measured)
+        slow = VOLUNTARY_FREQUENCIES if estimate == "torque" else ()
+        options = dict({"voluntary_frequencies": slow}, **(bmflc_kwargs or {}))
         self.bmflc = make_bmflc(bmflc, **options)
         self.estimator = TremorEstimator(self.plant, self.bmflc)
         if not (math.isfinite(gain) and gain >= 0):
@@ -168,13 +176,23 @@ class BMFLCCanceller(SuppressController):
     def _reset(self):
         super()._reset()
         self.estimator.reset()
+        self._hp_in = self._hp_out = None
+
+    def _high_pass(self, x):
+        if self._hp_alpha is None:
+            return x
+        if self._hp_in is None:
+            self._hp_in, self._hp_out = x.copy(), np.zeros_like(x)
+        self._hp_out = self._hp_alpha * (self._hp_out + x - self._hp_in)
+        self._hp_in = x.copy()
+        return self._hp_out
 
     def _act(self, obs, info):
         state = obs[:4]
         t = self._now(info)
         self._refresh(state)
         if self.estimate == "motion":
-            self.bmflc.update(t, state[2:])
+            self.bmflc.update(t, self._high_pass(state[2:]))
             tau = -self.tremor_damping * self.bmflc.predict([t], "tremor")[0]
         else:
             self.estimator.observe(t, state)
