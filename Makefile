@@ -1,5 +1,5 @@
 # Two commands do everything on a fresh machine (see README.md):
-#   make bench  -- create/update .venv from the lock file, then run the default benchmark (1 seed)
+#   make bench  -- create/update .venv from the lock file, then run the suppress benchmark (1 seed)
 #   make test   -- create/update .venv from the lock file, then run the test suite
 # Also: make demo (the ellipsoidal-joint paper's Figs. 6-7), make bench-full (3 seeds).
 PYTHON ?= python3
@@ -9,7 +9,7 @@ OUT ?= out/demo
 
 BENCH_OUT ?= out/bench
 
-.PHONY: venv demo bench bench-full test clean
+.PHONY: venv demo bench bench-full bench-assist test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,10 +22,13 @@ demo: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m wrist_gym.demo --out $(OUT)
 
 bench: venv
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite default --seeds 1 --jobs 2 --out $(BENCH_OUT)
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite suppress --seeds 1 --jobs 2 --out $(BENCH_OUT)
 
 bench-full: venv
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite default --seeds 3 --jobs 2 --out $(BENCH_OUT)
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite suppress --seeds 3 --jobs 2 --out $(BENCH_OUT)
+
+bench-assist: venv
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite default --seeds 3 --jobs 2 --out out/bench-assist
 
 test: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q

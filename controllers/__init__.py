@@ -26,7 +26,7 @@ def _registry():
         "computed-torque": (lambda env, **kw: ComputedTorqueController(env, **kw), assist),
         "mpc": (lambda env, **kw: MPCController(env, **kw), assist),
         "mpc-bmflc": (lambda env, **kw: MPCController(env, **dict(_suppress_defaults(env, "mpc-bmflc"),
-                                                                  bmflc="parkinsonian", **kw)), both),
+                                                                  **dict({"bmflc": "parkinsonian"}, **kw))), both),
         "damping": (lambda env, **kw: DampingController(env, **kw), suppress),
         "bmflc": (lambda env, **kw: BMFLCCanceller(env, **kw), suppress),
         "pd-lowpass": (lambda env, **kw: LowpassPD(env, **kw), suppress),
@@ -40,7 +40,7 @@ def _suppress_defaults(env, name) -> dict:
 
 
 #: the suppress task's tuned settings where they differ from a controller's class defaults
-SUPPRESS_TUNED: dict = {}
+SUPPRESS_TUNED: dict = {"mpc-bmflc": {"q_scale": 0.077}}
 
 CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "damping", "bmflc", "pd-lowpass")
 

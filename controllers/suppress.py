@@ -122,7 +122,7 @@ class DampingController(SuppressController):
 
     name = "damping"
 
-    def __init__(self, env, damping=0.3, **kwargs):
+    def __init__(self, env, damping=0.4959, **kwargs):
         super().__init__(env, **kwargs)
         self.damping = _positive(damping, "damping")
 
@@ -208,7 +208,7 @@ class LowpassPD(SuppressController):
 
     name = "pd-lowpass"
 
-    def __init__(self, env, kp=1.0, kd=None, cutoff_hz=1.5, **kwargs):
+    def __init__(self, env, kp=2.4595, kd=None, cutoff_hz=1.5, **kwargs):
         super().__init__(env, **kwargs)
         self.kp = _positive(kp, "kp")
         self.kd = _positive(0.05 * self.kp if kd is None else kd, "kd")
