@@ -147,7 +147,7 @@ class BMFLCCanceller(SuppressController):
     name = "bmflc"
     ESTIMATES = ("motion", "torque")
 
-    def __init__(self, env, bmflc="parkinsonian", bmflc_kwargs=None, gain=1.0, tremor_damping=1.0,
+    def __init__(self, env, bmflc="parkinsonian", bmflc_kwargs=None, gain=1.0, tremor_damping=0.7696,
                  damping=0.0, estimate="motion", highpass_hz=1.5, **kwargs):
         super().__init__(env, **kwargs)
         if not (math.isfinite(highpass_hz) and highpass_hz >= 0):

@@ -64,7 +64,7 @@ def test_results_do_not_depend_on_jobs(tmp_path):
 
 
 def test_unknown_suite_and_controller_list_the_valid_ones(tmp_path):
-    with pytest.raises(ValueError, match="valid suites: default, smoke"):
+    with pytest.raises(ValueError, match="valid suites: .*default, smoke"):
         run_suite("huge", out=tmp_path)
     with pytest.raises(ValueError, match="valid controllers"):
         run_suite("smoke", controllers=["lqr"], out=tmp_path)
