@@ -11,7 +11,7 @@ import dataclasses
 
 from wrist_gym.parameters import PASSIVE_IMPEDANCE
 
-DEFAULT_CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc")
+DEFAULT_CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "smc")
 
 
 @dataclasses.dataclass(frozen=True)

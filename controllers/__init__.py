@@ -15,6 +15,7 @@ def _registry():
     from .base import NoControl
     from .feedback import ComputedTorqueController, PDController
     from .mpc import MPCController
+    from .sliding_mode import SlidingModeController
 
     return {
         "none": lambda env, **kw: NoControl(env, **kw),
@@ -23,10 +24,11 @@ def _registry():
         "computed-torque": lambda env, **kw: ComputedTorqueController(env, **kw),
         "mpc": lambda env, **kw: MPCController(env, **kw),
         "mpc-bmflc": lambda env, **kw: MPCController(env, **dict({"bmflc": "parkinsonian"}, **kw)),
+        "smc": lambda env, **kw: SlidingModeController(env, **kw),
     }
 
 
-CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc")
+CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "smc")
 POLICY_ALGOS = ("sac", "ppo")
 
 
