@@ -1,7 +1,7 @@
 # Two commands do everything on a fresh machine (see README.md):
 #   make bench  -- create/update .venv from the lock file, then run the default benchmark (1 seed)
 #   make test   -- create/update .venv from the lock file, then run the test suite
-# Also: make demo (the ellipsoidal-joint paper's Figs. 6-7), make bench-full (3 seeds).
+# Also: make demo (the ellipsoidal-joint paper's Figs. 6-10), make bench-full (3 seeds).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
