@@ -11,7 +11,7 @@ import dataclasses
 
 from wrist_gym.parameters import PASSIVE_IMPEDANCE
 
-DEFAULT_CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc")
+DEFAULT_CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "smc")
 SUPPRESS_CONTROLLERS = ("none", "damping", "bmflc", "pd-lowpass", "mpc-bmflc")
 #: the suppress task's reference runs, per scenario and seed, on the bare wrist (no device worn):
 #: the same person with their tremor, and the same person without tremor (their own voluntary motion)

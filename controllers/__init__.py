@@ -16,6 +16,7 @@ def _registry():
     from .base import NoControl
     from .feedback import ComputedTorqueController, PDController
     from .mpc import MPCController
+    from .sliding_mode import SlidingModeController
     from .suppress import BMFLCCanceller, DampingController, LowpassPD
 
     both, assist, suppress = ("assist", "suppress"), ("assist",), ("suppress",)
@@ -30,6 +31,7 @@ def _registry():
         "damping": (lambda env, **kw: DampingController(env, **kw), suppress),
         "bmflc": (lambda env, **kw: BMFLCCanceller(env, **kw), suppress),
         "pd-lowpass": (lambda env, **kw: LowpassPD(env, **kw), suppress),
+        "smc": (lambda env, **kw: SlidingModeController(env, **kw), assist),
     }
 
 
@@ -42,7 +44,8 @@ def _suppress_defaults(env, name) -> dict:
 #: the suppress task's tuned settings where they differ from a controller's class defaults
 SUPPRESS_TUNED: dict = {"mpc-bmflc": {"q_scale": 0.077}}
 
-CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "damping", "bmflc", "pd-lowpass")
+CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "damping", "bmflc", "pd-lowpass",
+               "smc")
 
 
 def controller_tasks(name: str) -> tuple:
