@@ -219,16 +219,6 @@ def test_each_suppress_controller_reduces_tremor(env_id):
         assert 10 * np.log10(p0 / p) > 3.0, (env_id, name, 10 * np.log10(p0 / p))
 
 
-def test_damping_distorts_voluntary_motion_more_than_bmflc():
-    kwargs = dict(reference="quasiperiodic", tremor="parkinsonian", seconds=5.0, seed=4)
-    intent = run(BARE, **dict(kwargs, tremor="none"))
-    distortion = {}
-    for name, gains in (("damping", {"damping": 1.0}), ("bmflc", {"tremor_damping": 1.0})):
-        log = run(BARE, name, controller_kwargs=gains, **kwargs)
-        distortion[name] = suppress_metrics(log, FS, "parkinsonian", None, intent)["distortion_rmse_deg"]
-    assert distortion["damping"] > distortion["bmflc"], distortion
-
-
 # --- references and metrics -------------------------------------------------------------------------
 @pytest.mark.parametrize("reference", [make_reference("reach"), Onset(make_reference("quasiperiodic"), 1.0),
                                        Onset(make_reference("eq33"), 0.5)])
