@@ -3,7 +3,8 @@
 Output folder:
 * ``results.jsonl``: one JSON line per finished episode (appended, flushed and fsync'd), keyed by
   (suite@version, scenario, controller, seed). A rerun with the same folder skips the keys already there, so a
-  killed run resumes without repeating or losing episodes (a torn last line is ignored and redone).
+  killed run resumes without repeating or losing episodes. The file is only ever appended to, by one bench
+  at a time (a lock on the folder); bad lines go to ``results.quarantine.jsonl`` (see :mod:`.store`).
 * ``trajectories/<key>.npz``: the logged episode (angles, reference, actions, tremor) for the plots.
 * ``summary.md``: mean ± sd over seeds per scenario and controller, with the tremor-power reduction against
   the no-control run of the same scenario and seed; also printed.
@@ -12,14 +13,12 @@ Results do not depend on ``--jobs`` (every episode is seeded); only the timing c
 """
 from __future__ import annotations
 
-import concurrent.futures
-import json
-import os
 import pathlib
 import time
 
 import numpy as np
 
+from . import store as results_store
 from .metrics import episode_metrics, psd, tremor_band
 from .suites import get_suite
 
@@ -32,6 +31,10 @@ def episode_key(suite, scenario, controller, seed):
 
 def _safe_name(key):
     return key.replace("|", "__").replace("/", "_").replace(":", "-").replace("@", "_").replace("+", "_")
+
+
+def _recording_path(out, key):
+    return pathlib.Path(out) / "recordings" / f"{_safe_name(key)}.rrd"
 
 
 def run_episode_safely(task):
@@ -54,7 +57,7 @@ def run_episode(task):
     env = gymnasium.make(scenario.env_id, **scenario.env_kwargs())
     if record:
         from wrist_gym.recorder import RerunRecorder
-        path = pathlib.Path(out) / "recordings" / f"{_safe_name(episode_key(suite, scenario, controller_name, seed))}.rrd"
+        path = _recording_path(out, episode_key(suite, scenario, controller_name, seed))
         env = RerunRecorder(env, path, properties={"suite": suite.name, "scenario": scenario.name,
                                                    "controller": controller_name, "seed": seed})
     ctrl = controllers.make(controller_name, env)
@@ -88,27 +91,27 @@ def run_episode(task):
 
 
 def read_results(path):
-    """Records of a results.jsonl; a torn last line (killed mid-write) is skipped."""
-    records = []
-    if pathlib.Path(path).exists():
-        for line in pathlib.Path(path).read_text().splitlines():
-            try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return records
-
-
-def _append(path, record):
-    with open(path, "a") as handle:
-        handle.write(json.dumps(record) + "\n")
-        handle.flush()
-        os.fsync(handle.fileno())
+    """The valid records of a results.jsonl, one per key (the first), in file order. Torn, corrupted or
+    foreign lines are skipped here; a bench run also copies them to the quarantine file and reports them."""
+    return results_store.read_records(path)
 
 
 def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="out/bench", record=False,
               progress=True):
-    """Run (or resume) a suite; returns the summary markdown."""
+    """Run (or resume) a suite; returns the summary markdown. Holds the lock on ``out`` while it runs."""
+    if seeds is not None and not (isinstance(seeds, int) and seeds >= 1):
+        raise ValueError(f"seeds must be an integer >= 1, got {seeds!r}")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    duplicated = sorted({n for n in (controllers or ()) if list(controllers).count(n) > 1})
+    if duplicated:
+        raise ValueError(f"controller(s) given more than once: {', '.join(duplicated)}")
+    get_suite(suite_name)                                   # an unknown suite fails before the folder is locked
+    with results_store.ResultsStore(out) as store:
+        return _run_suite(store, suite_name, controllers, seeds, jobs, out, record, progress)
+
+
+def _run_suite(store, suite_name, controllers, seeds, jobs, out, record, progress):
     from tqdm import tqdm
 
     from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS, available_policies
@@ -123,19 +126,26 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
         names = ("none",) + names            # the reduction needs the no-control run
     seeds = int(seeds or suite.seeds)
     out = pathlib.Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    results = out / "results.jsonl"
-    done = {r["key"] for r in read_results(results)}
-    # rewrite the file without a torn tail so that appends start on a fresh line
-    if results.exists():
-        records = read_results(results)
-        results.write_text("".join(json.dumps(r) + "\n" for r in records))
+    results = store.path
+    for message in store.report.messages(results, store.quarantine_path):
+        print(f"wrist-gym bench: {message}")
+    done = set(store.report.records)
+
     def runnable(scenario, name):          # a learned policy runs only on the env it was trained for
         return name not in POLICY_ALGOS or has_shipped_policy(name, scenario.env_id)
 
+    def wanted(key):                       # not stored yet, or stored but its recording is missing
+        return key not in done or (record and not _recording_path(out, key).exists())
+
     tasks = [(suite, scenario, name, seed, str(out), record)
              for scenario in suite.scenarios for name in names for seed in range(seeds)
-             if runnable(scenario, name) and episode_key(suite, scenario, name, seed) not in done]
+             if runnable(scenario, name) and wanted(episode_key(suite, scenario, name, seed))]
+    rerecord = sum(episode_key(*task[:4]) in done for task in tasks)
+    if rerecord:
+        print(f"wrist-gym bench: {rerecord} episode(s) already in {results} run again only for their "
+              f"recordings (their stored records are kept)")
+    elif record and not tasks:
+        print(f"wrist-gym bench: every episode and its recording is already in {out}; nothing to run")
     bar = tqdm(total=len(tasks), desc=f"{suite.name}: episodes", disable=not progress)
     failures = []
 
@@ -143,18 +153,18 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
         if "error" in record_:
             failures.append(record_)
         else:
-            _append(results, record_)
+            store.append(record_)          # refuses (returns False) a key already stored
         bar.update()
 
     if jobs <= 1:
         for task in tasks:
             finish(run_episode_safely(task))
     else:
-        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
-            for record_ in _as_completed(pool, tasks):
-                finish(record_)
+        keys = [episode_key(*task[:4]) for task in tasks]
+        for record_ in results_store.run_parallel(run_episode_safely, tasks, keys, jobs):
+            finish(record_)
     bar.close()
-    summary = summarize(read_results(results), suite, names, seeds)
+    summary = summarize(store.records, suite, names, seeds)
     (out / "summary.md").write_text(summary)
     plot(out, suite, names)
     print(summary)
@@ -164,12 +174,6 @@ def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="o
             print(f"FAILED {failure['key']}: {failure['error']}")
         raise RuntimeError(f"{len(failures)} episode(s) failed (not written; a rerun retries them)")
     return summary
-
-
-def _as_completed(pool, tasks):
-    futures = [pool.submit(run_episode_safely, task) for task in tasks]
-    for future in concurrent.futures.as_completed(futures):
-        yield future.result()
 
 
 def summarize(records, suite, names, seeds) -> str:

@@ -50,23 +50,48 @@ def _replay(args):
     replay(args.file)
 
 
+def _integer(minimum):
+    """argparse type: an integer >= minimum (the error names the valid values)."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        return value
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+class _UniqueNames(argparse.Action):
+    """--controllers: each name at most once (a repeated name would be run and counted twice)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        repeated = sorted({v for v in values if values.count(v) > 1})
+        if repeated:
+            parser.error(f"argument {option_string}: controller name(s) given more than once: {', '.join(repeated)}")
+        setattr(namespace, self.dest, values)
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="wrist-gym", description="Wrist tremor-suppression benchmarks.")
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", help="run a scenario suite for several controllers (resumable)")
     bench.add_argument("--suite", default="default", help="scenario suite: default, smoke")
-    bench.add_argument("--controllers", nargs="+", default=None, help="controller names (default: the suite's)")
-    bench.add_argument("--seeds", type=int, default=None, help="seeds per scenario (default: the suite's)")
-    bench.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
+    bench.add_argument("--controllers", nargs="+", default=None, action=_UniqueNames,
+                       help="controller names, each once (default: the suite's)")
+    bench.add_argument("--seeds", type=_integer(1), default=None, help="seeds per scenario, >= 1 (default: the suite's)")
+    bench.add_argument("--jobs", type=_integer(1), default=1, help="parallel worker processes, >= 1")
     bench.add_argument("--out", default="out/bench", help="output folder (results.jsonl, summary.md, PNGs)")
     bench.add_argument("--record", action="store_true", help="write a rerun recording per episode")
     bench.set_defaults(func=_bench)
     train = sub.add_parser("train", help="train a stable-baselines3 policy")
     train.add_argument("--algo", choices=("sac", "ppo"), required=True)
     train.add_argument("--env", default="WristGym/Wrist-v0")
-    train.add_argument("--steps", type=int, default=60000)
-    train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--n-envs", type=int, default=2)
+    train.add_argument("--steps", type=_integer(1), default=60000, help="training steps, >= 1")
+    train.add_argument("--seed", type=_integer(0), default=0, help="seed, >= 0")
+    train.add_argument("--n-envs", type=_integer(1), default=2, help="parallel training envs, >= 1")
     train.add_argument("--out", default="out/train")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)

@@ -1,0 +1,352 @@
+"""The results store of ``wrist-gym bench``: one writer per output folder, append-only, nothing lost or counted twice.
+
+* **One writer.** :class:`ResultsStore` takes an exclusive ``fcntl.flock`` on ``<out>/.bench.lock`` for as long
+  as it is open; a second bench on the same folder fails at once (:class:`StoreLocked`) naming the holder.
+* **Append-only.** ``results.jsonl`` is never rewritten: each record is one ``os.write`` of one line on an
+  ``O_APPEND`` descriptor, then ``fsync``. A line torn by a kill is left where it is; the next append starts
+  on a fresh line, and the fragment is quarantined when the file is read.
+* **Keyed.** Every record has a key (suite@version|scenario|controller|seed) that must agree with its fields;
+  on load the first record of a key wins and later ones are reported as duplicates (never counted).
+* **Validated.** A line that is not JSON, not an object, or lacks a required field (or has the wrong type) is
+  copied to ``results.quarantine.jsonl`` (once, with its line number, byte offset and the reason) and
+  reported; it is never dropped silently and never crashes a resume.
+
+Worker helpers (:func:`run_parallel`): workers die with their parent (``PR_SET_PDEATHSIG`` on Linux and a
+watchdog on the parent pid); a worker that dies (SIGKILL, the OOM killer) loses only the episode it was
+running, which is reported as failed (and rerun by the next resume); the other episodes go on in a new pool.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import errno
+import fcntl
+import json
+import os
+import pathlib
+import signal
+import tempfile
+import threading
+
+RESULTS = "results.jsonl"
+QUARANTINE = "results.quarantine.jsonl"
+LOCK = ".bench.lock"
+
+_NUMBER = (int, float)
+#: required fields of a record and their types (bool is not accepted where a number is)
+REQUIRED_FIELDS = {
+    "key": str, "suite": str, "suite_version": int, "scenario": str, "env_id": str, "controller": str,
+    "seed": int, "steps": int, "terminated": bool, "unstable": bool,
+    "tremor_band_power": _NUMBER, "tracking_rmse_deg": _NUMBER, "tracking_max_deg": _NUMBER,
+    "control_rms": _NUMBER, "control_total_variation": _NUMBER, "input_violations": _NUMBER,
+    "state_violation_fraction": _NUMBER, "compute_mean_s": _NUMBER, "compute_p99_s": _NUMBER,
+    "realtime_factor": _NUMBER,
+}
+
+
+class StoreLocked(RuntimeError):
+    """Another process holds the output folder."""
+
+
+def record_problem(record) -> str | None:
+    """Why ``record`` is not a valid result record, or None if it is."""
+    if not isinstance(record, dict):
+        return f"not a JSON object ({type(record).__name__})"
+    missing = [k for k in REQUIRED_FIELDS if k not in record]
+    if missing:
+        return f"missing field(s) {', '.join(missing)}"
+    for name, kind in REQUIRED_FIELDS.items():
+        value = record[name]
+        if isinstance(value, bool) and kind is not bool:
+            return f"field {name!r} must be {_kind_name(kind)}, got a boolean"
+        if not isinstance(value, kind):
+            return f"field {name!r} must be {_kind_name(kind)}, got {type(value).__name__}"
+    if record["seed"] < 0 or record["steps"] < 0:
+        return "seed and steps must be non-negative"
+    key = f"{record['suite']}@v{record['suite_version']}|{record['scenario']}|{record['controller']}|{record['seed']}"
+    if record["key"] != key:
+        return f"key {record['key']!r} does not match its fields ({key!r})"
+    return None
+
+
+def _kind_name(kind):
+    return "a number" if kind is _NUMBER else {str: "a string", int: "an integer", bool: "a boolean"}[kind]
+
+
+@dataclasses.dataclass
+class LoadReport:
+    records: dict                                        # key -> record, first occurrence wins, file order
+    duplicates: list = dataclasses.field(default_factory=list)     # (line number, key) of ignored repeats
+    rejected: list = dataclasses.field(default_factory=list)       # (line number, offset, reason, text)
+    torn_tail: bool = False                              # the file does not end with a newline
+
+    def messages(self, path, quarantine_path=None) -> list:
+        lines = []
+        if self.rejected:
+            where = ", ".join(str(n) for n, *_ in self.rejected[:10]) + (" ..." if len(self.rejected) > 10 else "")
+            kept = f", kept in {quarantine_path}" if quarantine_path else ""
+            lines.append(f"{path}: {len(self.rejected)} line(s) that are not valid records were ignored{kept} "
+                         f"(line {where}: {self.rejected[0][2]})")
+        if self.duplicates:
+            keys = ", ".join(k for _, k in self.duplicates[:5]) + (" ..." if len(self.duplicates) > 5 else "")
+            lines.append(f"{path}: {len(self.duplicates)} duplicate record(s) ignored, the first of each key "
+                         f"kept ({keys})")
+        return lines
+
+
+def parse(data: bytes) -> LoadReport:
+    """Parse the bytes of a results file: records keyed (first wins), duplicates and bad lines reported."""
+    report = LoadReport(records={}, torn_tail=bool(data) and not data.endswith(b"\n"))
+    offset = 0
+    for number, raw in enumerate(data.split(b"\n"), start=1):
+        start, offset = offset, offset + len(raw) + 1
+        if not raw.strip():
+            continue
+        text = raw.decode("utf-8", errors="replace")
+        try:
+            record = json.loads(text)
+        except ValueError as error:
+            report.rejected.append((number, start, f"not JSON ({error.__class__.__name__})", text))
+            continue
+        problem = record_problem(record)
+        if problem:
+            report.rejected.append((number, start, problem, text))
+        elif record["key"] in report.records:
+            report.duplicates.append((number, record["key"]))
+        else:
+            report.records[record["key"]] = record
+    return report
+
+
+def read_records(path) -> list:
+    """The valid records of a results file, one per key (first wins), in file order; no side effects."""
+    path = pathlib.Path(path)
+    return list(parse(path.read_bytes()).records.values()) if path.exists() else []
+
+
+class ResultsStore:
+    """The output folder's ``results.jsonl``, opened by one writer at a time.
+
+        with ResultsStore(out) as store:       # lock, writable check, load (quarantining bad lines)
+            store.report.records               # key -> record
+            store.append(record)                # one line, fsync'd; duplicates of a key are refused
+    """
+
+    def __init__(self, out):
+        self.out = pathlib.Path(out)
+        self.path = self.out / RESULTS
+        self.quarantine_path = self.out / QUARANTINE
+        self.lock_path = self.out / LOCK
+        self._lock_fd = None
+        self.report = LoadReport(records={})
+
+    # --- lifetime ------------------------------------------------------------------------------------
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def open(self):
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        except OSError as error:
+            raise RuntimeError(f"--out {self.out} is not a writable folder: {error.strerror or error}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as error:
+            holder = ""
+            try:
+                holder = os.pread(fd, 64, 0).decode().strip()
+            except OSError:
+                pass
+            os.close(fd)
+            if error.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise StoreLocked(f"--out {self.out} is in use by another wrist-gym bench"
+                                  f"{f' (pid {holder})' if holder else ''}; wait for it to finish or choose another "
+                                  f"--out (lock: {self.lock_path})") from None
+            raise
+        self._lock_fd = fd
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        try:
+            self.check_writable()
+            self.load()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def close(self):
+        if self._lock_fd is not None:
+            fd, self._lock_fd = self._lock_fd, None
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+
+    def check_writable(self):
+        """Fail now, before any episode runs, if results (or trajectories) could not be written."""
+        try:
+            with tempfile.NamedTemporaryFile(dir=self.out, prefix=".write-test-") as probe:
+                probe.write(b"x")
+                probe.flush()
+                os.fsync(probe.fileno())
+            os.close(os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644))
+        except OSError as error:
+            raise RuntimeError(f"--out {self.out} is not writable: {error.strerror or error}") from None
+
+    # --- reading -------------------------------------------------------------------------------------
+    def load(self) -> LoadReport:
+        """Read the results: records keyed (first wins); bad lines copied to the quarantine file once."""
+        data = self.path.read_bytes() if self.path.exists() else b""
+        self.report = parse(data)
+        self._quarantine(self.report.rejected)
+        self._needs_newline = self.report.torn_tail
+        return self.report
+
+    def _quarantine(self, rejected):
+        if not rejected:
+            return
+        seen = set()
+        if self.quarantine_path.exists():
+            for line in self.quarantine_path.read_text(errors="replace").splitlines():
+                try:
+                    entry = json.loads(line)
+                    seen.add((entry["offset"], entry["text"]))
+                except (ValueError, KeyError, TypeError):
+                    continue
+        new = [{"line": n, "offset": off, "reason": why, "text": text, "source": RESULTS}
+               for n, off, why, text in rejected if (off, text) not in seen]
+        if new:
+            _append_bytes(self.quarantine_path, "".join(json.dumps(e) + "\n" for e in new).encode())
+
+    @property
+    def records(self) -> list:
+        return list(self.report.records.values())
+
+    def __contains__(self, key):
+        return key in self.report.records
+
+    # --- writing -------------------------------------------------------------------------------------
+    def append(self, record) -> bool:
+        """Append one validated record (fsync'd); False (nothing written) if its key is already stored."""
+        if self._lock_fd is None:
+            raise RuntimeError("the results store is not open (use `with ResultsStore(out) as store:`)")
+        problem = record_problem(record)
+        if problem:
+            raise ValueError(f"refusing to store an invalid record: {problem}")
+        if record["key"] in self.report.records:
+            return False
+        line = json.dumps(record) + "\n"
+        if getattr(self, "_needs_newline", False):       # a torn last line: start ours on a fresh line
+            line = "\n" + line
+        self._write(line.encode())
+        self._needs_newline = False
+        self.report.records[record["key"]] = record
+        return True
+
+    def _write(self, data: bytes):
+        _append_bytes(self.path, data)
+
+
+def _append_bytes(path, data: bytes):
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+# --- worker processes ------------------------------------------------------------------------------------
+_WORKER = {}
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent_pid=None):
+    """Make this process die when its parent does: PR_SET_PDEATHSIG(SIGKILL) on Linux, plus a watchdog
+    thread that exits when the parent pid changes (covers other systems and the race before prctl)."""
+    parent_pid = os.getppid() if parent_pid is None else parent_pid
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+    def watch():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            threading.Event().wait(0.5)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _worker_init(parent_pid, marker_dir):
+    die_with_parent(parent_pid)
+    _WORKER["markers"] = pathlib.Path(marker_dir)
+
+    def terminated(signum, frame):               # the pool stops the survivors with SIGTERM after a death:
+        _marker().unlink(missing_ok=True)         # they are not the ones that died
+        os._exit(128 + signum)
+
+    signal.signal(signal.SIGTERM, terminated)
+
+
+def _marker():
+    return _WORKER["markers"] / str(os.getpid())
+
+
+def _call(function, task, key):
+    marker = _marker()
+    marker.write_text(key)
+    try:
+        return function(task)
+    finally:
+        marker.unlink(missing_ok=True)
+
+
+DEATH = ("the worker process running this episode died (killed by a signal, e.g. SIGKILL or the out-of-memory "
+         "killer); not written, a rerun retries it")
+
+
+def run_parallel(function, tasks, keys, jobs):
+    """Yield ``function(task)`` for every task from ``jobs`` worker processes, in completion order.
+
+    A worker that dies takes only its own episode with it: that one yields ``{"key", "error"}`` and the
+    others are resubmitted to a fresh pool."""
+    pending = list(zip(tasks, keys))
+    breaks = {}
+    while pending:
+        with tempfile.TemporaryDirectory(prefix="wrist-gym-workers-") as marker_dir:
+            pool = concurrent.futures.ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init,
+                                                          initargs=(os.getpid(), marker_dir))
+            futures = {pool.submit(_call, function, task, key): (task, key) for task, key in pending}
+            pending, yielded = [], set()
+            try:
+                for future in concurrent.futures.as_completed(futures):
+                    result = future.result()              # raises BrokenProcessPool if a worker died
+                    yielded.add(future)
+                    yield result
+            except concurrent.futures.process.BrokenProcessPool:
+                pool.shutdown(wait=True, cancel_futures=True)
+                dead = {p.read_text() for p in pathlib.Path(marker_dir).iterdir()}
+                for future, (task, key) in futures.items():
+                    if future in yielded:
+                        continue
+                    if future.done() and not future.cancelled() and future.exception() is None:
+                        yield future.result()
+                    elif key in dead or breaks.get(key, 0) >= 2:
+                        yield {"key": key, "error": DEATH}
+                    else:
+                        breaks[key] = breaks.get(key, 0) + 1 + (not dead)   # no culprit found: count every one
+                        pending.append((task, key))
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
