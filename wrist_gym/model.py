@@ -59,8 +59,12 @@ class SimulationOptions:
     armature: float = 1e-5
 
     def validate(self):
-        if not self.timestep > 0:
-            raise ValueError(f"timestep must be positive (s), got {self.timestep!r}")
+        if not (self.timestep > 0 and np.isfinite(self.timestep)):
+            raise ValueError(f"timestep must be positive and finite (s), got {self.timestep!r}")
+        if not (self.armature >= 0 and np.isfinite(self.armature)):
+            raise ValueError(f"armature must be non-negative and finite (kg·m²), got {self.armature!r}")
+        if not isinstance(self.integrator, str):
+            raise ValueError(f"integrator must be a name, got {self.integrator!r}")
         names = [n for n in mujoco.mjtIntegrator.__members__]
         if f"mjINT_{self.integrator.upper()}" not in names:
             valid = ", ".join(n[6:].lower() for n in names)

@@ -88,6 +88,8 @@ class WristParameters:
         return np.array([-GRAVITY if self.gravity else 0.0, 0.0, 0.0])
 
     def validate(self) -> "WristParameters":
+        if not isinstance(self.gravity, (bool, np.bool_)):
+            raise ValueError(f"gravity must be True or False, got {self.gravity!r}")
         if not (self.c0 > 0.0 and math.isfinite(self.c0)):
             raise ValueError(f"c0 must be a positive length in metres, got {self.c0!r}")
         if not (self.kc > 1.0 and math.isfinite(self.kc)):
@@ -116,8 +118,10 @@ class WristParameters:
 
 def paper_hand(c0=0.02, kc=1.5, l0=0.10, m=1.0, phi0=3e-3, kphi=0.5, gravity=True) -> WristParameters:
     """Eq. 24/32 of the ellipsoidal-joint paper: d0 = (0, 0, l0), Phi = diag(phi0, phi0, kphi*phi0)."""
-    if not (phi0 > 0.0 and kphi > 0.0):
-        raise ValueError(f"phi0 and kphi must be positive, got phi0={phi0!r}, kphi={kphi!r}")
+    if not (phi0 > 0.0 and kphi > 0.0 and math.isfinite(phi0) and math.isfinite(kphi)):
+        raise ValueError(f"phi0 and kphi must be positive and finite, got phi0={phi0!r}, kphi={kphi!r}")
+    if not math.isfinite(l0):
+        raise ValueError(f"l0 must be a finite length in metres, got {l0!r}")
     return WristParameters(
         c0=c0, kc=kc, mass=m, com=(0.0, 0.0, l0),
         inertia=((phi0, 0.0, 0.0), (0.0, phi0, 0.0), (0.0, 0.0, kphi * phi0)), gravity=gravity).validate()

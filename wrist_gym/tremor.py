@@ -1,4 +1,9 @@
-"""Tremor torque generators: seeded, precomputed per episode at the control rate.
+"""Tremor torque generators: seeded per episode, evaluated at the control rate in blocks.
+
+``start(rng, n_steps, dt)`` draws an episode's random parts; ``block(start, stop)`` then gives the torques at
+samples start..stop−1 (t = k·dt), so memory and reset time do not grow with the episode (the environment asks
+for a few seconds at a time). ``reset(rng, n_steps, dt)`` is both at once for the whole episode, (n_steps + 1, 2);
+a block holds exactly the same values as the same rows of ``reset``'s array (the closed form at the same times).
 
 Tremor enters the plant as a muscle torque on (q1, q2) = (FE, RUD), N·m (``Wrist.apply_muscle_torque``).
 Controllers never see it except through the motion it causes.
@@ -32,6 +37,8 @@ import pathlib
 
 import numpy as np
 
+from . import validation
+
 PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded")
 
 
@@ -51,23 +58,52 @@ _MULTISINE_PRESETS = {
 
 
 def _pair(value, name):
-    pair = np.broadcast_to(np.asarray(value, dtype=float), (2,)).copy()
+    try:
+        pair = np.broadcast_to(np.asarray(value, dtype=float), (2,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be one or two non-negative finite numbers, got {value!r}") from None
     if not np.all(np.isfinite(pair)) or np.any(pair < 0):
         raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
     return pair
 
 
+def _band(value, name="band"):
+    try:
+        band = tuple(float(f) for f in value)
+    except (TypeError, ValueError):
+        band = ()
+    if not (len(band) == 2 and all(np.isfinite(band)) and 0.0 < band[0] < band[1]):
+        raise ValueError(f"{name} must be (f_low, f_high) with 0 < f_low < f_high, finite (Hz), got {value!r}")
+    return band
+
+
 class Tremor:
-    """Base class: ``reset(rng, n_steps, dt)`` precomputes the torque (n_steps + 1, 2); ``torque[k]`` at t = k·dt."""
+    """Base class. ``start(rng, n_steps, dt)`` begins an episode, ``block(start, stop)`` gives torques (stop − start, 2)
+    at t = k·dt; ``reset(rng, n_steps, dt)`` returns the whole episode (n_steps + 1, 2) as ``torque``.
+
+    A subclass implements ``start`` and ``block`` (or, as before, only ``reset``: its array is then sliced)."""
 
     name = "base"
     band = None
 
     def __init__(self):
         self.torque = np.zeros((1, 2))
+        self._whole = None
+
+    def start(self, rng: np.random.Generator, n_steps: int, dt: float) -> None:
+        self.n_steps, self.dt = int(n_steps), float(dt)
+        self._whole = None
+        if type(self).reset is not Tremor.reset:           # a generator written against the whole-episode API
+            self._whole = np.asarray(self.reset(rng, n_steps, dt), float)
+
+    def block(self, start: int, stop: int) -> np.ndarray:
+        if self._whole is not None:
+            return self._whole[start:stop]
+        return np.zeros((stop - start, 2))
 
     def reset(self, rng: np.random.Generator, n_steps: int, dt: float) -> np.ndarray:
-        self.torque = np.zeros((n_steps + 1, 2))
+        self.start(rng, n_steps, dt)
+        self.torque = self.block(0, n_steps + 1)
         return self.torque
 
 
@@ -88,21 +124,17 @@ class MultisineTremor(Tremor):
         super().__init__()
         spec = _MULTISINE_PRESETS[preset]
         self.name = preset
-        self.band = tuple(float(f) for f in (band if band is not None else spec.band))
-        if not (len(self.band) == 2 and 0.0 < self.band[0] < self.band[1]):
-            raise ValueError(f"band must be (f_low, f_high) with 0 < f_low < f_high (Hz), got {band!r}")
-        self.n_components = int(n_components if n_components is not None else spec.n_components)
-        if self.n_components < 1:
-            raise ValueError(f"n_components must be >= 1, got {n_components!r}")
+        self.band = _band(band if band is not None else spec.band)
+        self.n_components = validation.integer(
+            "n_components", n_components if n_components is not None else spec.n_components, low=1)
         self.style, self.scale = spec.style, spec.scale
         self.rms = None if rms is None else _pair(rms, "rms")
-        self.rud_ratio = None if rud_ratio is None else float(_pair(rud_ratio, "rud_ratio")[0])
-        if not 0.0 <= am_depth < 1.0:
-            raise ValueError(f"am_depth must be in [0, 1), got {am_depth!r}")
-        if drift_hz < 0 or drift_hz >= self.band[0]:
-            raise ValueError(f"drift_hz must be in [0, f_low), got {drift_hz!r}")
-        self.am_depth, self.am_hz = float(am_depth), float(am_hz)
-        self.drift_hz, self.drift_period = float(drift_hz), float(drift_period)
+        self.rud_ratio = None if rud_ratio is None else validation.number("rud_ratio", rud_ratio, low=0.0)
+        self.am_depth = validation.number("am_depth", am_depth, 0.0, 1.0, high_open=True)
+        self.am_hz = validation.number("am_hz", am_hz, low=0.0, low_open=True, unit="Hz")
+        self.drift_hz = validation.number("drift_hz", drift_hz, 0.0, self.band[0], high_open=True,
+                                          unit="Hz, below the band's f_low")
+        self.drift_period = validation.number("drift_period", drift_period, low=0.0, low_open=True, unit="s")
         self.frequencies = np.linspace(*self.band, self.n_components)
 
     def _draw(self, rng):
@@ -114,7 +146,8 @@ class MultisineTremor(Tremor):
             return np.hypot(sin_c, cos_c), np.arctan2(cos_c, sin_c)
         return self.scale * rng.uniform(0.0, 1.0, shape), rng.uniform(-np.pi, np.pi, shape)
 
-    def reset(self, rng, n_steps, dt):
+    def start(self, rng, n_steps, dt):
+        self.n_steps, self.dt = int(n_steps), float(dt)
         amplitude, phase = self._draw(rng)
         stationary_rms = np.sqrt(0.5 * (amplitude**2).sum(axis=0))
         gain = np.ones(2)
@@ -122,20 +155,22 @@ class MultisineTremor(Tremor):
             gain = self.rms / np.maximum(stationary_rms, 1e-300)
         if self.rud_ratio is not None:
             gain[1] = self.rud_ratio * gain[0] * stationary_rms[0] / max(stationary_rms[1], 1e-300)
-        amplitude = amplitude * gain
-        t = np.arange(n_steps + 1) * dt
+        self._amplitude, self._phase = amplitude * gain, phase
+        self._psi = rng.uniform(-np.pi, np.pi)
+        self._am_phase = rng.uniform(-np.pi, np.pi, 2) if self.am_depth > 0 else None
+
+    def block(self, start, stop):
+        t = np.arange(start, stop) * self.dt
         # instantaneous frequency f_k + δ(t), δ = drift_hz·sin(2π t / T + ψ): phase = 2π(f_k t + ∫δ)
-        psi = rng.uniform(-np.pi, np.pi)
+        psi = self._psi
         drift_phase = np.zeros_like(t)
         if self.drift_hz > 0:
             omega = 2 * np.pi / self.drift_period
             drift_phase = (self.drift_hz / omega) * (np.cos(psi) - np.cos(omega * t + psi))
-        arg = 2 * np.pi * (np.outer(t, self.frequencies) + drift_phase[:, None])      # (n+1, n_comp)
-        torque = (np.sin(arg[:, :, None] + phase[None, :, :]) * amplitude[None, :, :]).sum(axis=1)
-        if self.am_depth > 0:
-            am_phase = rng.uniform(-np.pi, np.pi, 2)
-            torque *= 1.0 + self.am_depth * np.sin(2 * np.pi * self.am_hz * t[:, None] + am_phase[None, :])
-        self.torque = torque
+        arg = 2 * np.pi * (np.outer(t, self.frequencies) + drift_phase[:, None])      # (n, n_comp)
+        torque = (np.sin(arg[:, :, None] + self._phase[None, :, :]) * self._amplitude[None, :, :]).sum(axis=1)
+        if self._am_phase is not None:
+            torque *= 1.0 + self.am_depth * np.sin(2 * np.pi * self.am_hz * t[:, None] + self._am_phase[None, :])
         return torque
 
 
@@ -171,16 +206,19 @@ class RecordedTremor(Tremor):
             raise ValueError(f"{self.path}: times must be strictly increasing and all values finite")
         self.times, self.values = data[:, 0] - data[0, 0], data[:, 1:]
         self.rms = None if rms is None else _pair(rms, "rms")
-        self.band = None if band is None else tuple(band)
-
-    def reset(self, rng, n_steps, dt):
+        self.band = None if band is None else _band(band)
         # the recording repeats with period = its duration plus one sample interval
-        period = self.times[-1] + float(np.median(np.diff(self.times)))
-        t = np.arange(n_steps + 1) * dt
-        torque = np.stack([np.interp(t, self.times, self.values[:, j], period=period) for j in range(2)], axis=1)
+        self._period = self.times[-1] + float(np.median(np.diff(self.times)))
+
+    def start(self, rng, n_steps, dt):
+        self.n_steps, self.dt = int(n_steps), float(dt)
+
+    def block(self, start, stop):
+        t = np.arange(start, stop) * self.dt
+        torque = np.stack([np.interp(t, self.times, self.values[:, j], period=self._period) for j in range(2)],
+                          axis=1)
         if self.rms is not None:
             torque *= self.rms / np.maximum(np.sqrt((self.values**2).mean(axis=0)), 1e-300)
-        self.torque = torque
         return torque
 
 

@@ -72,7 +72,13 @@ class Wrist:
         if self.exo == "tawe":
             timeconst = self.options.solref_timeconst_steps * self.options.timestep
             attach_tawe(spec, self.params.c0, (timeconst, 1.0), self.options.solimp)
-        self.model = spec.compile()
+        try:
+            self.model = spec.compile()
+        except ValueError as error:               # MuJoCo's compiler: name the settings that built the model
+            given = {"timestep": timestep, "integrator": integrator, "armature": armature, **params}
+            given = ", ".join(f"{k}={v!r}" for k, v in given.items() if v is not None) or "the defaults"
+            raise ValueError(f"MuJoCo could not compile the {self.joint} wrist model with {given} "
+                             f"(hand={hand!r}, exo={exo!r}): {error}. Check these parameters.") from None
         self.data = mujoco.MjData(self.model)
         self._init_indices()
         self._init_tangent_system()
@@ -97,7 +103,6 @@ class Wrist:
             self._rods.append((tag, rest, idx))
         self._motor_fe, self._motor_rud = m.actuator("fe_motor").id, m.actuator("rud_motor").id
         self._muscle_fe, self._muscle_rud = m.actuator("fe_muscle").id, m.actuator("rud_muscle").id
-        self._ctrl = self.data.ctrl          # a view into MjData, valid for its lifetime
         # Fixed tendons fe_angle, rud_angle: q = T qpos, q̇ = T qvel (all joints are hinges/slides, nq = nv).
         assert m.nq == m.nv
         self.angle_map = np.zeros((2, m.nv))
@@ -108,7 +113,7 @@ class Wrist:
                 self.angle_map[row, m.jnt_dofadr[m.wrap_objid[w]]] += m.wrap_prm[w]
         # the same map as (index, coefficient) terms, for scalar reads on the hot path
         self._angle_terms = [[(int(i), float(row[i])) for i in np.flatnonzero(row)] for row in self.angle_map]
-        self._qpos, self._qvel = self.data.qpos, self.data.qvel   # views into MjData
+        self._bind_views()
         self._kinematics_current = True
         self._exo_index = None
         if self.exo is not None:
@@ -117,6 +122,23 @@ class Wrist:
             self._weld = m.equality("tawe_cuff_to_hand").id
             self._cuff_sites = (m.site("tawe_cuff").id, m.site("hand_cuff").id)
             self._exo_solution = (np.zeros(2), NEUTRAL_ANGLES.copy())   # (posture, exo angles) last solved
+
+    _VIEWS = ("_ctrl", "_qpos", "_qvel")
+
+    def _bind_views(self):
+        """Views into MjData, valid for its lifetime: re-bound after a copy or unpickling (a new MjData)."""
+        self._ctrl = self.data.ctrl
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        for key in self._VIEWS:
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_views()
 
     def reference_model(self) -> ReducedWristModel:
         """The analytic reduced model with the same joint and parameters (the tests' oracle)."""

@@ -38,8 +38,9 @@ The MPC paper's stage cost, negated, on the true (noise-free) state after the st
 ## Episode end
 
 Truncation after ``episode_seconds``; termination when q leaves the ROM (FE ±75°, RUD −45°..25°) by more than
-``termination_margin`` rad; a diverging simulation (MuJoCo's bad-acceleration warning, non-finite state, or a
-constraint residual above 1 mm) truncates with ``info["unstable"] = True``.
+``termination_margin`` rad; a diverging simulation (MuJoCo's bad-acceleration/velocity/position warnings, its
+bad-control warning (an input above 1e10 that MuJoCo zeroes), a non-finite state, or a constraint residual
+above 1 mm) truncates with ``info["unstable"] = True``.
 
 ## Info
 
@@ -56,6 +57,11 @@ constraint residual above 1 mm) truncates with ``info["unstable"] = True``.
 ``torque_limits`` (dict: flexion, extension, radial, ulnar), ``obs_noise`` (std, a number or
 (angle, velocity)), ``tracking_weights``, ``effort_weights``, ``reset_noise_scale`` (uniform noise on the initial
 angles, rad), ``termination_margin``, ``render_mode``, ``width``, ``height``, ``camera_name``.
+
+Every numeric setting is checked at construction (finite, in range; the ``ValueError`` names it).
+Tremor and reference are evaluated in blocks of ``BLOCK_STEPS`` control steps as the episode runs, so reset
+time and memory do not depend on ``episode_seconds``. The env survives ``copy.deepcopy`` and pickling
+(views into MjData are re-bound), e.g. ``SubprocVecEnv([lambda: env])`` with a pre-built env.
 """
 from __future__ import annotations
 
@@ -66,6 +72,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from .. import validation
 from ..tremor import make_tremor
 from ..voluntary import make_reference
 from ..wrist import Wrist
@@ -76,7 +83,9 @@ VELOCITY_LIMIT = 1.5 * math.pi              # 270 °/s
 DEFAULT_TORQUE_LIMITS = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
 CONSTRAINT_DIVERGENCE = 1e-3                # m or rad: an equality residual this large means the solver broke
 _BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
-                 int(mujoco.mjtWarning.mjWARN_BADQPOS)]
+                 int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADCTRL)]
+#: control steps of tremor and reference evaluated at a time (16 s at 500 Hz)
+BLOCK_STEPS = 8192
 
 
 def torque_box(limits: dict | None):
@@ -86,8 +95,7 @@ def torque_box(limits: dict | None):
     if unknown:
         raise ValueError(f"unknown torque limit(s) {unknown}; valid: {', '.join(DEFAULT_TORQUE_LIMITS)}")
     for key, value in limits.items():
-        if not (value > 0 and math.isfinite(value)):
-            raise ValueError(f"torque limit {key!r} must be a positive magnitude in N·m, got {value!r}")
+        validation.number(f"torque_limits[{key!r}]", value, low=0.0, low_open=True, unit="a magnitude in N·m")
     return (np.array([-limits["flexion"], -limits["ulnar"]]), np.array([limits["extension"], limits["radial"]]))
 
 
@@ -105,13 +113,26 @@ class WristEnv(gymnasium.Env):
                  camera_name: str = "side", **model_params):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {', '.join(self.metadata['render_modes'])}")
-        if not (control_hz > 0 and sim_dt > 0):
-            raise ValueError(f"control_hz and sim_dt must be positive, got {control_hz!r}, {sim_dt!r}")
+        validation.number("control_hz", control_hz, low=0.0, low_open=True, unit="Hz")
+        validation.number("sim_dt", sim_dt, low=0.0, low_open=True, unit="s")
         substeps = round(1.0 / (control_hz * sim_dt))
         if substeps < 1 or abs(substeps * sim_dt * control_hz - 1.0) > 1e-9:
             raise ValueError(f"sim_dt={sim_dt} s must divide the control period 1/control_hz={1 / control_hz} s")
-        if not episode_seconds > 0:
-            raise ValueError(f"episode_seconds must be positive, got {episode_seconds!r}")
+        validation.number("episode_seconds", episode_seconds, low=0.0, low_open=True, unit="s")
+        if round(episode_seconds * control_hz) < 1:
+            raise ValueError(f"episode_seconds={episode_seconds!r} is shorter than one control step "
+                             f"(1/control_hz = {1 / control_hz:g} s); valid: episode_seconds >= {1 / control_hz:g}")
+        for name, value in (("width", width), ("height", height)):
+            validation.integer(name, value, low=1)
+        tracking_weights = validation.array("tracking_weights", tracking_weights, (4,), low=0.0)
+        effort_weights = validation.array("effort_weights", effort_weights, (2,), low=0.0)
+        obs_noise = validation.array("obs_noise", obs_noise, (2,), low=0.0, unit="std: angle rad, velocity rad/s")
+        validation.number("reset_noise_scale", reset_noise_scale, low=0.0, unit="rad")
+        validation.number("termination_margin", termination_margin, low=0.0, unit="rad")
+        for name, value in (("tremor_kwargs", tremor_kwargs), ("reference_kwargs", reference_kwargs),
+                            ("torque_limits", torque_limits)):
+            if value is not None and not isinstance(value, dict):
+                raise ValueError(f"{name} must be a dict (or None), got {value!r}")
         #: what a controller needs to build its nominal copy of the plant (same MJCF, no tremor)
         self.plant_kwargs = dict(joint=joint, hand=hand, **model_params)
         self.wrist = self._make_plant(joint=joint, hand=hand, timestep=sim_dt, **model_params)
@@ -138,25 +159,39 @@ class WristEnv(gymnasium.Env):
         self.reset_noise_scale = float(reset_noise_scale)
         self.termination_margin = float(termination_margin)
 
-        # Per-episode buffers (filled at reset) and per-step preallocations.
-        self._times = np.arange(self.episode_steps + 1) * self.control_dt
-        self._tremor_torque = np.zeros((self.episode_steps + 1, 2))
-        self._rho = np.zeros((self.episode_steps + 1, 2))
-        self._drho = np.zeros((self.episode_steps + 1, 2))
+        # Per-episode blocks of tremor and reference (samples _block_start.., filled as the episode runs)
+        # and per-step preallocations.
+        self._block_start, self._block_length = 0, 0
         self._step_index = 0
         self._state = np.zeros(4)
         self._applied = np.zeros(2)
         self._observation = np.zeros(8)
-        self._model, self._data = self.wrist.model, self.wrist.data
+        self._bind_views()
         # equality rows come first in MuJoCo's constraint list; their count is fixed for this model
         mujoco.mj_forward(self._model, self._data)
         self._equality_rows = int((self._data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY).sum())
         self._low, self._high = self.action_space.low.tolist(), self.action_space.high.tolist()
-        # cached views into MjData (valid for the data's lifetime) keep pybind lookups off the hot path
-        self._efc_pos, self._warning_numbers = self._data.efc_pos, self._data.warning.number
         self._rom_low, self._rom_high = ROM_LOW.tolist(), ROM_HIGH.tolist()
-        self._renderer = None
         self._camera_name, self._width, self._height = camera_name, int(width), int(height)
+
+    def _bind_views(self):
+        """Cached views into MjData (valid for the data's lifetime) keep pybind lookups off the hot path;
+        re-bound after a copy or unpickling, whose MjData is a new one."""
+        self._model, self._data = self.wrist.model, self.wrist.data
+        self._efc_pos, self._warning_numbers = self._data.efc_pos, self._data.warning.number
+        self._renderer = None
+
+    _VIEWS = ("_model", "_data", "_efc_pos", "_warning_numbers", "_renderer")
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        for key in self._VIEWS:
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_views()
 
     # --- plant hooks (TAWE-v0 overrides these) -----------------------------------------------------------
     def _make_plant(self, **kwargs):
@@ -172,11 +207,9 @@ class WristEnv(gymnasium.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         rng = self.np_random
-        self._tremor_torque = self.tremor.reset(rng, self.episode_steps, self.control_dt)
+        self.tremor.start(rng, self.episode_steps, self.control_dt)
         self.reference.reset(rng)
-        self._rho, self._drho, _ = self.reference.evaluate(self._times)
-        self._rho_list, self._drho_list = self._rho.tolist(), self._drho.tolist()
-        self._tremor_list = self._tremor_torque.tolist()
+        self._load_block(0)
         q0 = self._rho[0] + rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, 2)
         mujoco.mj_resetData(self._model, self._data)
         self.wrist.set_angles(q0[0], q0[1], self._drho[0, 0], self._drho[0, 1])
@@ -197,8 +230,10 @@ class WristEnv(gymnasium.Env):
         applied[0] = min(max(a0, low[0]), high[0])
         applied[1] = min(max(a1, low[1]), high[1])
         k = self._step_index
+        if k + 1 - self._block_start >= self._block_length:    # samples k and k + 1 must be in the block
+            self._load_block(k)
         self._apply_action(applied)
-        self.wrist.apply_muscle_torque(*self._tremor_list[k])
+        self.wrist.apply_muscle_torque(*self._tremor_list[k - self._block_start])
         previous = self._state.copy()
         mujoco.mj_step(self._model, self._data, nstep=self.substeps)
         self.wrist._kinematics_current = False
@@ -236,9 +271,19 @@ class WristEnv(gymnasium.Env):
             self._renderer = None
 
     # --- internals ---------------------------------------------------------------------------------------
+    def _load_block(self, start):
+        """Tremor and reference at samples start .. start + BLOCK_STEPS − 1 (t = k·control_dt)."""
+        stop = start + BLOCK_STEPS
+        self._tremor_torque = np.asarray(self.tremor.block(start, stop), float)
+        self._rho, self._drho, _ = self.reference.evaluate(np.arange(start, stop) * self.control_dt)
+        self._rho_list, self._drho_list = self._rho.tolist(), self._drho.tolist()
+        self._tremor_list = self._tremor_torque.tolist()
+        self._block_start, self._block_length = start, stop - start
+
     def _warning_count(self):
         numbers = self._warning_numbers
-        return int(numbers[_BAD_WARNINGS[0]]) + int(numbers[_BAD_WARNINGS[1]]) + int(numbers[_BAD_WARNINGS[2]])
+        return (int(numbers[_BAD_WARNINGS[0]]) + int(numbers[_BAD_WARNINGS[1]]) + int(numbers[_BAD_WARNINGS[2]])
+                + int(numbers[_BAD_WARNINGS[3]]))
 
     def _diverged(self):
         """MuJoCo's bad-state warnings (it resets the data itself), a non-finite state, or broken constraints."""
@@ -255,7 +300,7 @@ class WristEnv(gymnasium.Env):
         self.wrist.read_state(self._state)
 
     def _reward_terms(self):
-        k = self._step_index
+        k = self._step_index - self._block_start
         q1, q2, v1, v2 = self._state.tolist()
         r1, r2 = self._rho_list[k]
         w1, w2 = self._drho_list[k]
@@ -266,7 +311,7 @@ class WristEnv(gymnasium.Env):
         return tracking, -(r[0] * u1 * u1 + r[1] * u2 * u2)
 
     def _observe(self):
-        k = self._step_index
+        k = self._step_index - self._block_start
         obs = self._observation
         obs[:4] = self._state
         if self.obs_noise.any():
@@ -277,16 +322,17 @@ class WristEnv(gymnasium.Env):
 
     def _info(self, tracking, effort, unstable):
         k = self._step_index
+        j = k - self._block_start
         q, dq = self._state[:2], self._state[2:]
         violation = not (self._rom_low[0] <= q[0] <= self._rom_high[0] and self._rom_low[1] <= q[1] <= self._rom_high[1]
                          and abs(dq[0]) <= VELOCITY_LIMIT and abs(dq[1]) <= VELOCITY_LIMIT)
-        previous = max(k - 1, 0)
+        previous = max(k - 1, 0) - self._block_start
         return {
             "reward_tracking": tracking,
             "reward_effort": effort,
             "tremor_torque": self._tremor_torque[previous].copy(),
-            "reference": self._rho[k].copy(),
-            "reference_velocity": self._drho[k].copy(),
+            "reference": self._rho[j].copy(),
+            "reference_velocity": self._drho[j].copy(),
             "applied_torque": self._applied.copy(),
             "angles": q.copy(),
             "velocities": dq.copy(),
