@@ -16,23 +16,36 @@ class Controller:
     name = "base"
 
     def __init__(self, env):
-        self.env = env.unwrapped
+        self.env = _check_env(env, type(self).__name__)
         self.low = self.env.action_space.low.copy()
         self.high = self.env.action_space.high.copy()
         self.dt = self.env.control_dt
         self._times = []
         self.time = 0.0
+        self.step_index = 0
+        self._ready = False
 
     def reset(self, seed=None):
         self._times = []
         self.time = 0.0
+        self.step_index = 0
+        self._ready = True
         self._reset()
 
     def act(self, obs, info=None):
+        """The action for ``obs``. Time is the env's (``info["time"]``, else its step index), never a count of
+        calls: a new episode (time going back) without reset() restarts the controller's episode state."""
+        if not self._ready:
+            raise RuntimeError(f"{type(self).__name__}.act() before reset(): call ctrl.reset(seed) after env.reset()")
+        info = info or {}
+        now = info.get("time")
+        now = float(now) if now is not None else getattr(self.env, "_step_index", self.step_index) * self.dt
+        if now < self.time:                      # the env was reset but this controller was not
+            self._reset()
+        self.time, self.step_index = now, int(round(now / self.dt))
         start = time.perf_counter()
-        action = np.clip(self._act(np.asarray(obs, float), info or {}), self.low, self.high)
+        action = np.clip(self._act(np.asarray(obs, float), info), self.low, self.high)
         self._times.append(time.perf_counter() - start)
-        self.time += self.dt
         return action
 
     def stats(self) -> dict:
@@ -51,6 +64,21 @@ class Controller:
 
     def _extra_stats(self) -> dict:
         return {}
+
+
+def _check_env(env, who):
+    """The unwrapped wrist-gym env, or a ValueError saying what a controller needs."""
+    unwrapped = getattr(env, "unwrapped", env)
+    needs = ("control_dt", "plant_kwargs", "reference", "action_space", "observation_space")
+    missing = [name for name in needs if not hasattr(unwrapped, name)]
+    shapes_ok = not missing and getattr(unwrapped.action_space, "shape", None) == (2,) \
+        and getattr(unwrapped.observation_space, "shape", None) == (8,)
+    if missing or not shapes_ok:
+        raise ValueError(
+            f"{who} needs a wrist-gym environment (WristGym/Wrist-v0 or WristGym/TAWE-v0, wrapped or not): one with "
+            f"control_dt, plant_kwargs and reference, 2 actions and 8 observations; got {env!r}"
+            + (f" (it has no {', '.join(missing)})" if missing else ""))
+    return unwrapped
 
 
 class NoControl(Controller):

@@ -26,7 +26,7 @@ class BMFLC:
 
     def __init__(self, band=(3.0, 6.0), df=0.25, mu=0.01, channels=2):
         f0, f1 = float(band[0]), float(band[1])
-        if not (0 < f0 < f1) or df <= 0 or mu <= 0:
+        if not (0 < f0 < f1 < np.inf and 0 < df < np.inf and 0 < mu < np.inf):
             raise ValueError(f"need 0 < f0 < f1, df > 0, mu > 0; got band={band!r}, df={df!r}, mu={mu!r}")
         self.frequencies = np.arange(f0, f1 + 0.5 * df, df)
         self.omega = 2 * np.pi * self.frequencies

@@ -18,6 +18,12 @@ def _gain(value):
     return gain
 
 
+def _every(relinearize_hz, dt):
+    if not (isinstance(relinearize_hz, (int, float)) and np.isfinite(relinearize_hz) and relinearize_hz > 0):
+        raise ValueError(f"relinearize_hz must be a positive finite rate (Hz), got {relinearize_hz!r}")
+    return max(1, int(round(1.0 / (relinearize_hz * dt))))
+
+
 class PDController(Controller):
     """u = −Kp (q − ρ) − Kd (q̇ − ρ̇) + g₀ [− d̂], g₀ the gravity torque at the first reference posture (constant).
 
@@ -36,7 +42,7 @@ class PDController(Controller):
         self.gravity_feedforward = bool(gravity_feedforward)
         self.plant = NominalPlant(env, model_params)
         self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **(bmflc_kwargs or {})))
-        self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
+        self.relinearize_every = _every(relinearize_hz, self.dt)
         self.name = "pd-bmflc" if bmflc else "pd"
 
     def _reset(self):
@@ -58,7 +64,7 @@ class PDController(Controller):
         if self._gravity is None:               # constant feed-forward at the reference posture
             self.plant.linearize(np.concatenate([obs[4:6], np.zeros(2)]), np.zeros(2))
             self._gravity = self.plant.gravity.copy() if self.gravity_feedforward else np.zeros(2)
-        if self._needs_model() and self._steps % self.relinearize_every == 0:
+        if self._needs_model() and self.step_index % self.relinearize_every == 0:
             self.plant.linearize(state, self._last_action)
         tau = self._wrist_torque(obs, info) + self._feedforward(obs, info)
         if self.estimator is not None:

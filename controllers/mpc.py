@@ -174,12 +174,18 @@ class MPCController(Controller):
         super().__init__(env)
         if backend not in BACKENDS:
             raise ValueError(f"unknown QP backend {backend!r}; valid: {', '.join(BACKENDS)}")
-        self.N = int(horizon)
-        self.Q, self.R = np.asarray(Q, float), np.asarray(R, float)
-        if self.N < 1 or self.Q.shape != (4,) or self.R.shape != (2,):
-            raise ValueError("horizon >= 1, Q: 4 weights (q1, q2, q̇1, q̇2), R: 2 weights")
+        from wrist_gym import validation
+        self.N = validation.integer("horizon", horizon, low=1)
+        self.Q = validation.array("Q", Q, (4,), low=0.0)
+        self.R = validation.array("R", R, (2,), low=0.0)
+        for name, value in (("eps", eps), ("velocity_limit", velocity_limit)):
+            validation.number(name, value, low=0.0, low_open=True)
+        for name, value in (("slack_linear", slack_linear), ("slack_quadratic", slack_quadratic)):
+            validation.number(name, value, low=0.0)
+        validation.integer("max_iter", max_iter, low=1)
         self.plant = NominalPlant(env, model_params, method=linearization)
-        self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
+        from .feedback import _every
+        self.relinearize_every = _every(relinearize_hz, self.dt)
         self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **(bmflc_kwargs or {})))
         self.name = "mpc-bmflc" if bmflc else "mpc"
         self.hold_input = bool(hold_input)
@@ -205,7 +211,7 @@ class MPCController(Controller):
     def _act(self, obs, info):
         state = obs[:4]
         plant = self.plant
-        if self._steps % self.relinearize_every == 0:
+        if self.step_index % self.relinearize_every == 0:
             plant.linearize(state, self._last_action)
             hold = np.clip(plant.to_action(plant.gravity), self.low, self.high) if self.hold_input else np.zeros(2)
             self.qp.set_model(plant.A, plant.B, hold)

@@ -80,6 +80,7 @@ def test_training_smoke_and_policy_controller(tmp_path):
     env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.2)
     ctrl = controllers.make("ppo", env, path=str(path))
     obs, info = env.reset(seed=0)
+    ctrl.reset(seed=0)
     for _ in range(50):
         action = ctrl.act(obs, info)
         assert np.all(action >= env.action_space.low) and np.all(action <= env.action_space.high)
@@ -99,6 +100,7 @@ def test_every_shipped_policy_runs_a_short_episode():
         env = gymnasium.make(meta["config"]["env_id"], episode_seconds=0.5)
         ctrl = controllers.make(meta["config"]["algo"], env)
         obs, info = env.reset(seed=0)
+        ctrl.reset(seed=0)
         done = False
         while not done:
             obs, reward, terminated, truncated, info = env.step(ctrl.act(obs, info))

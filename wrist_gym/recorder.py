@@ -138,9 +138,9 @@ class RerunRecorder(gymnasium.Wrapper):
 
     def _finish(self, status="complete"):
         if self.recording is not None:
-            self.paths.append(self.recording.close(status))
-            self.recording = None
+            recording, self.recording = self.recording, None      # finished even if writing it fails
             self.episode += 1
+            self.paths.append(recording.close(status))
 
     def reset(self, *, seed=None, options=None):
         self._finish()
@@ -155,14 +155,17 @@ class RerunRecorder(gymnasium.Wrapper):
         return obs, info
 
     def step(self, action):
+        if self.recording is None:                  # checked before stepping: the env is left untouched
+            raise RuntimeError("RerunRecorder.step() without a recording in progress: the episode's recording was "
+                               "finished (an earlier step raised, or close() was called); call reset() first")
         try:
             obs, reward, terminated, truncated, info = self.env.step(action)
+            unwrapped = self.env.unwrapped
+            mujoco.mj_kinematics(unwrapped.wrist.model, unwrapped.wrist.data)
+            self.recording.log_step(info["time"], unwrapped.wrist.data, info)
         except BaseException:
             self._finish("aborted")
             raise
-        unwrapped = self.env.unwrapped
-        mujoco.mj_kinematics(unwrapped.wrist.model, unwrapped.wrist.data)
-        self.recording.log_step(info["time"], unwrapped.wrist.data, info)
         return obs, reward, terminated, truncated, info
 
     def close(self):

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import validation
+
 REFERENCES = ("eq33", "quasiperiodic", "hold")
 
 
@@ -75,13 +77,17 @@ class QuasiperiodicReference(Reference):
     name = "quasiperiodic"
 
     def __init__(self, n_components=10, band=(0.2, 0.4), amplitude=0.4, rud_scale=0.5, centre=(0.0, 0.0)):
-        if int(n_components) < 1:
-            raise ValueError(f"n_components must be >= 1, got {n_components!r}")
-        if not (len(band) == 2 and 0 < band[0] < band[1]):
-            raise ValueError(f"band must be (f_low, f_high) Hz with 0 < f_low < f_high, got {band!r}")
-        self.n_components, self.band = int(n_components), (float(band[0]), float(band[1]))
-        self.amplitude, self.rud_scale = float(amplitude), float(rud_scale)
-        self.centre = np.asarray(centre, float)
+        n_components = validation.integer("n_components", n_components, low=1)
+        try:
+            band = (float(band[0]), float(band[1])) if len(band) == 2 else ()
+        except (TypeError, ValueError):
+            band = ()
+        if not (len(band) == 2 and np.all(np.isfinite(band)) and 0 < band[0] < band[1]):
+            raise ValueError(f"band must be (f_low, f_high) Hz with 0 < f_low < f_high, finite, got {band!r}")
+        self.n_components, self.band = n_components, band
+        self.amplitude = validation.number("amplitude", amplitude, low=0.0, unit="rad")
+        self.rud_scale = validation.number("rud_scale", rud_scale, low=0.0)
+        self.centre = validation.array("centre", centre, (2,), unit="rad")
         self.reset(np.random.default_rng(0))
 
     def reset(self, rng):
