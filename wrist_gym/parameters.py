@@ -97,7 +97,7 @@ class WristParameters:
                 f"kc must be > 1: the focal-rod mechanism needs a prolate spheroid with two distinct foci "
                 f"(cb = kc*c0 > c0), got kc={self.kc!r}")
         if not (self.mass > 0.0 and math.isfinite(self.mass)):
-            raise ValueError(f"hand mass must be positive (kg), got {self.mass!r}")
+            raise ValueError(f"hand mass must be positive and finite (parameter m, kg), got {self.mass!r}")
         com = self.com_vector
         if com.shape != (3,) or not np.all(np.isfinite(com)):
             raise ValueError(f"com must be a finite 3-vector in metres, got {self.com!r}")
