@@ -19,29 +19,43 @@ class Controller:
     tasks = ("assist",)
 
     def __init__(self, env):
-        task = task_of(env)
+        unwrapped = _check_env(env, type(self).__name__)
+        task = task_of(unwrapped)
         if task not in self.tasks:
             raise ValueError(f"controller {self.name!r} supports task(s) {', '.join(self.tasks)}, not {task!r}")
         self.task = task
         # in suppress, a controller gets a view of the env with only what a device designer knows (the
         # plant's model and the action box): never the person's intent or the tremor
-        self.env = env.unwrapped if task == "assist" else DeviceView(env)
+        self.env = unwrapped if task == "assist" else DeviceView(unwrapped)
         self.low = self.env.action_space.low.copy()
         self.high = self.env.action_space.high.copy()
         self.dt = self.env.control_dt
         self._times = []
         self.time = 0.0
+        self.step_index = 0
+        self._ready = False
 
     def reset(self, seed=None):
         self._times = []
         self.time = 0.0
+        self.step_index = 0
+        self._ready = True
         self._reset()
 
     def act(self, obs, info=None):
+        """The action for ``obs``. Time is the env's (``info["time"]``, else its step index), never a count of
+        calls: a new episode (time going back) without reset() restarts the controller's episode state."""
+        if not self._ready:
+            raise RuntimeError(f"{type(self).__name__}.act() before reset(): call ctrl.reset(seed) after env.reset()")
+        info = info or {}
+        now = info.get("time")
+        now = float(now) if now is not None else getattr(self.env, "_step_index", self.step_index) * self.dt
+        if now < self.time:                      # the env was reset but this controller was not
+            self._reset()
+        self.time, self.step_index = now, int(round(now / self.dt))
         start = time.perf_counter()
-        action = np.clip(self._act(np.asarray(obs, float), info or {}), self.low, self.high)
+        action = np.clip(self._act(np.asarray(obs, float), info), self.low, self.high)
         self._times.append(time.perf_counter() - start)
-        self.time += self.dt
         return action
 
     def stats(self) -> dict:
@@ -90,6 +104,24 @@ class DeviceView:
     @property
     def unwrapped(self):
         return self
+
+
+def _check_env(env, who):
+    """The unwrapped wrist-gym env, or a ValueError saying what a controller needs."""
+    unwrapped = getattr(env, "unwrapped", env)
+    assist = getattr(getattr(unwrapped, "task", None), "name", "assist") == "assist"
+    needs = ("control_dt", "plant_kwargs", "action_space", "observation_space") + (("reference",) if assist else ())
+    missing = [name for name in needs if not hasattr(unwrapped, name)]
+    size = 8 if assist else 4
+    shapes_ok = not missing and getattr(unwrapped.action_space, "shape", None) == (2,) \
+        and getattr(unwrapped.observation_space, "shape", None) == (size,)
+    if missing or not shapes_ok:
+        raise ValueError(
+            f"{who} needs a wrist-gym environment (WristGym/Wrist-v0, TAWE-v0 or their Suppress ids, wrapped or "
+            f"not): one with control_dt, plant_kwargs (and reference in assist), 2 actions and 8 observations "
+            f"(4 in suppress); got {env!r}"
+            + (f" (it has no {', '.join(missing)})" if missing else ""))
+    return unwrapped
 
 
 class NoControl(Controller):

@@ -184,12 +184,18 @@ class MPCController(Controller):
                              "'mpc-bmflc' (the intent estimated from the sensed motion)")
         if backend not in BACKENDS:
             raise ValueError(f"unknown QP backend {backend!r}; valid: {', '.join(BACKENDS)}")
-        self.N = int(horizon)
-        self.Q, self.R = np.asarray(Q, float), np.asarray(R, float)
-        if self.N < 1 or self.Q.shape != (4,) or self.R.shape != (2,):
-            raise ValueError("horizon >= 1, Q: 4 weights (q1, q2, q̇1, q̇2), R: 2 weights")
+        from wrist_gym import validation
+        self.N = validation.integer("horizon", horizon, low=1)
+        self.Q = validation.array("Q", Q, (4,), low=0.0)
+        self.R = validation.array("R", R, (2,), low=0.0)
+        for name, value in (("eps", eps), ("velocity_limit", velocity_limit)):
+            validation.number(name, value, low=0.0, low_open=True)
+        for name, value in (("slack_linear", slack_linear), ("slack_quadratic", slack_quadratic)):
+            validation.number(name, value, low=0.0)
+        validation.integer("max_iter", max_iter, low=1)
         self.plant = NominalPlant(self.env, model_params, method=linearization)
-        self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
+        from .feedback import _every
+        self.relinearize_every = _every(relinearize_hz, self.dt)
         bmflc_options = dict(bmflc_kwargs or {})
         if self.suppress:
             from .suppress import VOLUNTARY_FREQUENCIES, LowPass
@@ -198,9 +204,7 @@ class MPCController(Controller):
             kwargs = dict(self.env.plant_kwargs, **(model_params or {}))
             from wrist_gym.wrist import Wrist
             self._bare = Wrist(exo=None, timestep=self.dt, integrator="implicitfast", **kwargs) if env.unwrapped.exo else None
-            if not (np.isfinite(q_scale) and q_scale > 0):
-                raise ValueError(f"q_scale must be a positive number, got {q_scale!r}")
-            self.Q = self.Q * float(q_scale)
+            self.Q = self.Q * validation.number("q_scale", q_scale, low=0.0, low_open=True)
         self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **bmflc_options))
         self.name = "mpc-bmflc" if bmflc else "mpc"
         self.hold_input = bool(hold_input)
@@ -230,7 +234,7 @@ class MPCController(Controller):
             return self._act_suppress(obs, info)
         state = obs[:4]
         plant = self.plant
-        if self._steps % self.relinearize_every == 0:
+        if self.step_index % self.relinearize_every == 0:
             plant.linearize(state, self._last_action)
             hold = np.clip(plant.to_action(plant.gravity), self.low, self.high) if self.hold_input else np.zeros(2)
             self.qp.set_model(plant.A, plant.B, hold)

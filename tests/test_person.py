@@ -241,7 +241,7 @@ def test_onset_starts_from_rest():
 
 def test_reach_is_minimum_jerk():
     reach = make_reference("reach", start=(0.0, 0.0), target=(0.4, 0.0), duration=0.5, dwell=0.5)
-    rho, drho, _ = reach.evaluate(np.array([0.5, 0.75, 1.0, 1.5]))
+    rho, drho, _ = reach.evaluate(np.array([0.25, 0.5, 0.75, 1.25]))
     np.testing.assert_allclose(rho[:, 0], [0.0, 0.2, 0.4, 0.4], atol=1e-12)
     assert drho[1, 0] == pytest.approx(0.4 * 1.875 / 0.5)          # peak speed 15/8 · Δ/T at mid-reach
 

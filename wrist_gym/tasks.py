@@ -69,13 +69,13 @@ class AssistTask:
         pass
 
     def muscle_torque(self, env, k):
-        return env._tremor_list[k]
+        return env._tremor_list[k - env._block_start]
 
     def after_step(self, env):
         pass
 
     def reward(self, env):
-        k = env._step_index
+        k = env._step_index - env._block_start
         q1, q2, v1, v2 = env._state.tolist()
         r1, r2 = env._rho_list[k]
         w1, w2 = env._drho_list[k]
@@ -90,7 +90,7 @@ class AssistTask:
         return {"reward_tracking": 0.0, "reward_effort": 0.0}
 
     def observe(self, env):
-        k = env._step_index
+        k = env._step_index - env._block_start
         obs = env._observation
         obs[:4] = env._state
         if env.obs_noise.any():
@@ -100,8 +100,7 @@ class AssistTask:
         return obs.copy()
 
     def info(self, env):
-        k = env._step_index
-        return {"tremor_torque": env._tremor_torque[max(k - 1, 0)].copy()}
+        return {}
 
 
 class _Biquad:
@@ -171,8 +170,9 @@ class SuppressTask:
         self._muscle[:] = self.person.torque
 
     def muscle_torque(self, env, k):
-        rho, drho = env._rho_list[k], env._drho_list[k]
-        torque = self.person.step(k, env._state, (rho[0], rho[1], drho[0], drho[1]), env._tremor_list[k])
+        j = k - env._block_start
+        rho, drho = env._rho_list[j], env._drho_list[j]
+        torque = self.person.step(k, env._state, (rho[0], rho[1], drho[0], drho[1]), env._tremor_list[j])
         self._muscle[:] = torque
         return torque
 
@@ -202,9 +202,8 @@ class SuppressTask:
         return obs
 
     def info(self, env):
-        k = env._step_index
-        # tremor_torque is the tremor signal of the step just taken (here: in the person's command)
-        return {"tremor_torque": env._tremor_torque[max(k - 1, 0)].copy(), "muscle_torque": self._muscle.copy()}
+        # (the env's info["tremor_torque"] is the tremor signal of the step just taken: here in the command)
+        return {"muscle_torque": self._muscle.copy()}
 
 
 def make_task(task, *, tracking_weights, effort_weights, tremor_weights, resistance_weights, person_kwargs):

@@ -10,7 +10,7 @@ name               motion
 ``hold``           a constant ``posture`` (default (0, 0)), the MPC paper's tremor tests
 ``reach``          point-to-point minimum-jerk reaches (Flash & Hogan 1985) from ``start`` to ``target``
                    (default (0, 0) → (0.5, 0.15) rad, i.e. 29° extension, 9° radial) in ``duration`` = 0.6 s,
-                   dwelling ``dwell`` = 0.9 s at each end, back and forth
+                   dwelling ``dwell`` = 0.9 s at each end (t = 0 mid-dwell at the start), back and forth
 =================  ==========================================================================================
 
 :class:`Onset` (used by the suppress task) makes any motion start from rest at its ``rest`` posture: the
@@ -22,6 +22,8 @@ for one time, each (2,).
 from __future__ import annotations
 
 import numpy as np
+
+from . import validation
 
 REFERENCES = ("eq33", "quasiperiodic", "hold", "reach")
 
@@ -84,15 +86,17 @@ class QuasiperiodicReference(Reference):
     name = "quasiperiodic"
 
     def __init__(self, n_components=10, band=(0.2, 0.4), amplitude=0.4, rud_scale=0.5, centre=(0.0, 0.0)):
-        if int(n_components) < 1:
-            raise ValueError(f"n_components must be >= 1, got {n_components!r}")
-        if not (len(band) == 2 and 0 < band[0] < band[1]):
-            raise ValueError(f"band must be (f_low, f_high) Hz with 0 < f_low < f_high, got {band!r}")
-        self.n_components, self.band = int(n_components), (float(band[0]), float(band[1]))
-        self.amplitude, self.rud_scale = float(amplitude), float(rud_scale)
-        self.centre = np.asarray(centre, float)
-        if self.centre.shape != (2,) or not np.all(np.isfinite(self.centre)):
-            raise ValueError(f"centre must be a finite (FE, RUD) pair in rad, got {centre!r}")
+        n_components = validation.integer("n_components", n_components, low=1)
+        try:
+            band = (float(band[0]), float(band[1])) if len(band) == 2 else ()
+        except (TypeError, ValueError):
+            band = ()
+        if not (len(band) == 2 and np.all(np.isfinite(band)) and 0 < band[0] < band[1]):
+            raise ValueError(f"band must be (f_low, f_high) Hz with 0 < f_low < f_high, finite, got {band!r}")
+        self.n_components, self.band = n_components, band
+        self.amplitude = validation.number("amplitude", amplitude, low=0.0, unit="rad")
+        self.rud_scale = validation.number("rud_scale", rud_scale, low=0.0)
+        self.centre = validation.array("centre", centre, (2,), unit="rad")
         self.rest = tuple(self.centre.tolist())
         self.reset(np.random.default_rng(0))
 
@@ -121,7 +125,8 @@ def _min_jerk(tau):
 
 
 class ReachReference(Reference):
-    """Minimum-jerk reaches back and forth between ``start`` and ``target`` (rad): dwell, reach, dwell, return."""
+    """Minimum-jerk reaches back and forth between ``start`` and ``target`` (rad): each half period is half a
+    dwell, the movement, half a dwell (so t = 0 is mid-dwell at ``start``)."""
 
     name = "reach"
 
@@ -140,7 +145,7 @@ class ReachReference(Reference):
         half = self.dwell + self.duration                     # one dwell and one movement
         phase = np.mod(t, 2 * half)
         outbound = phase < half
-        local = np.where(outbound, phase, phase - half) - self.dwell
+        local = np.where(outbound, phase, phase - half) - 0.5 * self.dwell     # half a dwell either side
         s, ds, dds = _min_jerk(local / self.duration)
         ds, dds = ds / self.duration, dds / self.duration**2
         sign = np.where(outbound, 1.0, -1.0)[:, None]
