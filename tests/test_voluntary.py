@@ -9,7 +9,9 @@ from wrist_gym.voluntary import REFERENCES, make_reference
 def test_derivatives_match_finite_differences(name):
     reference = make_reference(name)
     reference.reset(np.random.default_rng(0))
-    t = np.linspace(0.0, 7.0, 301)
+    # off the grid of the reach's movement ends, where the minimum-jerk profile's jerk jumps (ρ̈ has a
+    # kink there, so a central difference of ρ̇ is off by ~jerk·h/2 at exactly those instants)
+    t = np.linspace(0.0, 7.0, 301) + 0.0013
     h = 1e-5
     rho, drho, ddrho = reference.evaluate(t)
     rho_p, drho_p, _ = reference.evaluate(t + h)
