@@ -64,18 +64,21 @@ def _grid(envs, tasks, seconds, task="assist"):
 
 
 DEFAULT_TASKS = (("hold", "parkinsonian"), ("hold", "essential"), ("eq33", "parkinsonian"),
-                 ("quasiperiodic", "essential"), ("eq33", "none"))
+                 ("quasiperiodic", "essential"), ("eq33", "none"), ("hold", "oscillator"))
 
 SUPPRESS_TASKS = (("hold", "parkinsonian"), ("hold", "essential"), ("quasiperiodic", "parkinsonian"),
-                  ("quasiperiodic", "essential"), ("reach", "parkinsonian"), ("eq33", "essential"))
+                  ("quasiperiodic", "essential"), ("reach", "parkinsonian"), ("eq33", "essential"),
+                  ("hold", "oscillator"))
 
 SUITES = {
     # the person moves by their own muscles; the device sees only its encoders (the default of make bench)
-    "suppress": Suite("suppress", 1, _grid(("WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0"),
+    # v2: + hold with the limit-cycle (oscillator) tremor
+    "suppress": Suite("suppress", 2, _grid(("WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0"),
                                            SUPPRESS_TASKS, 5.0, "suppress"), SUPPRESS_CONTROLLERS, 3, "suppress"),
     "suppress-smoke": Suite("suppress-smoke", 1, _grid(("WristGym/WristSuppress-v0",), (("hold", "parkinsonian"),),
                                                        2.0, "suppress"), ("none", "damping", "bmflc"), 1, "suppress"),
-    "default": Suite("default", 1, _grid(("WristGym/Wrist-v0", "WristGym/TAWE-v0"), DEFAULT_TASKS, 5.0),
+    # v2: + hold with the limit-cycle (oscillator) tremor; smc among the controllers
+    "default": Suite("default", 2, _grid(("WristGym/Wrist-v0", "WristGym/TAWE-v0"), DEFAULT_TASKS, 5.0),
                      DEFAULT_CONTROLLERS, 3),
     "smoke": Suite("smoke", 1, _grid(("WristGym/Wrist-v0",), (("hold", "parkinsonian"),), 2.0),
                    ("none", "pd", "mpc"), 1),

@@ -21,6 +21,8 @@ name               band (Hz)    generator
                                 (J. Biomech. Eng. 2020 authors' code)
 ``none``           —            zero torque
 ``recorded``       —            a user's CSV (time s, FE N·m, RUD N·m) resampled to the control rate
+``oscillator``     3-6 (4-12)   a Van der Pol neural oscillator driven by the limb's velocity (a limit
+                                cycle that reacts to the device; :class:`OscillatorTremor`)
 =================  ===========  =====================================================================
 
 Options beyond the papers (all presets): ``band`` (Hz, replaces the preset's and re-spaces its
@@ -39,7 +41,7 @@ import numpy as np
 
 from . import validation
 
-PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded")
+PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded", "oscillator")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -222,12 +224,49 @@ class RecordedTremor(Tremor):
         return torque
 
 
+class OscillatorTremor(Tremor):
+    """A limit-cycle tremor (``tremor="oscillator"``): the Van der Pol neural oscillator of
+    :mod:`wrist_gym.oscillator`, coupled to the limb's velocity, so that the device's action feeds back into
+    it (it can be quenched, unlike an additive torque). Stateful: the env calls ``step(dt, q, q̇)`` every
+    control step with the true limb state (the person's own proprioception), instead of reading blocks.
+
+    ``tremor_kwargs``: ``preset`` (``parkinsonian`` 5 Hz, default; ``essential`` 8 Hz) and the oscillator's
+    options (``frequency``, ``amplitude``, ``mu``, ``feedback``, ``inertia``)."""
+
+    name = "oscillator"
+    stateful = True
+
+    def __init__(self, preset="parkinsonian", **options):
+        super().__init__()
+        from .oscillator import PRESETS as OSCILLATOR_PRESETS, VanDerPolTremor
+        if preset not in OSCILLATOR_PRESETS:
+            raise ValueError(f"unknown oscillator preset {preset!r}; valid: {', '.join(OSCILLATOR_PRESETS)}")
+        import inspect
+        valid = set(inspect.signature(VanDerPolTremor).parameters) - {"band"}
+        unknown = sorted(set(options) - valid)
+        if unknown:
+            raise ValueError(f"unknown oscillator option(s) {unknown}; valid: preset, {', '.join(sorted(valid))}")
+        self.preset = preset
+        self.oscillator = VanDerPolTremor.preset(preset, **options)
+        self.band = tuple(self.oscillator.band)
+
+    def start(self, rng, n_steps, dt):
+        self.n_steps, self.dt = int(n_steps), float(dt)
+        self._whole = None
+        self.oscillator.reset(rng)
+
+    def step(self, dt, q, dq):
+        return self.oscillator.step(dt, q, dq)
+
+
 def make_tremor(name: str = "parkinsonian", **kwargs) -> Tremor:
     """A tremor generator by preset name; kwargs as in the module docstring."""
     if name not in PRESETS:
         raise ValueError(f"unknown tremor {name!r}; valid tremors: {', '.join(PRESETS)}")
     if name == "none":
         return NoTremor(**kwargs)
+    if name == "oscillator":
+        return OscillatorTremor(**kwargs)
     if name == "recorded":
         return RecordedTremor(**kwargs)
     import inspect

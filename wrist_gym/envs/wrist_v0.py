@@ -178,6 +178,7 @@ class WristEnv(gymnasium.Env):
         self._low, self._high = self.action_space.low.tolist(), self.action_space.high.tolist()
         self._rom_low, self._rom_high = ROM_LOW.tolist(), ROM_HIGH.tolist()
         self._camera_name, self._width, self._height = camera_name, int(width), int(height)
+        self._stateful_tremor = bool(getattr(self.tremor, "stateful", False))
         if hasattr(self.task, "bind"):
             self.task.bind(self)
 
@@ -253,6 +254,11 @@ class WristEnv(gymnasium.Env):
         if k + 1 - self._block_start >= self._block_length:    # samples k and k + 1 must be in the block
             self._load_block(k)
         self._apply_action(applied)
+        if self._stateful_tremor:        # a tremor that reacts to the limb: one oscillator step per control step
+            j = k - self._block_start
+            value = self.tremor.step(self.control_dt, self._state[:2], self._state[2:])
+            self._tremor_torque[j] = value
+            self._tremor_list[j] = [float(value[0]), float(value[1])]
         muscle = self.task.muscle_torque(self, k)
         self.wrist.apply_muscle_torque(muscle[0], muscle[1])
         previous = self._state.copy()
