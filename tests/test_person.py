@@ -113,8 +113,9 @@ GOLDEN = {  # sha256[:16] of 300 steps with seeded random actions, computed on t
 @pytest.mark.parametrize("key", sorted(GOLDEN))
 def test_assist_task_is_bit_identical_to_before(key):
     env_id, reference, tremor = key
-    env = gymnasium.make(env_id, reference=reference, tremor=tremor, obs_noise=0.01, stiffness=(0.992, 2.92),
-                         damping=(0.028, 0.082))
+    # the multisine presets as they were: frequencies on the papers' grid (issue 12 made "random" the default)
+    env = gymnasium.make(env_id, reference=reference, tremor=tremor, tremor_kwargs={"spacing": "grid"}, obs_noise=0.01,
+                         stiffness=(0.992, 2.92), damping=(0.028, 0.082))
     obs, info = env.reset(seed=3)
     rng = np.random.default_rng(1003)
     digest = hashlib.sha256(obs.tobytes())

@@ -21,6 +21,7 @@ name               band (Hz)    generator
                                 (J. Biomech. Eng. 2020 authors' code)
 ``none``           —            zero torque
 ``recorded``       —            a user's CSV (time s, FE N·m, RUD N·m) resampled to the control rate
+``narrowband-*``   3-6, 4-12    narrow-band stochastic tremor (0.7 Hz wide, drifting centre; :class:`NarrowbandTremor`)
 ``oscillator``     3-6 (4-12)   a Van der Pol neural oscillator driven by the limb's velocity (a limit
                                 cycle that reacts to the device; :class:`OscillatorTremor`)
 =================  ===========  =====================================================================
@@ -29,7 +30,9 @@ Options beyond the papers (all presets): ``band`` (Hz, replaces the preset's and
 frequencies), ``n_components``, ``rms`` (N·m; a number for both axes or an (FE, RUD) pair, rescaling the
 drawn amplitudes), ``rud_ratio`` (RUD/FE RMS ratio, applied after ``rms``), ``am_depth`` and ``am_hz``
 (slow amplitude modulation 1 + depth·sin(2π f t + φ)), ``drift_hz`` and ``drift_period`` (the modal
-frequency wanders sinusoidally by ± drift_hz, about ±1.5 Hz in patients).
+frequency wanders sinusoidally by ± drift_hz, about ±1.5 Hz in patients), ``spacing`` (``"random"``, the
+default: the component frequencies are drawn in the band every episode, so no estimator's grid matches them;
+``"grid"``: linspace(band, n) as in the papers and as before).
 """
 from __future__ import annotations
 
@@ -41,7 +44,11 @@ import numpy as np
 
 from . import validation
 
-PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded", "oscillator")
+PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded", "oscillator", "narrowband-parkinsonian",
+           "narrowband-essential")
+#: component frequencies of the multisine presets: "random" in the band every episode (default: no estimator's
+#: grid matches them), or "grid" = linspace(band, n) as in the papers (the generator before issue 12)
+SPACINGS = ("random", "grid")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,9 +129,12 @@ class MultisineTremor(Tremor):
     """Sum of sines on each axis, drawn anew at every reset from the episode's random generator."""
 
     def __init__(self, preset: str, band=None, n_components=None, rms=None, rud_ratio=None,
-                 am_depth=0.0, am_hz=0.2, drift_hz=0.0, drift_period=10.0):
+                 am_depth=0.0, am_hz=0.2, drift_hz=0.0, drift_period=10.0, spacing="random"):
         super().__init__()
         spec = _MULTISINE_PRESETS[preset]
+        if spacing not in SPACINGS:
+            raise ValueError(f"spacing must be one of {', '.join(SPACINGS)}, got {spacing!r}")
+        self.spacing = spacing
         self.name = preset
         self.band = _band(band if band is not None else spec.band)
         self.n_components = validation.integer(
@@ -160,6 +170,8 @@ class MultisineTremor(Tremor):
         self._amplitude, self._phase = amplitude * gain, phase
         self._psi = rng.uniform(-np.pi, np.pi)
         self._am_phase = rng.uniform(-np.pi, np.pi, 2) if self.am_depth > 0 else None
+        if self.spacing == "random":        # off any estimator's grid: drawn in the band every episode
+            self.frequencies = np.sort(rng.uniform(*self.band, self.n_components))
 
     def block(self, start, stop):
         t = np.arange(start, stop) * self.dt
@@ -224,6 +236,92 @@ class RecordedTremor(Tremor):
         return torque
 
 
+class NarrowbandTremor(Tremor):
+    """A narrow-band stochastic tremor: per axis x(t) = Re[z(t) e^{iφ(t)}], with z a complex envelope: white
+    noise through two cascaded first-order low-passes of rate γ (power ∝ 1/(1 + (Δω/γ)²)², a line of full
+    width at half power ``bandwidth`` Hz around the carrier, γ = π·bandwidth/0.6436) and φ̇ = 2π f(t), the carrier frequency f(t) = f_c + δ(t) drifting as
+    an OU process (sd ``drift_hz``, correlation time ``drift_time``) and clipped to the band. The centre f_c is
+    drawn uniformly in the ``centre_range`` every episode; ``rms`` (N·m, a number or (FE, RUD)) sets the
+    stationary RMS. Equivalent to a lightly damped second-order resonance driven by white noise (ζ ≈
+    bandwidth / (2 f_c)), with no fixed frequencies for an estimator to lock onto.
+
+    Presets: ``narrowband-parkinsonian`` band 3–6 Hz, centre U(4, 5.5) Hz, ``narrowband-essential`` band
+    4–12 Hz, centre U(6, 10) Hz; both bandwidth 0.7 Hz (0.5–1 Hz in recordings of patients' tremor), drift
+    sd 0.3 Hz over 4 s, rms 0.15 / 0.24 N·m per axis (the multisine presets' scale). Generated in chunks
+    of 4096 samples in order, so that values do not depend on how they are requested."""
+
+    CHUNK = 4096
+    PRESETS = {
+        "narrowband-parkinsonian": {"band": (3.0, 6.0), "centre_range": (4.0, 5.5), "rms": 0.15},
+        "narrowband-essential": {"band": (4.0, 12.0), "centre_range": (6.0, 10.0), "rms": 0.24},
+    }
+
+    def __init__(self, preset="narrowband-parkinsonian", band=None, centre_range=None, bandwidth=0.7, drift_hz=0.3,
+                 drift_time=4.0, rms=None):
+        super().__init__()
+        spec = self.PRESETS[preset]
+        self.name = preset
+        self.band = _band(band if band is not None else spec["band"])
+        centre = tuple(float(v) for v in (centre_range if centre_range is not None else spec["centre_range"]))
+        if not (len(centre) == 2 and self.band[0] <= centre[0] <= centre[1] <= self.band[1]):
+            raise ValueError(f"centre_range must be (low, high) Hz inside the band {self.band}, got {centre_range!r}")
+        self.centre_range = centre
+        self.bandwidth = validation.number("bandwidth", bandwidth, low=0.0, low_open=True, unit="Hz")
+        self.drift_hz = validation.number("drift_hz", drift_hz, low=0.0, unit="Hz")
+        self.drift_time = validation.number("drift_time", drift_time, low=0.0, low_open=True, unit="s")
+        self.rms = _pair(spec["rms"] if rms is None else rms, "rms")
+
+    def start(self, rng, n_steps, dt):
+        self.n_steps, self.dt = int(n_steps), float(dt)
+        self._whole = None
+        self.rng = rng
+        self.centre = float(rng.uniform(*self.centre_range))
+        self._z = np.zeros(2, complex)     # the envelope's two stages start at rest (fills in within ~1 s)
+        self._w = np.zeros(2, complex)
+        self._phase = rng.uniform(-np.pi, np.pi, 2)
+        self._drift = self.drift_hz * rng.standard_normal()
+        self._chunks, self._chunk_start = [], 0
+        self._generated = 0
+
+    def _generate_chunk(self):
+        from scipy.signal import lfilter
+        n, dt = self.CHUNK, self.dt
+        rng = self.rng
+        # two cascaded complex OU stages: power ∝ 1/(1 + (Δω/γ)²)², half power at Δω = 0.6436 γ
+        gamma = 2 * np.pi * self.bandwidth / (2 * 0.6436)
+        a = np.exp(-gamma * dt)
+        scale = np.sqrt((1 - a * a) ** 3 / (1 + a * a))                     # unit stationary E|z|²
+        noise = (rng.standard_normal((n, 2)) + 1j * rng.standard_normal((n, 2))) * scale / np.sqrt(2)
+        w, _ = lfilter([1.0], [1.0, -a], noise, axis=0, zi=(a * self._w)[None, :])     # continues the last chunk
+        z, _ = lfilter([1.0], [1.0, -a], w, axis=0, zi=(a * self._z)[None, :])
+        self._w, self._z = w[-1], z[-1]
+        if self.drift_hz > 0:
+            ad = np.exp(-dt / self.drift_time)
+            dn = rng.standard_normal(n) * self.drift_hz * np.sqrt(1 - ad * ad)
+            drift, _ = lfilter([1.0], [1.0, -ad], dn, zi=[ad * self._drift])
+            self._drift = drift[-1]
+        else:
+            drift = np.zeros(n)
+        frequency = np.clip(self.centre + drift, self.band[0], self.band[1])
+        phase = self._phase[None, :] + 2 * np.pi * np.cumsum(frequency)[:, None] * dt
+        self._phase = phase[-1] % (2 * np.pi)
+        torque = np.sqrt(2.0) * self.rms * np.real(z * np.exp(1j * phase))
+        self._chunks.append(torque)
+        self._generated += n
+
+    def block(self, start, stop):
+        if start < self._chunk_start:
+            raise ValueError(f"narrow-band tremor blocks must be requested in order (start {start} < "
+                             f"{self._chunk_start}); reset the episode to start again")
+        while self._generated < stop:
+            self._generate_chunk()
+        while len(self._chunks) > 1 and self._chunk_start + self.CHUNK <= start:   # drop what is behind
+            self._chunks.pop(0)
+            self._chunk_start += self.CHUNK
+        data = np.concatenate(self._chunks) if len(self._chunks) > 1 else self._chunks[0]
+        return data[start - self._chunk_start:stop - self._chunk_start]
+
+
 class OscillatorTremor(Tremor):
     """A limit-cycle tremor (``tremor="oscillator"``): the Van der Pol neural oscillator of
     :mod:`wrist_gym.oscillator`, coupled to the limb's velocity, so that the device's action feeds back into
@@ -267,6 +365,13 @@ def make_tremor(name: str = "parkinsonian", **kwargs) -> Tremor:
         return NoTremor(**kwargs)
     if name == "oscillator":
         return OscillatorTremor(**kwargs)
+    if name in NarrowbandTremor.PRESETS:
+        import inspect
+        valid = set(inspect.signature(NarrowbandTremor).parameters) - {"preset"}
+        unknown = sorted(set(kwargs) - valid)
+        if unknown:
+            raise ValueError(f"unknown tremor option(s) {unknown}; valid: {', '.join(sorted(valid))}")
+        return NarrowbandTremor(name, **kwargs)
     if name == "recorded":
         return RecordedTremor(**kwargs)
     import inspect
