@@ -64,7 +64,7 @@ def run_episode(task):
         path = _recording_path(out, episode_key(suite, scenario, controller_name, seed))
         env = RerunRecorder(env, path, properties={"suite": suite.name, "scenario": scenario.name,
                                                    "controller": controller_name, "seed": seed})
-    ctrl = controllers.make(runs, env)
+    ctrl = controllers.make(runs, env, **(scenario.controller_kwargs(runs) if runs != "none" else {}))
     obs, info = env.reset(seed=seed)
     ctrl.reset(seed=seed)
     fields = ("angles", "reference", "action", "applied", "tremor", "limit_violation")
@@ -82,7 +82,7 @@ def run_episode(task):
         rows["tremor"].append(info["tremor_torque"]), rows["limit_violation"].append(info["limit_violation"])
         if suppress:
             rows["velocities"].append(info["velocities"]), rows["muscle"].append(info["muscle_torque"])
-            rows["wrist_torque"].append(info.get("wrist_torque_equivalent", info["applied_torque"]))
+            rows["wrist_torque"].append(info["device_torque"])
     wall = time.perf_counter() - start
     env.close()
     log = {k: np.asarray(v, float) for k, v in rows.items()}

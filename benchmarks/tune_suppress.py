@@ -39,7 +39,7 @@ def episode(reference, tremor, name, seed, seconds=5.0, **kwargs):
     while not (terminated or truncated):
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info)))
         rows["angles"].append(info["angles"]), rows["velocities"].append(info["velocities"])
-        rows["wrist_torque"].append(info["applied_torque"]), rows["muscle"].append(info["muscle_torque"])
+        rows["wrist_torque"].append(info["device_torque"]), rows["muscle"].append(info["muscle_torque"])
     return {k: np.asarray(v) for k, v in rows.items()}, bool(terminated or info["unstable"])
 
 

@@ -73,6 +73,10 @@ def make(name: str, env, **kwargs):
     ``"sac"`` and ``"ppo"`` load the policy shipped for that environment (``path=`` loads another one)."""
     from .base import task_of
     task = task_of(env)
+    model = kwargs.pop("model", "true")
+    identified = kwargs.pop("identified", None)
+    if model != "true" or identified is not None:
+        env = ModelView(env, model_plant_kwargs(env, model, identified))
     if name in POLICY_ALGOS:
         if task != "assist":
             raise ValueError(f"controller {name!r} (a policy trained on the assist task) does not support task "
@@ -88,6 +92,57 @@ def make(name: str, env, **kwargs):
         raise ValueError(f"controller {name!r} supports task(s) {', '.join(tasks)}, not {task!r}; controllers for "
                          f"{task!r}: {', '.join(_for_task(task))}")
     return factory(env, **kwargs)
+
+
+class ModelView:
+    """The env as a controller built on a model other than the patient's sees it: everything passes through
+    except ``plant_kwargs``, the parameters its nominal plant is built from."""
+
+    def __init__(self, env, plant_kwargs):
+        object.__setattr__(self, "_env", env.unwrapped)
+        object.__setattr__(self, "plant_kwargs", dict(plant_kwargs))
+
+    def __getattr__(self, name):
+        return getattr(self._env, name)
+
+    @property
+    def unwrapped(self):
+        return self
+
+
+def model_plant_kwargs(env, model="true", identified=None) -> dict:
+    """The plant kwargs a controller's model is built from: ``"true"`` the patient's own (``env.plant_kwargs``,
+    a study of the ideal case), ``"nominal"`` the population average (``wrist_gym.parameters.NOMINAL_PATIENT``),
+    ``"identified"`` the nominal patient with the identified kinematics (``identified``: a dict or a result of
+    ``wrist_gym.identification.identify`` with joint, c0, kc, l0). Gravity and the hand preset follow the env."""
+    from wrist_gym.parameters import MODELS, NOMINAL_PATIENT
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; valid models: {', '.join(MODELS)}")
+    true = dict(env.unwrapped.plant_kwargs)
+    if model == "true":
+        if identified is not None:
+            raise ValueError("identified= needs model='identified'")
+        return true
+    kwargs = dict(NOMINAL_PATIENT)
+    if "gravity" in true:
+        kwargs["gravity"] = true["gravity"]
+    if true.get("hand", "paper") == "tawe":             # the measured-hand preset takes c0, kc, m only
+        kwargs = {k: v for k, v in kwargs.items() if k not in ("l0", "phi0", "kphi")}
+        kwargs["hand"] = "tawe"
+    if model == "identified":
+        if identified is None:
+            raise ValueError("model='identified' needs identified= (run wrist_gym.identification.identify(env) first)")
+        found = identified if isinstance(identified, dict) else getattr(identified, "estimates", None)
+        if not isinstance(found, dict):
+            raise ValueError(f"identified must be a dict of joint, c0, kc, l0 or an identify() result, got {identified!r}")
+        valid = ("joint", "c0", "kc", "l0", "m")
+        unknown = sorted(set(found) - set(valid))
+        if unknown:
+            raise ValueError(f"unknown identified parameter(s) {unknown}; valid: {', '.join(valid)}")
+        kwargs.update({k: (float(v) if k != "joint" else v) for k, v in found.items()})
+    elif identified is not None:
+        raise ValueError("identified= needs model='identified'")
+    return kwargs
 
 
 def _for_task(task):

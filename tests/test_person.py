@@ -27,7 +27,7 @@ def run(env_id, name="none", seed=0, seconds=4.0, controller_kwargs=None, **env_
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info)))
         rows["angles"].append(info["angles"]), rows["velocities"].append(info["velocities"])
         rows["reference"].append(info["reference"]), rows["muscle"].append(info["muscle_torque"])
-        rows["wrist_torque"].append(info.get("wrist_torque_equivalent", info["applied_torque"]))
+        rows["wrist_torque"].append(info["device_torque"])
     log = {k: np.asarray(v) for k, v in rows.items()}
     log["ended_early"] = bool(terminated or info["unstable"])
     return log

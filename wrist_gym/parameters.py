@@ -27,6 +27,16 @@ JOINT_TYPES = ("ellipsoidal", "fe-rud", "rud-fe", "double-universal")
 #: ``Wrist(**PASSIVE_IMPEDANCE)``. (The small coupling terms are not modelled.)
 PASSIVE_IMPEDANCE = {"stiffness": (0.992, 2.920), "damping": (0.028, 0.082)}
 HAND_PRESETS = ("paper", "tawe")
+#: The population-average patient a device maker can know without measuring the wearer (``model="nominal"``):
+#: adult anthropometrics (de Leva 1996, after Zatsiorsky: hand 0.61 % / 0.56 % of body mass for men / women,
+#: centre of mass at 0.36–0.40 of hand length from the wrist, radius of gyration about 0.3 of hand length; a
+#: 75 kg adult with a 0.19 m hand): m = 0.45 kg, l0 = 0.075 m, φ0 = m (0.3·0.19)² = 1.5e-3 kg·m²; the paper's
+#: ellipsoid (c0 = 0.02 m, kc = 1.5: the only published one); the ellipsoidal joint; the Charles-lab passive
+#: impedance (a population mean). The package's default patient (the paper's Eq. 32 hand, 1 kg, l0 0.10 m) is
+#: a heavy hand: against it the nominal model is 55 % light in mass and 25 % short in l0.
+NOMINAL_PATIENT = {"joint": "ellipsoidal", "hand": "paper", "c0": 0.02, "kc": 1.5, "l0": 0.075, "m": 0.45,
+                   "phi0": 1.5e-3, "kphi": 0.5, "stiffness": (0.992, 2.920), "damping": (0.028, 0.082)}
+MODELS = ("true", "nominal", "identified")
 GRAVITY = 9.81  # m/s², along -x of the fixed frame (forearm horizontal, palm down)
 
 # Permutation from the TAWE authors' forearm frame (x lateral, y distal, z dorsal) to ours:

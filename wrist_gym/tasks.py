@@ -26,7 +26,7 @@ from .person import Person, make_person_parameters
 
 TASKS = ("assist", "suppress")
 #: info keys a device can know: its own clock and commands, and the simulation status
-DEVICE_INFO_KEYS = ("time", "applied_torque", "wrist_torque_equivalent", "unstable")
+DEVICE_INFO_KEYS = ("time", "applied_torque", "unstable")
 #: info keys that are ground truth (metrics only) in the suppress task
 GROUND_TRUTH_KEYS = ("tremor_torque", "reference", "reference_velocity", "muscle_torque", "angles", "velocities")
 
@@ -92,7 +92,7 @@ class AssistTask:
     def observe(self, env):
         k = env._step_index - env._block_start
         obs = env._observation
-        obs[:4] = env._state
+        obs[:4] = env.sensed_state() if env._device_models else env._state
         if env.obs_noise.any():
             obs[:4] += env.obs_noise * env.np_random.standard_normal(4)
         obs[4:6] = env._rho[k]
@@ -196,7 +196,7 @@ class SuppressTask:
         return {"reward_tremor": 0.0, "reward_effort": 0.0, "reward_resistance": 0.0}
 
     def observe(self, env):
-        obs = env._state.copy()
+        obs = np.array(env.sensed_state(), float) if env._device_models else env._state.copy()
         if env.obs_noise.any():
             obs += env.obs_noise * env.np_random.standard_normal(4)
         return obs

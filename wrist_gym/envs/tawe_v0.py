@@ -52,14 +52,31 @@ class TaweEnv(WristEnv):
         self.wrist.apply_exo_torque(applied[0], applied[1])
 
     def _wrist_torque(self):
+        if self._device_models:
+            return self._device_torque
         jacobian = getattr(self, "_input_jacobian", None)
         return self._applied if jacobian is None else jacobian.T @ self._applied
+
+    def _deliver(self, command):
+        """Motor torques through the actuator; with a cuff, its torque on the hand (in wrist coordinates) is
+        produced by the motors through J_u⁻ᵀ (the exo's links stay on the hand side of the spring)."""
+        self._input_jacobian = jacobian = self.wrist.input_jacobian()
+        delivered = self.actuator(command)
+        self._delivered[:] = delivered
+        if self.cuff.ideal:
+            self._device_torque[:] = jacobian.T @ delivered
+            motor = delivered
+        else:
+            self._device_torque[:] = self.cuff(jacobian.T @ delivered, self._state)
+            motor = np.linalg.solve(jacobian.T, self._device_torque)
+        self.wrist.apply_exo_torque(float(motor[0]), float(motor[1]))
 
     def _info(self, terms, unstable):
         info = super()._info(terms, unstable)
         jacobian = getattr(self, "_input_jacobian", None)
         info["wrist_torque_equivalent"] = (np.zeros(2) if jacobian is None or self._step_index == 0
-                                           else jacobian.T @ info["applied_torque"])
+                                           else (jacobian.T @ info["applied_torque"] if not self._device_models
+                                                 else self._device_torque.copy()))
         return info
 
     def reset(self, *, seed=None, options=None):

@@ -73,6 +73,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .. import validation
+from ..devices import Actuator, Cuff, Sensors
 from ..tasks import make_task
 from ..tremor import make_tremor
 from ..voluntary import Onset, make_reference
@@ -113,7 +114,7 @@ class WristEnv(gymnasium.Env):
                  render_mode: str | None = None, width: int = 640, height: int = 480,
                  camera_name: str = "side", task: str = "assist", tremor_weights=(1000.0, 1000.0),
                  resistance_weights=(4.0, 4.0), person_kwargs: dict | None = None, intent_onset: float = 1.0,
-                 **model_params):
+                 sensors="ideal", actuator="ideal", cuff="ideal", **model_params):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {', '.join(self.metadata['render_modes'])}")
         validation.number("control_hz", control_hz, low=0.0, low_open=True, unit="Hz")
@@ -179,6 +180,14 @@ class WristEnv(gymnasium.Env):
         self._rom_low, self._rom_high = ROM_LOW.tolist(), ROM_HIGH.tolist()
         self._camera_name, self._width, self._height = camera_name, int(width), int(height)
         self._stateful_tremor = bool(getattr(self.tremor, "stateful", False))
+        # what the device senses and does (wrist_gym.devices); all "ideal" = the simulation's state and a rigid,
+        # instantaneous torque, exactly as before
+        self.sensors = Sensors(sensors, self.exo, self.control_dt)
+        self.actuator = Actuator(actuator, self.control_dt)
+        self.cuff = Cuff(cuff, self.control_dt)
+        self._device_models = not (self.sensors.ideal and self.actuator.ideal and self.cuff.ideal)
+        self._delivered = np.zeros(2)
+        self._device_torque = np.zeros(2)
         if hasattr(self.task, "bind"):
             self.task.bind(self)
 
@@ -236,6 +245,13 @@ class WristEnv(gymnasium.Env):
         self._step_index = 0
         self._warnings = self._warning_count()
         self._read_state()
+        if self._device_models:              # their own stream: the ideal path's draws are untouched
+            device_rng = rng.spawn(1)[0]
+            self.sensors.reset(device_rng, self._state)
+            self.actuator.reset()
+            self.cuff.reset(self._state)
+        self._delivered[:] = 0.0
+        self._device_torque[:] = 0.0
         self.task.reset(self)
         return self._observe(), self._info(self.task.zero_reward_terms(), unstable=False)
 
@@ -253,7 +269,11 @@ class WristEnv(gymnasium.Env):
         k = self._step_index
         if k + 1 - self._block_start >= self._block_length:    # samples k and k + 1 must be in the block
             self._load_block(k)
-        self._apply_action(applied)
+        if self._device_models:
+            self._deliver(applied)
+        else:
+            self._apply_action(applied)
+            self._delivered[:] = applied
         if self._stateful_tremor:        # a tremor that reacts to the limb: one oscillator step per control step
             j = k - self._block_start
             value = self.tremor.step(self.control_dt, self._state[:2], self._state[2:])
@@ -328,7 +348,18 @@ class WristEnv(gymnasium.Env):
 
     def _wrist_torque(self):
         """The device's generalized torque on (FE, RUD) in the step just taken (TAWE-v0: J_uᵀ u)."""
-        return self._applied
+        return self._device_torque if self._device_models else self._applied
+
+    def _deliver(self, command):
+        """The commanded torque through the actuator model and the cuff to the hand."""
+        delivered = self.actuator(command)
+        self._delivered[:] = delivered
+        self._device_torque[:] = self.cuff(delivered, self._state)
+        self.wrist.apply_torque(self._device_torque[0], self._device_torque[1])
+
+    def sensed_state(self):
+        """The device's estimate of (q1, q2, q̇1, q̇2) now (the state itself with ideal sensors); call once per step."""
+        return self.sensors.measure(self._state)
 
     def _observe(self):
         return self.task.observe(self)
@@ -347,6 +378,8 @@ class WristEnv(gymnasium.Env):
             "reference": self._rho[j].copy(),
             "reference_velocity": self._drho[j].copy(),
             "applied_torque": self._applied.copy(),
+            "delivered_torque": self._delivered.copy(),
+            "device_torque": np.array(self._wrist_torque(), float),
             "angles": q.copy(),
             "velocities": dq.copy(),
             "limit_violation": violation,

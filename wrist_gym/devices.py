@@ -1,0 +1,193 @@
+"""What the device really senses and does: sensor, actuator and cuff models between the controller and the wrist.
+
+Each is a seeded, documented, overridable model with presets ``"ideal"`` (the default: the controller reads the
+simulation's state and its torque acts instantly and rigidly, as before) and ``"realistic"``; a dict overrides
+single values (``sensors={"latency_steps": 2}`` starts from ``realistic``). Env kwargs: ``sensors=``,
+``actuator=``, ``cuff=``.
+
+Sensors (the wrist angles a controller gets are an *estimate*, never the simulation's state):
+
+=================  ======================================  =================================================
+device             realistic model                         values (source / reasoning)
+=================  ======================================  =================================================
+Wrist-v0: IMUs     relative orientation of a forearm and    angle noise 0.1° sd (fused 9-axis IMUs, static
+on forearm and     a hand IMU: white noise + a bias that     accuracy 0.1–0.5°), bias random walk 0.02°/√s
+hand               drifts (random walk); rates from the      (drift of fused heading/tilt), gyro noise 0.3 °/s
+                   gyros: white noise + a constant bias     sd and bias U(±0.2) °/s (MEMS gyros)
+TAWE-v0: joint     closed-chain angles from 14-bit          quantum 2π/2¹⁴ = 3.8e-4 rad on each wrist angle
+encoders           encoders: quantised angles; rates by     (J_u ≈ 0.65–1 at neutral maps joint to wrist
+                   backward difference, low-passed 50 Hz    angles near one-to-one); derivative filter 50 Hz
+both               sample and latency                       500 Hz (the control rate); 1 control period (2 ms:
+                                                            acquisition + bus)
+=================  ======================================  =================================================
+
+Simplification (documented): the estimate is modelled in wrist-angle space (the encoder quantum mapped through
+J_u at neutral; the IMUs' relative orientation expressed as (FE, RUD) errors); the TAWE's closed-chain forward
+kinematics from six encoders is not solved per step.
+
+Actuator: transport delay ``delay_steps`` control periods, rate limit ``rate_limit`` N·m/s, then the motor's
+current loop as a first-order lag of time constant ``time_constant`` (realistic: 1 step = 2 ms CAN bus,
+200 N·m/s, 5 ms ≈ 30 Hz torque bandwidth of a geared wearable drive); saturation is the env's action box.
+
+Cuff: the soft tissue and strap between device and hand as a torsional spring–damper in the wrist's (FE, RUD)
+coordinates, between a motor-side inertia and the hand: τ_hand = k(θ_m − q) + b(θ̇_m − q̇),
+J θ̈_m = τ_device − τ_hand (realistic: k = 20 N·m/rad, b = 0.2 N·m·s/rad, J = 2e-4 kg·m² reflected; soft
+tissue under a cuff is 1–10 kN/m, i.e. 10–60 N·m/rad about the wrist at 5–8 cm lever arms). On TAWE-v0 the
+exoskeleton's links stay on the hand side of the spring (the weld is kept; documented simplification).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+SENSOR_PRESETS = {
+    "ideal": None,
+    "realistic-imu": {"kind": "imu", "angle_noise": math.radians(0.1), "bias_walk": math.radians(0.02),
+                      "rate_noise": math.radians(0.3), "rate_bias": math.radians(0.2), "latency_steps": 1},
+    "realistic-encoder": {"kind": "encoder", "quantum": 2 * math.pi / 2**14, "rate_cutoff_hz": 50.0,
+                          "latency_steps": 1},
+}
+ACTUATOR_PRESETS = {"ideal": None, "realistic": {"delay_steps": 1, "rate_limit": 200.0, "time_constant": 0.005}}
+CUFF_PRESETS = {"ideal": None, "realistic": {"stiffness": 20.0, "damping": 0.2, "inertia": 2e-4, "substeps": 8}}
+PRESET_NAMES = ("ideal", "realistic")
+
+
+def _spec(value, presets, name, default_realistic):
+    """None for ideal, else a dict of the realistic preset updated with the user's values."""
+    if value is None or value == "ideal":
+        return None
+    if value == "realistic":
+        return dict(presets[default_realistic])
+    if isinstance(value, dict):
+        spec = dict(presets[default_realistic])
+        unknown = sorted(set(value) - set(spec))
+        if unknown:
+            raise ValueError(f"unknown {name} option(s) {unknown}; valid: {', '.join(sorted(spec))}")
+        spec.update(value)
+        for key, v in spec.items():
+            if key != "kind" and not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} option {key!r} must be a non-negative finite number, got {v!r}")
+        return spec
+    raise ValueError(f"{name} must be one of {', '.join(PRESET_NAMES)} or a dict of options, got {value!r}")
+
+
+class Sensors:
+    """The device's estimate of (q1, q2, q̇1, q̇2) from its sensors; ``measure(state)`` once per control step."""
+
+    def __init__(self, value, exo, dt):
+        self.spec = _spec(value, SENSOR_PRESETS, "sensors", "realistic-encoder" if exo else "realistic-imu")
+        self.dt = float(dt)
+        self.ideal = self.spec is None
+        self._buffer = []
+
+    def reset(self, rng, state):
+        if self.ideal:
+            return
+        s = self.spec
+        self.rng = rng
+        self._bias = np.zeros(2)
+        self._rate_bias = rng.uniform(-1, 1, 2) * s.get("rate_bias", 0.0) if s["kind"] == "imu" else np.zeros(2)
+        self._previous = None
+        self._rate = np.zeros(2)
+        n = int(s["latency_steps"]) + 1
+        first = self._estimate(np.asarray(state, float))
+        self._buffer = [first.copy() for _ in range(n)]
+        self._head = 0
+
+    def _estimate(self, state):
+        s, rng = self.spec, self.rng
+        q, dq = state[:2], state[2:]
+        if s["kind"] == "imu":
+            self._bias += s["bias_walk"] * math.sqrt(self.dt) * rng.standard_normal(2)
+            angles = q + self._bias + s["angle_noise"] * rng.standard_normal(2)
+            rates = dq + self._rate_bias + s["rate_noise"] * rng.standard_normal(2)
+            return np.concatenate([angles, rates])
+        quantum = s["quantum"]
+        angles = np.round(q / quantum) * quantum if quantum > 0 else q.copy()
+        if self._previous is None:
+            self._previous = angles
+            self._rate = np.zeros(2)
+        raw = (angles - self._previous) / self.dt
+        alpha = 1.0 - math.exp(-2 * math.pi * s["rate_cutoff_hz"] * self.dt)
+        self._rate = self._rate + alpha * (raw - self._rate)
+        self._previous = angles
+        return np.concatenate([angles, self._rate])
+
+    def measure(self, state):
+        """The estimate available now: the one made ``latency_steps`` control periods ago."""
+        if self.ideal:
+            return state
+        n = len(self._buffer)
+        self._buffer[self._head] = self._estimate(np.asarray(state, float))
+        self._head = (self._head + 1) % n
+        return self._buffer[self._head].copy()          # the oldest entry
+
+
+class Actuator:
+    """Delay, rate limit and current-loop lag between the commanded and the delivered motor torque."""
+
+    def __init__(self, value, dt):
+        self.spec = _spec(value, ACTUATOR_PRESETS, "actuator", "realistic")
+        self.dt = float(dt)
+        self.ideal = self.spec is None
+
+    def reset(self):
+        if self.ideal:
+            return
+        self._queue = [np.zeros(2) for _ in range(int(self.spec["delay_steps"]) + 1)]
+        self._head = 0
+        self._limited = np.zeros(2)
+        self._output = np.zeros(2)
+        tau = self.spec["time_constant"]
+        self._alpha = 1.0 - math.exp(-self.dt / tau) if tau > 0 else 1.0
+
+    def __call__(self, command):
+        if self.ideal:
+            return command
+        n = len(self._queue)
+        self._queue[self._head] = np.array(command, float)
+        self._head = (self._head + 1) % n
+        delayed = self._queue[self._head]
+        step = self.spec["rate_limit"] * self.dt
+        if self.spec["rate_limit"] > 0:
+            self._limited = self._limited + np.clip(delayed - self._limited, -step, step)
+        else:
+            self._limited = delayed.copy()
+        self._output = self._output + self._alpha * (self._limited - self._output)
+        return self._output.copy()
+
+
+class Cuff:
+    """Torsional spring–damper between a motor-side inertia and the hand, in (FE, RUD) coordinates."""
+
+    def __init__(self, value, dt):
+        self.spec = _spec(value, CUFF_PRESETS, "cuff", "realistic")
+        self.dt = float(dt)
+        self.ideal = self.spec is None
+
+    def reset(self, state):
+        if self.ideal:
+            return
+        self.theta = np.array(state[:2], float)
+        self.omega = np.array(state[2:], float)
+        self.torque = np.zeros(2)
+
+    def __call__(self, device_torque, state):
+        """The torque on the hand over the next control step, given the device's torque and the hand's state."""
+        if self.ideal:
+            return device_torque
+        s = self.spec
+        k, b, inertia = s["stiffness"], s["damping"], s["inertia"]
+        n = max(1, int(s["substeps"]))
+        h = self.dt / n
+        q, dq = np.asarray(state[:2], float), np.asarray(state[2:], float)
+        torque_sum = np.zeros(2)
+        for i in range(n):                  # semi-implicit Euler; the hand's motion over the step extrapolated
+            qi = q + dq * (i * h)
+            tau = k * (self.theta - qi) + b * (self.omega - dq)
+            self.omega = self.omega + h * (np.asarray(device_torque, float) - tau) / inertia
+            self.theta = self.theta + h * self.omega
+            torque_sum += tau
+        self.torque = torque_sum / n
+        return self.torque.copy()
