@@ -23,13 +23,13 @@ def test_smoke_suite_through_the_console_script(tmp_path):
     result = subprocess.run([sys.executable, "-m", "wrist_gym.cli", "bench", "--suite", "smoke", "--out",
                              str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
-    assert "| Wrist-v0:hold+parkinsonian | mpc |" in result.stdout
+    assert "| Wrist-v0:hold+narrowband-parkinsonian | mpc |" in result.stdout
     records = read_results(tmp_path / "results.jsonl")
     from wrist_gym.controllers import available_policies
     assert sorted(r["controller"] for r in records) == sorted(["mpc", "none", "pd", *available_policies()])
     by_name = {r["controller"]: r for r in records}
-    # the controllers really suppress tremor relative to no control
-    assert by_name["mpc"]["tremor_band_power"] < 0.1 * by_name["none"]["tremor_band_power"]
+    # the controllers really suppress tremor relative to no control (narrow-band tremor: ~9 dB for the MPC)
+    assert by_name["mpc"]["tremor_band_power"] < 0.3 * by_name["none"]["tremor_band_power"]
     assert (tmp_path / "summary.md").exists() and (tmp_path / "traces.png").stat().st_size > 1000
     assert any(p.name.startswith("psd_") for p in tmp_path.iterdir())
 

@@ -214,7 +214,9 @@ def test_a_dead_worker_loses_only_its_episode(tmp_path, fake_episodes):
     with pytest.raises(RuntimeError, match="1 episode"):
         run_suite("smoke", controllers=["pd"], seeds=4, jobs=2, out=tmp_path, progress=False)
     keys = {r["key"] for r in read_results(tmp_path / "results.jsonl")}
-    assert len(keys) == 7 and "smoke@v1|Wrist-v0:hold+parkinsonian|pd|1" not in keys
+    from wrist_gym.benchmarks.suites import get_suite
+    smoke = get_suite("smoke")
+    assert len(keys) == 7 and runner.episode_key(smoke, smoke.scenarios[0], "pd", 1) not in keys
     runner.run_episode = fake_record
     run_suite("smoke", controllers=["pd"], seeds=4, jobs=2, out=tmp_path, progress=False)    # resumable
     assert len(read_results(tmp_path / "results.jsonl")) == 8
