@@ -57,6 +57,8 @@ class Scenario:
         (``no-device``, ``intent``) are the zero-torque person on the bare wrist."""
         kwargs = self.env_kwargs()
         if controller in (NO_DEVICE, INTENT):
+            for key in ("sensors", "actuator", "cuff"):      # no device worn: nothing of it on the hand
+                kwargs.pop(key, None)
             if controller == INTENT:
                 kwargs["tremor"] = "none"
             return BARE_SUPPRESS_ENV, kwargs, "none"

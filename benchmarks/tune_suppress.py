@@ -3,8 +3,9 @@
     python -m wrist_gym.benchmarks.tune_suppress [--seeds 100 101]
 
 Procedure (identical for all): one main gain per controller, 6 values on a log grid spanning 30×; each value
-is run on WristSuppress-v0 with tuning seeds the benchmark never uses (100, 101) on hold + Parkinsonian and
-quasiperiodic + Parkinsonian (5 s). The chosen value maximises the mean tremor-power reduction on hold subject
+is run on WristSuppress-v0 under the suppress suite's conditions (the realism rule: realistic sensors,
+actuator and cuff, the nominal model, the narrow-band Parkinsonian tremor) with tuning seeds the benchmark
+never uses (100, 101) on hold and quasiperiodic (5 s). The chosen value maximises the mean tremor-power reduction on hold subject
 to a mean voluntary distortion of at most 2° on quasiperiodic (and no episode ending early). Metrics are those of
 :mod:`wrist_gym.benchmarks.metrics`, against the same person without the device and the same seed.
 """
@@ -22,6 +23,8 @@ GRIDS = {  # controller: (kwarg, grid)
 }
 MAX_DISTORTION_DEG = 2.0
 ENV_ID = "WristGym/WristSuppress-v0"
+TREMOR = "narrowband-parkinsonian"
+DEVICE = {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"}
 
 
 def episode(reference, tremor, name, seed, seconds=5.0, **kwargs):
@@ -30,8 +33,9 @@ def episode(reference, tremor, name, seed, seconds=5.0, **kwargs):
     import wrist_gym  # noqa: F401
     from wrist_gym import controllers
     from wrist_gym.tasks import device_info
-    env = gymnasium.make(ENV_ID, reference=reference, tremor=tremor, episode_seconds=seconds)
-    ctrl = controllers.make(name, env, **kwargs)
+    device = DEVICE if name != "none" else {}           # the reference runs wear no device
+    env = gymnasium.make(ENV_ID, reference=reference, tremor=tremor, episode_seconds=seconds, **device)
+    ctrl = controllers.make(name, env, **(dict(model="nominal", **kwargs) if name != "none" else {}))
     obs, info = env.reset(seed=seed)
     ctrl.reset(seed=seed)
     rows = {k: [] for k in ("angles", "velocities", "wrist_torque", "muscle")}
@@ -48,12 +52,12 @@ def evaluate(name, seeds, **kwargs):
     reductions, distortions, early = [], [], False
     for seed in seeds:
         for reference, target in (("hold", reductions), ("quasiperiodic", distortions)):
-            base, _ = episode(reference, "parkinsonian", "none", seed)
+            base, _ = episode(reference, TREMOR, "none", seed)
             intent, _ = episode(reference, "none", "none", seed)
-            log, ended = episode(reference, "parkinsonian", name, seed, **kwargs)
+            log, ended = episode(reference, TREMOR, name, seed, **kwargs)
             early |= ended
-            m = suppress_metrics(log, 500.0, "parkinsonian", base, intent)
-            p0 = suppress_metrics(base, 500.0, "parkinsonian")["tremor_band_power"]
+            m = suppress_metrics(log, 500.0, TREMOR, base, intent)
+            p0 = suppress_metrics(base, 500.0, TREMOR)["tremor_band_power"]
             target.append(10 * np.log10(p0 / m["tremor_band_power"]) if reference == "hold" else m["distortion_rmse_deg"])
     return float(np.mean(reductions)), float(np.mean(distortions)), early
 
