@@ -56,6 +56,9 @@ def evaluate(name, seeds, **kwargs):
             intent, _ = episode(reference, "none", "none", seed)
             log, ended = episode(reference, TREMOR, name, seed, **kwargs)
             early |= ended
+            if ended:                          # no spectrum to compare: infeasible
+                target.append(np.nan if reference == "hold" else np.inf)
+                continue
             m = suppress_metrics(log, 500.0, TREMOR, base, intent)
             p0 = suppress_metrics(base, 500.0, TREMOR)["tremor_band_power"]
             target.append(10 * np.log10(p0 / m["tremor_band_power"]) if reference == "hold" else m["distortion_rmse_deg"])
