@@ -81,8 +81,10 @@ class Wrist:
                              f"(hand={hand!r}, exo={exo!r}): {error}. Check these parameters.") from None
         self.data = mujoco.MjData(self.model)
         self._init_indices()
+        self._predict_closure = False        # construction keeps continuation: the same bits as before
         self._init_tangent_system()
         self.set_angles(0.0, 0.0)
+        self._predict_closure = True
 
     # --- set-up -------------------------------------------------------------------------------------
     def _qpos_index(self, name):
@@ -122,6 +124,7 @@ class Wrist:
             self._weld = m.equality("tawe_cuff_to_hand").id
             self._cuff_sites = (m.site("tawe_cuff").id, m.site("hand_cuff").id)
             self._exo_solution = (np.zeros(2), NEUTRAL_ANGLES.copy())   # (posture, exo angles) last solved
+            self._exo_dofs = m.jnt_dofadr[[m.joint(n).id for n in EXO_JOINTS]]
 
     _VIEWS = ("_ctrl", "_qpos", "_qvel")
 
@@ -239,25 +242,59 @@ class Wrist:
         return np.linalg.lstsq(system, rhs, rcond=None)[0]
 
     def _close_loop(self, q, tolerance=1e-12, max_iterations=30):
-        """Newton on the exo joint angles until the cuff weld holds, continuing from the last solution."""
+        """Newton on the exo joint angles until the cuff weld holds, starting from the last solution.
+
+        Within 0.1 rad of the last solved posture, Newton starts from its exo angles (bit-identical to the
+        continuation below for one step). Farther away it starts from the first-order prediction
+        angles + (∂angles/∂q) Δq, the derivative being the tangent map's exo rows at the last solution (one
+        Newton solve, about 0.2 ms, where continuation in 0.1 rad steps took up to 30 ms); should that not
+        converge, continuation in 0.1 rad steps as before (also while the model is built, so that a new
+        Wrist's state is bit-identical to what it was before the prediction existed)."""
         m, d = self.model, self.data
         wrist_qpos = d.qpos.copy()
         last_q, angles = self._exo_solution
-        steps = max(1, int(np.ceil(np.abs(q - last_q).max() / 0.1)))
-        for fraction in np.linspace(0.0, 1.0, steps + 1)[1:]:
-            d.qpos[:] = self.configuration(*(last_q + fraction * (q - last_q))) if fraction < 1.0 else wrist_qpos
+        distance = np.abs(q - last_q).max()
+        if distance > 0.1 and self._predict_closure:
+            predicted = angles + self._exo_rate(last_q, angles) @ (q - last_q)
+            d.qpos[:] = wrist_qpos
+            d.qpos[self._exo_index] = predicted
+            residual = self._newton(tolerance, 12)
+            if np.abs(residual).max() <= tolerance:
+                self._exo_solution = (q.copy(), d.qpos[self._exo_index].copy())
+                return
+        steps = max(1, int(np.ceil(distance / 0.1)))
+        for i in range(1, steps + 1):
+            fraction = i / steps
+            d.qpos[:] = self.configuration(*(last_q + fraction * (q - last_q))) if i < steps else wrist_qpos
             d.qpos[self._exo_index] = angles
-            dofs = self.model.jnt_dofadr[[self.model.joint(n).id for n in EXO_JOINTS]]
-            for _ in range(max_iterations):
-                mujoco.mj_fwdPosition(m, d)
-                residual, jacobian = self._equality_jacobian(self._weld)
-                if np.abs(residual).max() < tolerance:
-                    break
-                d.qpos[self._exo_index] -= np.linalg.lstsq(jacobian[:, dofs], residual, rcond=None)[0]
+            residual = self._newton(tolerance, max_iterations)
             angles = d.qpos[self._exo_index].copy()
         if np.abs(residual).max() > 1e-9:
             raise RuntimeError(f"the exoskeleton loop did not close at q = {q} (residual {np.abs(residual).max():.1e})")
         self._exo_solution = (q.copy(), angles)
+
+    def _newton(self, tolerance, max_iterations):
+        """Newton (least-squares steps) on the exo angles in d.qpos until the weld residual is below tolerance;
+        returns the last residual (d is then at mj_fwdPosition of the final angles)."""
+        m, d, dofs, index = self.model, self.data, self._exo_dofs, self._exo_index
+        for _ in range(max_iterations):
+            mujoco.mj_fwdPosition(m, d)
+            residual, jacobian = self._equality_jacobian(self._weld)
+            if np.abs(residual).max() < tolerance:
+                break
+            d.qpos[index] -= np.linalg.lstsq(jacobian[:, dofs], residual, rcond=None)[0]
+        return residual
+
+    def _exo_rate(self, q, angles):
+        """∂(exo angles)/∂(q1, q2) (6, 2) on the closed loop at posture q with the given exo angles."""
+        d = self.data
+        saved = d.qpos.copy()
+        d.qpos[:] = self.configuration(*q)
+        d.qpos[self._exo_index] = angles
+        mujoco.mj_fwdPosition(self.model, d)
+        rate = self.tangent_map()[self._exo_dofs]
+        d.qpos[:] = saved
+        return rate
 
     def loop_closure_error(self) -> tuple:
         """(metres, radians): distance and rotation angle between the exo cuff and the hand cuff frames."""

@@ -87,6 +87,8 @@ _BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mj
                  int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADCTRL)]
 #: control steps of tremor and reference evaluated at a time (16 s at 500 Hz)
 BLOCK_STEPS = 8192
+#: the first block of an episode (then doubling up to BLOCK_STEPS): a reset evaluates 0.13 s, not 16 s
+FIRST_BLOCK_STEPS = 64
 
 
 def torque_box(limits: dict | None):
@@ -228,7 +230,7 @@ class WristEnv(gymnasium.Env):
                 intent_rng = np.random.default_rng(options["intent_seed"])
         self.tremor.start(tremor_rng, self.episode_steps, self.control_dt)
         self.reference.reset(intent_rng)
-        self._load_block(0)
+        self._load_block(0, FIRST_BLOCK_STEPS)
         q0 = self._rho[0] + rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, 2)
         mujoco.mj_resetData(self._model, self._data)
         self.wrist.set_angles(q0[0], q0[1], self._drho[0, 0], self._drho[0, 1])
@@ -251,7 +253,7 @@ class WristEnv(gymnasium.Env):
         applied[1] = min(max(a1, low[1]), high[1])
         k = self._step_index
         if k + 1 - self._block_start >= self._block_length:    # samples k and k + 1 must be in the block
-            self._load_block(k)
+            self._load_block(k, min(BLOCK_STEPS, 2 * self._block_length))
         self._apply_action(applied)
         muscle = self.task.muscle_torque(self, k)
         self.wrist.apply_muscle_torque(muscle[0], muscle[1])
@@ -292,9 +294,9 @@ class WristEnv(gymnasium.Env):
             self._renderer = None
 
     # --- internals ---------------------------------------------------------------------------------------
-    def _load_block(self, start):
-        """Tremor and reference at samples start .. start + BLOCK_STEPS − 1 (t = k·control_dt)."""
-        stop = start + BLOCK_STEPS
+    def _load_block(self, start, length=BLOCK_STEPS):
+        """Tremor and reference at samples start .. start + length − 1 (t = k·control_dt)."""
+        stop = start + length
         self._tremor_torque = np.asarray(self.tremor.block(start, stop), float)
         self._rho, self._drho, _ = self.reference.evaluate(np.arange(start, stop) * self.control_dt)
         self._rho_list, self._drho_list = self._rho.tolist(), self._drho.tolist()
