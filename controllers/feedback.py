@@ -3,12 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from wrist_gym.reference import ReducedWristModel
-
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc
 from .computed_torque import computed_torque
-from .plant import NominalPlant
+from .plant import NominalPlant, Refresh
 
 
 def _gain(value):
@@ -36,7 +34,7 @@ class PDController(Controller):
     name = "pd"
 
     def __init__(self, env, kp=10.0, kd=0.5, gravity_feedforward=True, bmflc=None, bmflc_kwargs=None,
-                 relinearize_hz=100.0, model_params=None):
+                 relinearize_hz=100.0, model_params=None, spread=True):
         super().__init__(env)
         self.kp, self.kd = _gain(kp), _gain(kd)
         self.gravity_feedforward = bool(gravity_feedforward)
@@ -44,10 +42,16 @@ class PDController(Controller):
         self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **(bmflc_kwargs or {})))
         self.relinearize_every = _every(relinearize_hz, self.dt)
         self.name = "pd-bmflc" if bmflc else "pd"
+        self.refresh = Refresh(self.plant, self.relinearize_every, self._level(), spread=spread)
+
+    def _level(self):
+        """What the refresh computes: the linear model for the BMFLC's predictor, else J_u (and g) only."""
+        return "linear" if self.estimator is not None else "kinematics"
 
     def _reset(self):
         self._steps = 0
         self._gravity = None
+        self.refresh.reset()
         self._last_action = np.zeros(2)
         if self.estimator is not None:
             self.estimator.reset()
@@ -62,10 +66,12 @@ class PDController(Controller):
     def _act(self, obs, info):
         state = obs[:4]
         if self._gravity is None:               # constant feed-forward at the reference posture
-            self.plant.linearize(np.concatenate([obs[4:6], np.zeros(2)]), np.zeros(2))
+            for _ in self.plant.phases(np.concatenate([obs[4:6], np.zeros(2)]), np.zeros(2), "kinematics"):
+                pass
+            self.plant.commit()
             self._gravity = self.plant.gravity.copy() if self.gravity_feedforward else np.zeros(2)
-        if self._needs_model() and self.step_index % self.relinearize_every == 0:
-            self.plant.linearize(state, self._last_action)
+        if self._needs_model():
+            self.refresh(self.step_index, state, self._last_action)
         tau = self._wrist_torque(obs, info) + self._feedforward(obs, info)
         if self.estimator is not None:
             self.estimator.observe(self.time, state)
@@ -82,19 +88,25 @@ class PDController(Controller):
 
 
 class ComputedTorqueController(PDController):
-    """Eq. 25 with u_c = J_u^{-T}(M ρ̈ − C(q, q̇) ρ̇) plus gravity, M and C from the nominal reduced wrist model.
+    """Eq. 25 with u_c = J_u^{-T}(M ρ̈ − C(q, q̇) ρ̇) plus gravity, M, C and g from MuJoCo's nominal model.
 
-    ρ̈ comes from the environment's voluntary reference at the current time. Gravity is the nominal MuJoCo
-    model's at the current posture (on TAWE-v0 it includes the exoskeleton's links; M and C are the wrist's
-    alone, so the exo inertia is a model error). Default gains as PD (the paper's Kp = Kd = I are accepted).
+    M = Gᵀ M_full G and C from its Christoffel symbols (∂M/∂q from MuJoCo's M at consistently perturbed
+    postures), g the projected bias force at zero velocity, all refreshed at ``relinearize_hz`` about the
+    measured state (spread over steps, :class:`controllers.plant.Refresh`) and M carried to the current
+    posture to first order (:class:`controllers.plant.ReducedDynamics`; a test checks them against the
+    analytic reduced model). On TAWE-v0 they include the exoskeleton's links (the numpy reduced model used
+    before had the wrist alone, 0.84 ms per step). ρ̈ comes from the environment's voluntary reference at the
+    current time. Default gains as PD (the paper's Kp = Kd = I are accepted).
     """
 
     name = "computed-torque"
 
-    def __init__(self, env, kp=10.0, kd=0.5, model_params=None, relinearize_hz=100.0):
-        super().__init__(env, kp=kp, kd=kd, relinearize_hz=relinearize_hz, model_params=model_params)
+    def __init__(self, env, kp=10.0, kd=0.5, model_params=None, relinearize_hz=100.0, spread=True):
+        super().__init__(env, kp=kp, kd=kd, relinearize_hz=relinearize_hz, model_params=model_params, spread=spread)
         self.name = "computed-torque"
-        self.reduced = ReducedWristModel(self.plant.wrist.joint, self.plant.wrist.params)
+
+    def _level(self):
+        return "dynamics"
 
     def _needs_model(self):
         return True
@@ -102,5 +114,5 @@ class ComputedTorqueController(PDController):
     def _feedforward(self, obs, info):
         q, dq = obs[:2], obs[2:4]
         rho, drho, ddrho = self.env.reference(self.time)
-        law = computed_torque(self.reduced, q, dq, rho, drho, ddrho, kp=0.0, kd=0.0, gravity_compensation=False)
+        law = computed_torque(self.plant.dynamics, q, dq, rho, drho, ddrho, kp=0.0, kd=0.0, gravity_compensation=False)
         return law + self.plant.gravity

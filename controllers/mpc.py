@@ -1,7 +1,10 @@
 """Linear MPC by successive linearisation (Samal & Barry 2023), with optional BMFLC tremor prediction.
 
-Every ``relinearize_hz`` (100 Hz) the nominal plant is linearised about the measured state; every control step
-(500 Hz) the QP below is updated in place and solved warm-started:
+Every ``relinearize_hz`` (100 Hz) the nominal plant is linearised about the measured state, spread over the
+next control steps (``spread=True``, :class:`controllers.plant.Refresh`: the posture and loop closure in the
+measuring step, the finite differences in the next, the QP's new model in the one after, so the model acts
+4 ms after its state was measured and no step pays the whole relinearisation); every control step (500 Hz)
+the QP below is updated in place and solved warm-started:
 
     min  Σ_{k=1..N} (x_k − r_k)ᵀ Q (x_k − r_k) + Σ_{k=0..N−1} (u_k − ū)ᵀ R (u_k − ū)  [+ slack penalty]
     s.t. x_{k+1} = A x_k + B u_k + w_k,  w_k = c + B_d d̂_k,   x_0 = measured state,
@@ -31,7 +34,7 @@ from wrist_gym.envs.wrist_v0 import ROM_HIGH, ROM_LOW, VELOCITY_LIMIT
 
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc
-from .plant import NominalPlant
+from .plant import NominalPlant, Refresh, holding_torque
 from .qp import INFINITY, OSQPBackend
 
 PAPER_Q = (200.0, 1000.0, 0.1, 0.1)
@@ -176,7 +179,7 @@ class MPCController(Controller):
     def __init__(self, env, horizon=20, Q=PAPER_Q, R=PAPER_R, relinearize_hz=100.0, backend="osqp", eps=1e-3,
                  polishing=True, max_iter=4000, slack_linear=1e4, slack_quadratic=1e3, hold_input=True,
                  velocity_limit=VELOCITY_LIMIT, bmflc=None, bmflc_kwargs=None, model_params=None,
-                 linearization="tangent", cutoff_hz=1.5, q_scale=1.0):
+                 linearization="tangent", cutoff_hz=1.5, q_scale=1.0, spread=True):
         super().__init__(env)
         self.suppress = self.task == "suppress"
         if self.suppress and bmflc is None:
@@ -217,10 +220,26 @@ class MPCController(Controller):
         self.backend = backend
         self._w = np.zeros((self.N, 4))
         self._reference = np.zeros((self.N, 4))
+        bare = getattr(self, "_bare", None)
+        self.refresh = Refresh(self.plant, self.relinearize_every, "linear", on_commit=self._install,
+                               extra=(lambda state: holding_torque(bare, state[:2])) if bare is not None else None,
+                               spread=spread)
         self._future = np.arange(self.N) * self.dt
+
+    def _install(self, bare_holding):
+        """A new linearisation is in the plant: the QP's model and ū (one control step, after the phases)."""
+        plant = self.plant
+        if not self.suppress:
+            hold = np.clip(plant.to_action(plant.gravity), self.low, self.high) if self.hold_input else np.zeros(2)
+        elif bare_holding is None:
+            hold = np.zeros(2)
+        else:
+            hold = np.clip(plant.to_action(plant.gravity - bare_holding), self.low, self.high)
+        self.qp.set_model(plant.A, plant.B, hold)
 
     def _reset(self):
         self._steps = 0
+        self.refresh.reset()
         self._last_action = np.zeros(2)
         if self.suppress:
             self.filter.reset()
@@ -234,10 +253,7 @@ class MPCController(Controller):
             return self._act_suppress(obs, info)
         state = obs[:4]
         plant = self.plant
-        if self.step_index % self.relinearize_every == 0:
-            plant.linearize(state, self._last_action)
-            hold = np.clip(plant.to_action(plant.gravity), self.low, self.high) if self.hold_input else np.zeros(2)
-            self.qp.set_model(plant.A, plant.B, hold)
+        self.refresh(self.step_index, state, self._last_action)
         self._w[:] = plant.c
         if self.estimator is not None:
             self.estimator.observe(self.time, state)
@@ -258,16 +274,10 @@ class MPCController(Controller):
         return action
 
     def _act_suppress(self, obs, info):
-        from .plant import holding_torque
         state = obs[:4]
         plant = self.plant
         now = self._now(info)
-        if self._steps % self.relinearize_every == 0:
-            plant.linearize(state, self._last_action)
-            hold = np.zeros(2)
-            if self._bare is not None:
-                hold = np.clip(plant.to_action(plant.gravity - holding_torque(self._bare, state[:2])), self.low, self.high)
-            self.qp.set_model(plant.A, plant.B, hold)
+        self.refresh(self._steps, state, self._last_action)
         voluntary = self.filter(state)
         self.estimator.observe(now, state)
         self._w[:] = plant.c

@@ -58,32 +58,114 @@ class NominalPlant:
         self.input_jacobian = np.eye(2)
         self.gravity = np.zeros(2)          # wrist generalized torque that holds the linearisation posture
         self._state = np.zeros(4)
+        self._stage = None
+        self.dynamics = None                # ReducedDynamics after a "dynamics" refresh
+        self._full_mass = np.zeros((m.nv, m.nv))
+        if env.exo:
+            self._exo_input_dofs = [m.joint(n).dofadr[0] for n in ("tawe_j1", "tawe_j2")]
+
+    LEVELS = ("kinematics", "dynamics", "linear")
 
     def linearize(self, state, action):
         """Relinearise about state (q1, q2, q̇1, q̇2) with the action held; updates A, B, B_d, c, J_u, g."""
+        for _ in self.phases(state, action, "linear"):
+            pass
+        self.commit()
+        return self
+
+    def phases(self, state, action, level="linear", extra=None):
+        """The relinearisation as a generator, one yield per phase, results staged until :meth:`commit`:
+
+        0. the MuJoCo configuration of the posture (closed-form kinematics); on TAWE then
+        1. the loop closure (Newton from the last solution);
+        then the tangent map, J_u, the holding torque g and, with ``level="dynamics"``, the reduced mass matrix
+        M = Gᵀ M_full G and its derivatives ∂M/∂q_k (MuJoCo's M at consistently perturbed postures: the
+        Christoffel symbols); with ``level="linear"`` two more phases, the A columns, then B, B_d and c, by
+        finite differences of the nominal step. ``extra(state)`` (if given) runs with the first finite-difference
+        phase (or the last phase) and its result is what :meth:`commit` returns.
+
+        :class:`Refresh` runs one phase per control step, so no step pays the whole relinearisation;
+        ``linearize`` runs them all at once (the same numbers as the one-piece relinearisation before)."""
+        if level not in self.LEVELS:
+            raise ValueError(f"unknown level {level!r}; valid: {', '.join(self.LEVELS)}")
         w = self.wrist
         m, d = w.model, w.data
-        w.set_angles(*state)
+        state = np.array(state, float)
+        action = np.array(action, float)
+        # Wrist.set_angles, in two phases
+        if not np.all(np.isfinite(state)):
+            raise ValueError(f"angles and velocities must be finite, got {state}")
+        d.qpos[:] = w.configuration(state[0], state[1])
+        d.qvel[:] = 0.0
+        if self.exo is not None:
+            yield
+            w._close_loop(state[:2].copy())
+        mujoco.mj_forward(m, d)
+        if state[2] != 0.0 or state[3] != 0.0:
+            d.qvel[:] = w.tangent_map() @ state[2:]
+            mujoco.mj_forward(m, d)
+        w._kinematics_current = True
         d.ctrl[:] = 0.0
         tangent = w.tangent_map()
         # generalized gravity (and passive) torque at zero velocity: what the wrist needs to hold still
         qvel = d.qvel.copy()
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
-        self.gravity = tangent.T @ (d.qfrc_bias - d.qfrc_passive)
+        stage = {"gravity": tangent.T @ (d.qfrc_bias - d.qfrc_passive), "state": state, "extra": None}
+        if self.exo is not None:
+            stage["input_jacobian"] = tangent[self._exo_input_dofs]
+        if level == "dynamics":
+            stage["mass"], stage["mass_derivatives"] = self._mass_and_derivatives(tangent)
         d.qvel[:] = qvel
         d.ctrl[self.control_actuators] = action
         mujoco.mj_forward(m, d)
-        if self.method == "mjd":
-            self._linearize_mjd(tangent, state)
-        else:
-            self._linearize_tangent(tangent, state)
-        self.B_d_pinv = np.linalg.pinv(self.B_d)
-        self.c = self._next - self.A @ np.asarray(state, float) - self.B @ np.asarray(action, float)
-        if self.exo is not None:
-            dofs = [m.joint(n).dofadr[0] for n in ("tawe_j1", "tawe_j2")]
-            self.input_jacobian = tangent[dofs]
-        return self
+        self._stage = stage
+        yield
+        if extra is not None:
+            stage["extra"] = extra(state)
+        if level == "linear":
+            A, B, B_d = np.eye(4), np.zeros((4, 2)), np.zeros((4, 2))
+            if self.method == "mjd":
+                self._linearize_mjd(tangent, state, A, B, B_d)
+            else:
+                yield from self._linearize_tangent(tangent, state, A, B, B_d)
+            stage.update(A=A, B=B, B_d=B_d, B_d_pinv=np.linalg.pinv(B_d), c=self._next - A @ state - B @ action)
+            yield
+        elif extra is not None:
+            yield
+
+    def commit(self):
+        """Install the staged results of :meth:`phases` (all at once: A, B, c, g, J_u and M stay consistent);
+        returns the result of ``extra``."""
+        stage, self._stage = self._stage, None
+        if stage is None:
+            return None
+        for key in ("A", "B", "B_d", "B_d_pinv", "c", "gravity", "input_jacobian"):
+            if key in stage:
+                setattr(self, key, stage[key])
+        if "mass" in stage:
+            self.dynamics = ReducedDynamics(stage["state"][:2], stage["mass"], stage["mass_derivatives"])
+        return stage["extra"]
+
+    def _mass_and_derivatives(self, tangent):
+        """M = Gᵀ M_full G at the current posture (after mj_forward) and ∂M/∂q_k (2, 2, 2), last index k, by
+        forward differences along qpos + ε G e_k (G re-solved there); the data is restored."""
+        w, eps = self.wrist, self.epsilon
+        m, d = w.model, w.data
+        full = self._full_mass
+        mujoco.mj_fullM(m, d, full)
+        mass = tangent.T @ full @ tangent
+        qpos = d.qpos.copy()
+        derivatives = np.empty((2, 2, 2))
+        for k in range(2):
+            d.qpos[:] = qpos + eps * tangent[:, k]
+            mujoco.mj_fwdPosition(m, d)
+            g = w.tangent_map()
+            mujoco.mj_fullM(m, d, full)
+            derivatives[:, :, k] = (g.T @ full @ g - mass) / eps
+        d.qpos[:] = qpos
+        mujoco.mj_fwdPosition(m, d)
+        return mass, derivatives
 
     def _step_from(self, qpos, qvel, ctrl, warmstart):
         """One nominal step from the given full state; returns the minimal state after it."""
@@ -113,21 +195,23 @@ class NominalPlant:
         mujoco.mj_forward(m, d)
         return states
 
-    def _linearize_tangent(self, tangent, state):
+    def _linearize_tangent(self, tangent, state, A, B, B_d):
         d, eps = self.wrist.data, self.epsilon
         perturbed = self._perturbed_states(state, tangent)
         qpos, qvel, ctrl, warm = d.qpos.copy(), d.qvel.copy(), d.ctrl.copy(), d.qacc_warmstart.copy()
         self._next = self._step_from(qpos, qvel, ctrl, warm)
         for j, (p, v) in enumerate(perturbed):
-            self.A[:, j] = (self._step_from(p, v, ctrl, warm) - self._next) / eps
-        for target, actuators in ((self.B, self.control_actuators), (self.B_d, self.disturbance_actuators)):
+            A[:, j] = (self._step_from(p, v, ctrl, warm) - self._next) / eps
+        d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, ctrl
+        yield
+        for target, actuators in ((B, self.control_actuators), (B_d, self.disturbance_actuators)):
             for j, actuator in enumerate(actuators):
                 pushed = ctrl.copy()
                 pushed[actuator] += eps
                 target[:, j] = (self._step_from(qpos, qvel, pushed, warm) - self._next) / eps
         d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, ctrl
 
-    def _linearize_mjd(self, tangent, state):
+    def _linearize_mjd(self, tangent, state, A, B, B_d):
         w = self.wrist
         m, d = w.model, w.data
         perturbed = self._perturbed_states(state, tangent)
@@ -137,8 +221,8 @@ class NominalPlant:
         t = w.angle_map
         nv = m.nv
         full = self._a_full @ directions
-        self.A[:2], self.A[2:] = t @ full[:nv], t @ full[nv:]
-        for target, actuators in ((self.B, self.control_actuators), (self.B_d, self.disturbance_actuators)):
+        A[:2], A[2:] = t @ full[:nv], t @ full[nv:]
+        for target, actuators in ((B, self.control_actuators), (B_d, self.disturbance_actuators)):
             target[:2] = t @ self._b_full[:nv, actuators]
             target[2:] = t @ self._b_full[nv:, actuators]
         qpos, qvel = d.qpos.copy(), d.qvel.copy()
@@ -175,3 +259,73 @@ def holding_torque(wrist, q) -> np.ndarray:
     d.ctrl[:] = 0.0
     mujoco.mj_forward(wrist.model, d)
     return wrist.tangent_map().T @ (d.qfrc_bias - d.qfrc_passive)
+
+
+class ReducedDynamics:
+    """M(q) and C(q, q̇) on (q1, q2) from MuJoCo's mass matrix projected with the tangent map, refreshed about
+    q0 (:meth:`NominalPlant.phases` with ``level="dynamics"``): M(q) = M(q0) + Σ_k ∂M/∂q_k (q − q0)_k to first
+    order, C from the Christoffel symbols of the first kind at q0, C_ij = Σ_k Γ_ijk q̇_k. The interface of
+    :class:`wrist_gym.reference.ReducedWristModel` that :func:`computed_torque` uses (J_u is applied by the
+    plant's ``to_action``, so ``input_jacobian`` is the identity here). A few µs per call."""
+
+    def __init__(self, q0, mass, mass_derivatives):
+        self.q0 = np.array(q0, float)
+        self.mass = mass
+        self.mass_derivatives = mass_derivatives
+        dm = mass_derivatives                  # dm[a, b, c] = ∂M_ab/∂q_c;  Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk)
+        self.christoffel = 0.5 * (dm + np.einsum("ikj->ijk", dm) - np.einsum("jki->ijk", dm))
+
+    def mass_matrix(self, q):
+        return self.mass + self.mass_derivatives @ (np.asarray(q, float) - self.q0)
+
+    def coriolis_matrix(self, q, qd):
+        return self.christoffel @ np.asarray(qd, float)
+
+    def input_jacobian(self, q):
+        return np.eye(2)
+
+
+class Refresh:
+    """Relinearises a controller's nominal plant every ``every`` control steps, one phase per step.
+
+    At a refresh step the plant's :meth:`~NominalPlant.phases` start about the measured state; each later step
+    runs the next phase (``extra(state)``, e.g. the bare wrist's holding torque, runs in one of them), then
+    everything is installed at once (``plant.commit()`` and ``on_commit(extra_result)``). So the new model acts
+    a few steps (4-8 ms) after its state was measured, and no step pays more than one phase:
+    this keeps the 100 Hz relinearisation out of the 500 Hz loop's tail (issue 13). The first refresh of an
+    episode (no model yet), or ``spread=False``, runs all phases at once, as before."""
+
+    def __init__(self, plant, every, level="linear", on_commit=None, extra=None, spread=True):
+        self.plant, self.every, self.level = plant, int(every), level
+        self.on_commit, self.extra, self.spread = on_commit, extra, bool(spread)
+        self.reset()
+
+    def reset(self):
+        self._pending = None
+        self._ready = False
+
+    def __call__(self, step, state, action):
+        if step % self.every == 0:
+            if self._pending is not None:          # the last one is unfinished: finish it first
+                self._drain()
+            self._pending = self._run(np.array(state, float), np.array(action, float))
+            if not (self._ready and self.spread):
+                self._drain()
+                return
+        if self._pending is not None:
+            try:
+                next(self._pending)
+            except StopIteration:
+                self._pending = None
+
+    def _drain(self):
+        for _ in self._pending:
+            pass
+        self._pending = None
+
+    def _run(self, state, action):
+        yield from self.plant.phases(state, action, self.level, self.extra)
+        result = self.plant.commit()
+        if self.on_commit is not None:
+            self.on_commit(result)
+        self._ready = True

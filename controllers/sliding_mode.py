@@ -31,10 +31,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from wrist_gym.reference import ReducedWristModel
 
 from .base import Controller
-from .plant import NominalPlant
+from .plant import NominalPlant, Refresh
 
 
 def _positive(name, value, allow_zero=False):
@@ -52,7 +51,7 @@ class SlidingModeController(Controller):
     name = "smc"
 
     def __init__(self, env, lam=25.0, k=1.5, boundary_layer=0.75, model_feedforward=True,
-                 relinearize_hz=100.0, model_params=None):
+                 relinearize_hz=100.0, model_params=None, spread=True):
         super().__init__(env)
         self.lam = _positive("lam", lam)
         self.k = _positive("k", k)
@@ -61,11 +60,13 @@ class SlidingModeController(Controller):
             raise ValueError(f"relinearize_hz must be positive and finite, got {relinearize_hz!r}")
         self.model_feedforward = bool(model_feedforward)
         self.plant = NominalPlant(env, model_params)
-        self.reduced = ReducedWristModel(self.plant.wrist.joint, self.plant.wrist.params)
         self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
+        # g₀, J_u, M and C of MuJoCo's nominal model (with the exo's links on TAWE-v0), refreshed in phases
+        self.refresh = Refresh(self.plant, self.relinearize_every, "dynamics", spread=spread)
 
     def _reset(self):
         self._steps = 0
+        self.refresh.reset()
         self._last_action = np.zeros(2)
 
     def switching(self, s):
@@ -77,16 +78,16 @@ class SlidingModeController(Controller):
 
     def _act(self, obs, info):
         q, dq, rho, drho = obs[:2], obs[2:4], obs[4:6], obs[6:8]
-        if self._steps % self.relinearize_every == 0:
-            self.plant.linearize(obs[:4], self._last_action)
+        self.refresh(self._steps, obs[:4], self._last_action)
         error, error_rate = q - rho, dq - drho
         s = error_rate + self.lam * error
         tau = self.plant.gravity - self.switching(s)
         if self.model_feedforward:
             t = float(info["time"]) if "time" in info else self.time
             ddrho = self.env.reference(t)[2]
-            tau = tau + (self.reduced.mass_matrix(q) @ (ddrho - self.lam * error_rate)
-                         + self.reduced.coriolis_matrix(q, dq) @ dq)
+            dynamics = self.plant.dynamics
+            tau = tau + (dynamics.mass_matrix(q) @ (ddrho - self.lam * error_rate)
+                         + dynamics.coriolis_matrix(q, dq) @ dq)
         action = np.clip(self.plant.to_action(tau), self.low, self.high)
         self._last_action = action
         self._steps += 1

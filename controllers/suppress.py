@@ -31,7 +31,7 @@ from wrist_gym.wrist import Wrist
 
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc
-from .plant import NominalPlant, holding_torque
+from .plant import NominalPlant, Refresh, holding_torque
 
 #: slow BMFLC components (Hz) that absorb the person's own voluntary torque in the one-step residual
 VOLUNTARY_FREQUENCIES = (0.0, 0.5, 1.0, 1.5)
@@ -81,7 +81,7 @@ class SuppressController(Controller):
 
     tasks = ("suppress",)
 
-    def __init__(self, env, relinearize_hz=100.0, exo_weight_compensation=True, model_params=None):
+    def __init__(self, env, relinearize_hz=100.0, exo_weight_compensation=True, model_params=None, spread=True):
         super().__init__(env)
         self.plant = NominalPlant(self.env, model_params)
         if not (math.isfinite(relinearize_hz) and relinearize_hz > 0):
@@ -92,23 +92,35 @@ class SuppressController(Controller):
         if self.exo_weight_compensation:
             kwargs = dict(self.env.plant_kwargs, **(model_params or {}))
             self._bare = Wrist(exo=None, timestep=self.dt, integrator="implicitfast", **kwargs)
+        self._spread = spread
+        self.refresh = None
+
+    def _make_refresh(self):
+        """The relinearisation in phases (controllers.plant.Refresh); the bare wrist's holding torque is one."""
+        level = "linear" if getattr(self, "estimate", "motion") == "torque" else "kinematics"
+        extra = (lambda state: holding_torque(self._bare, state[:2])) if self.exo_weight_compensation else None
+        return Refresh(self.plant, self.relinearize_every, level, on_commit=self._install, extra=extra,
+                       spread=self._spread)
+
+    def _install(self, bare_holding):
+        if self.exo_weight_compensation:
+            self._exo_weight = self.plant.gravity - bare_holding
 
     def _reset(self):
         self._steps = 0
         self._last_action = np.zeros(2)
         self._exo_weight = np.zeros(2)
+        if self.refresh is None:
+            self.refresh = self._make_refresh()
+        self.refresh.reset()
 
     def _needs_model(self):
         return self.plant.exo is not None
 
     def _refresh(self, state):
         """At the relinearisation rate: the nominal model about the sensed state, and the exo's weight."""
-        if self._steps % self.relinearize_every:
-            return
-        if self._needs_model():
-            self.plant.linearize(state, self._last_action)
-        if self.exo_weight_compensation:
-            self._exo_weight = self.plant.gravity - holding_torque(self._bare, state[:2])
+        if self._needs_model() or self.exo_weight_compensation:
+            self.refresh(self._steps, state, self._last_action)
 
     def _to_action(self, wrist_torque):
         action = np.clip(self.plant.to_action(wrist_torque + self._exo_weight), self.low, self.high)
