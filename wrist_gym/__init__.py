@@ -23,14 +23,16 @@ def _register_environments():
     """Gymnasium >= 1.0 has no plugin entry points: register on import (``gymnasium.register_envs(wrist_gym)``)."""
     from gymnasium.envs.registration import register, registry
 
-    for env_id, entry_point, kwargs in (
-            ("WristGym/Wrist-v0", "wrist_gym.envs.wrist_v0:WristEnv", {}),
-            ("WristGym/TAWE-v0", "wrist_gym.envs.tawe_v0:TaweEnv", {}),
+    wrist, tawe = "wrist_gym.vector:make_wrist_vector", "wrist_gym.vector:make_tawe_vector"
+    for env_id, entry_point, vector_entry_point, kwargs in (
+            ("WristGym/Wrist-v0", "wrist_gym.envs.wrist_v0:WristEnv", wrist, {}),
+            ("WristGym/TAWE-v0", "wrist_gym.envs.tawe_v0:TaweEnv", tawe, {}),
             # the suppress task: the person moves by their own muscles, the device does not see the intent
-            ("WristGym/WristSuppress-v0", "wrist_gym.envs.wrist_v0:WristEnv", SUPPRESS_DEFAULTS),
-            ("WristGym/TAWESuppress-v0", "wrist_gym.envs.tawe_v0:TaweEnv", SUPPRESS_DEFAULTS)):
+            ("WristGym/WristSuppress-v0", "wrist_gym.envs.wrist_v0:WristEnv", wrist, SUPPRESS_DEFAULTS),
+            ("WristGym/TAWESuppress-v0", "wrist_gym.envs.tawe_v0:TaweEnv", tawe, SUPPRESS_DEFAULTS)):
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs))
+            # gymnasium.make_vec(id, n, vectorization_mode="vector_entry_point"): the batched wrist_gym.vector
+            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=dict(kwargs))
 
 
 _register_environments()

@@ -241,6 +241,12 @@ class WristEnv(gymnasium.Env):
         return self._observe(), self._info(self.task.zero_reward_terms(), unstable=False)
 
     def step(self, action):
+        previous = self._begin_step(action)
+        mujoco.mj_step(self._model, self._data, nstep=self.substeps)
+        return self._finish_step(previous)
+
+    def _begin_step(self, action):
+        """Everything of step() before the physics (the vector env steps the physics of all envs at once)."""
         action = np.asarray(action, dtype=float)
         if action.shape != (2,):
             raise ValueError(f"action must have shape (2,) (FE, RUD torques in N·m), got {action.shape}")
@@ -257,10 +263,12 @@ class WristEnv(gymnasium.Env):
         self._apply_action(applied)
         muscle = self.task.muscle_torque(self, k)
         self.wrist.apply_muscle_torque(muscle[0], muscle[1])
-        previous = self._state.copy()
-        mujoco.mj_step(self._model, self._data, nstep=self.substeps)
+        return self._state.copy()
+
+    def _finish_step(self, previous):
+        """Everything of step() after the physics: state, divergence, reward, end, observation, info."""
         self.wrist._kinematics_current = False
-        self._step_index = k + 1
+        self._step_index += 1
         self._read_state()
         unstable = self._diverged()
         if unstable:

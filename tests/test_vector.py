@@ -1,0 +1,70 @@
+"""The batched vector env (wrist_gym.vector): the same trajectories as N single envs, Gymnasium's autoreset."""
+import gymnasium
+import numpy as np
+import pytest
+
+import wrist_gym  # noqa: F401
+from wrist_gym.vector import WristVectorEnv
+
+IDS = ["WristGym/Wrist-v0", "WristGym/TAWE-v0", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0"]
+
+
+def _single_runs(env_id, n, seed, actions, **kwargs):
+    """N single envs (gymnasium.make) stepped with NEXT_STEP autoreset by hand, as SyncVectorEnv does."""
+    envs = [gymnasium.make(env_id, **kwargs) for _ in range(n)]
+    obs = [env.reset(seed=seed + i)[0] for i, env in enumerate(envs)]
+    done = [False] * n
+    log = [np.array(obs)]
+    for step_actions in actions:
+        rows = []
+        for i, env in enumerate(envs):
+            if done[i]:
+                o, info = env.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, info = env.step(step_actions[i])
+            done[i] = te or tr
+            rows.append((o, r, te, tr, info["angles"] if "angles" in info else None))
+        log.append(rows)
+    return log
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("threads", [1, 2])
+def test_vector_env_equals_single_envs_bitwise(env_id, threads):
+    n, steps = 3, 120
+    kwargs = dict(episode_seconds=0.1, obs_noise=0.01, tremor="parkinsonian", reference="quasiperiodic")
+    rng = np.random.default_rng(7)
+    vec = gymnasium.make_vec(env_id, n, vectorization_mode="vector_entry_point", threads=threads, **kwargs)
+    assert isinstance(vec, WristVectorEnv)
+    low, high = vec.single_action_space.low, vec.single_action_space.high
+    actions = rng.uniform(low, high, (steps, n, 2)) * 0.3
+    single = _single_runs(env_id, n, 11, actions, **kwargs)
+    obs, _ = vec.reset(seed=11)
+    np.testing.assert_array_equal(obs, single[0])
+    ended = 0
+    for k in range(steps):
+        obs, reward, terminated, truncated, info = vec.step(actions[k])
+        for i, (o, r, te, tr, angles) in enumerate(single[k + 1]):
+            assert obs[i].tobytes() == np.asarray(o).tobytes()
+            assert reward[i] == r and terminated[i] == te and truncated[i] == tr
+            if angles is not None:
+                assert info["angles"][i].tobytes() == angles.tobytes()
+        ended += int((terminated | truncated).sum())
+    assert ended >= n          # episodes of 50 steps: every env was autoreset at least once
+    vec.close()
+
+
+def test_vector_env_reset_mask_and_spaces():
+    vec = gymnasium.make_vec("WristGym/Wrist-v0", 4, vectorization_mode="vector_entry_point", threads=2)
+    assert vec.observation_space.shape == (4, 8) and vec.action_space.shape == (4, 2)
+    assert vec.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
+    first, _ = vec.reset(seed=0)
+    vec.step(np.zeros((4, 2)))
+    mask = np.array([True, False, True, False])
+    again, info = vec.reset(seed=0, options={"reset_mask": mask})
+    np.testing.assert_array_equal(again[mask], first[mask])
+    assert info["_time"].tolist() == mask.tolist()
+    with pytest.raises(ValueError, match="finite"):
+        vec.step(np.full((4, 2), np.nan))
+    vec.close()
