@@ -1,29 +1,36 @@
 """Per-step compute time and basic performance of every controller on Wrist-v0 and TAWE-v0 (one core).
 
-    python -m wrist_gym.benchmarks.controller_timing [--seconds 4] [--seed 1]
+    python -m wrist_gym.benchmarks.controller_timing [--seconds 10] [--seed 1] [--controllers pd mpc ...]
 
-For each environment and controller: compute time per act() (median, p99; linearisation included), the
-tremor-band (3-6 Hz) power of the angle error while holding (0, 0) under Parkinsonian tremor and its
+For each environment and controller: compute time per act() (median, p99, p99.9, max; the relinearisation
+included), the tremor-band power of the wrist angles while holding (0, 0) under Parkinsonian tremor and its
 reduction in dB against the baseline, and the max tracking error of Eq. 33 after the first second (no tremor).
-The wrist has the Charles-lab passive impedance in every run (a person's wrist is not a free hinge).
+The tremor-band power is ``benchmarks.metrics.band_power`` over ``metrics.tremor_band`` after the first
+second: the definition of ``wrist-gym bench`` (high-passed above 2 Hz, Welch with 2 s segments, 3-6 Hz), so
+both README tables agree. The wrist has the Charles-lab passive impedance in every run.
 Baseline ("none+gravity"): the exoskeleton only carries the hand's weight (constant gravity feed-forward, no
 feedback); zero torque is no baseline here, because the hand then falls out of the ROM.
-Targets for MPC: median <= 0.3 ms and p99 <= 2 ms per 500 Hz step.
+Target (issue 13): p99 < 1 ms and p99.9 < 2 ms per 500 Hz step for every controller, OSQP and DAQP.
+Run it pinned to one core (``taskset -c 0``) on an otherwise idle machine.
 """
 from __future__ import annotations
 
 import argparse
+import gc
 
 import gymnasium
 import numpy as np
-from scipy.signal import welch
 
 import wrist_gym  # noqa: F401
 from wrist_gym import controllers
 
+from .metrics import FS_DEFAULT, band_power, tremor_band
+
 CASES = [("none+gravity", "pd", {"kp": 0.0, "kd": 0.0}), ("pd", "pd", {}), ("pd-bmflc", "pd-bmflc", {}),
-         ("computed-torque", "computed-torque", {}), ("mpc", "mpc", {}), ("mpc-bmflc", "mpc-bmflc", {}),
-         ("mpc[daqp]", "mpc", {"backend": "daqp"}), ("mpc-bmflc[daqp]", "mpc-bmflc", {"backend": "daqp"})]
+         ("computed-torque", "computed-torque", {}), ("smc", "smc", {}), ("mpc", "mpc", {}),
+         ("mpc-bmflc", "mpc-bmflc", {}), ("mpc[daqp]", "mpc", {"backend": "daqp"}),
+         ("mpc-bmflc[daqp]", "mpc-bmflc", {"backend": "daqp"})]
+TREMOR = "parkinsonian"
 
 
 def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
@@ -31,35 +38,47 @@ def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
     ctrl = controllers.make(name, env, **kwargs)
     obs, info = env.reset(seed=seed)
     ctrl.reset(seed=seed)
-    errors = []
+    angles, errors = [], []
+    gc.collect()
     while True:
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs, info))
+        angles.append(info["angles"])
         errors.append(info["angles"] - info["reference"])
         if terminated or truncated:
             break
-    return np.array(errors), ctrl.stats(), terminated
+    return np.array(angles), np.array(errors), np.asarray(ctrl._times), terminated
+
+
+def timing(times):
+    """(median, p99, p99.9, max) in ms."""
+    t = 1e3 * np.asarray(times)
+    return float(np.median(t)), float(np.percentile(t, 99)), float(np.percentile(t, 99.9)), float(t.max())
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=4.0)
+    parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--controllers", nargs="*", default=None, help="labels of CASES (default: all)")
     args = parser.parse_args(argv)
-    print("| env | controller | median ms | p99 ms | tremor-band power (rad²) | reduction dB | Eq. 33 max err (rad) |")
-    print("|---|---|---|---|---|---|---|")
+    cases = [c for c in CASES if args.controllers is None or c[0] in args.controllers or c[0] == "none+gravity"]
+    print("| env | controller | median ms | p99 ms | p99.9 ms | max ms | tremor-band power (rad²) | reduction dB "
+          "| Eq. 33 max err (rad) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    skip = int(FS_DEFAULT)
     for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0"):
         baseline = None
-        for label, name, kwargs in CASES:
-            errors, stats, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="parkinsonian",
-                                       **wrist_gym.PASSIVE_IMPEDANCE)
-            f, p = welch(errors[500:], fs=500.0, nperseg=512, axis=0)
-            power = p[(f >= 3.0) & (f <= 6.0)].sum()
+        for label, name, kwargs in cases:
+            angles, _, times, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor=TREMOR,
+                                          **wrist_gym.PASSIVE_IMPEDANCE)
+            power = band_power(angles[skip:], FS_DEFAULT, tremor_band(TREMOR))
             baseline = power if baseline is None else baseline
-            track, _, terminated = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="none",
-                                           reference="eq33", **wrist_gym.PASSIVE_IMPEDANCE)
-            tracking = np.abs(track[500:]).max() if not terminated else float("nan")
-            print(f"| {env_id.split('/')[1]} | {label} | {stats['median_s'] * 1e3:.3f} | {stats['p99_s'] * 1e3:.3f} | "
-                  f"{power:.2e} | {10 * np.log10(baseline / power):.1f} | {tracking:.3f} |")
+            _, track, track_times, terminated = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="none",
+                                                        reference="eq33", **wrist_gym.PASSIVE_IMPEDANCE)
+            tracking = np.abs(track[skip:]).max() if not terminated else float("nan")
+            median, p99, p999, worst = timing(times)
+            print(f"| {env_id.split('/')[1]} | {label} | {median:.3f} | {p99:.3f} | {p999:.3f} | {worst:.3f} | "
+                  f"{power:.2e} | {10 * np.log10(baseline / power):.1f} | {tracking:.3f} |", flush=True)
 
 
 if __name__ == "__main__":
