@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import time
 
 import gymnasium
 import numpy as np
@@ -31,6 +32,9 @@ CASES = [("none+gravity", "pd", {"kp": 0.0, "kd": 0.0}), ("pd", "pd", {}), ("pd-
          ("mpc-bmflc", "mpc-bmflc", {}), ("mpc[daqp]", "mpc", {"backend": "daqp"}),
          ("mpc-bmflc[daqp]", "mpc-bmflc", {"backend": "daqp"})]
 TREMOR = "parkinsonian"
+#: "wall": perf_counter per act() (the controller's own stats); "cpu": the thread's CPU time per act(), which
+#: leaves out the time the OS gave to other processes (on a shared machine the wall tail is theirs)
+CLOCK = "wall"
 
 
 def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
@@ -38,15 +42,19 @@ def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
     ctrl = controllers.make(name, env, **kwargs)
     obs, info = env.reset(seed=seed)
     ctrl.reset(seed=seed)
-    angles, errors = [], []
+    angles, errors, cpu = [], [], []
     gc.collect()
     while True:
-        obs, _, terminated, truncated, info = env.step(ctrl.act(obs, info))
+        start = time.thread_time()
+        action = ctrl.act(obs, info)
+        cpu.append(time.thread_time() - start)
+        obs, _, terminated, truncated, info = env.step(action)
         angles.append(info["angles"])
         errors.append(info["angles"] - info["reference"])
         if terminated or truncated:
             break
-    return np.array(angles), np.array(errors), np.asarray(ctrl._times), terminated
+    times = np.asarray(ctrl._times) if CLOCK == "wall" else np.asarray(cpu)
+    return np.array(angles), np.array(errors), times, terminated
 
 
 def timing(times):
@@ -60,7 +68,11 @@ def main(argv=None):
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--controllers", nargs="*", default=None, help="labels of CASES (default: all)")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="wall: perf_counter; cpu: thread CPU time (excludes preemption by other processes)")
     args = parser.parse_args(argv)
+    global CLOCK
+    CLOCK = args.clock
     cases = [c for c in CASES if args.controllers is None or c[0] in args.controllers or c[0] == "none+gravity"]
     print("| env | controller | median ms | p99 ms | p99.9 ms | max ms | tremor-band power (rad²) | reduction dB "
           "| Eq. 33 max err (rad) |")
