@@ -42,7 +42,7 @@ def _suppress_defaults(env, name) -> dict:
 
 
 #: the suppress task's tuned settings where they differ from a controller's class defaults
-SUPPRESS_TUNED: dict = {"mpc-bmflc": {"q_scale": 0.077}}
+SUPPRESS_TUNED: dict = {"mpc-bmflc": {"q_scale": 0.0197}}
 
 CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "damping", "bmflc", "pd-lowpass",
                "smc")
