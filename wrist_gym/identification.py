@@ -1,0 +1,677 @@
+"""Wrist kinematics identification: the patient's c0, kc, l0 and joint type from what a device's sensors see.
+
+:func:`identify` drives a short calibration motion through the env's own actuators, records its (simulated)
+sensors and fits the wrist model of :mod:`wrist_gym.kinematics` to them. Nothing of the patient's wrist is
+read from the simulation for the fit: the sensors below are the only input, and the truth
+(:func:`true_parameters`) is read only for the accuracy report.
+
+Calibration motion
+    A slow Lissajous over a safe part of the ROM, ramped in over the first second: FE = 0.6 sin(2π·0.1 t),
+    RUD = −0.1 + 0.3 sin(2π·0.15 t + π/2)·… rad (``amplitude``, ``centre``, ``frequencies``), tracked by a
+    PD on the wrist angles the device estimates from its own sensors (zyx angles of the sensed hand
+    rotation, joint-type agnostic), in the env's action units: Wrist-v0 applies the wrist torque directly,
+    TAWE-v0 maps it to motor torques with J_u of the *nominal* wrist (population defaults) at neutral.
+
+What the sensors see
+    TAWE-v0: the six joint encoders J1..J6, turned into the hand-cuff pose by the exoskeleton's own forward
+    kinematics (``assets/tawe.xml`` compiled alone: the maker's model of the TAWE, base frame aligned with
+    the forearm, gravity along −x as the forearm is horizontal, palm down), plus the motor torques at J1, J2.
+    The cuff is strapped on with the wrist at neutral and the exo at its published neutral angles
+    (0, 45, −90, 45, 0, 0)°, so the cuff's orientation in the hand is known; where the cuff sits relative to
+    the (internal) ellipsoid centre is fitted (3 parameters r_c, plus a constant 3-vector b for the mounting).
+    Wrist-v0: an IMU on the forearm and one on the hand (their orientations), and the device torque on
+    (FE, RUD). Orientations alone do not see the centre's translation, so on Wrist-v0 c0 and kc are *not
+    observable* (reported as NaN with infinite uncertainty); the joint type and l0 are.
+
+Sensor imperfections (``sensor_noise``; None or ``"ideal"``: exact; ``"realistic"``: :data:`REALISTIC`;
+or a dict overriding any of its keys; seeded by ``seed``):
+
+==========================  ====================  ===============================================================
+key                         realistic             reasoning / source
+==========================  ====================  ===============================================================
+``encoder_bits``            14                    14-bit absolute magnetic encoders (e.g. AS5048A): 2π/2¹⁴ =
+                                                  3.8e-4 rad per count, readings quantised
+``encoder_noise``           3.8e-4 rad            ±1 count of jitter (white, Gaussian sd)
+``encoder_bias``            8.7e-4 rad (0.05°)    zero-offset error per joint left after a zero-pose calibration
+                                                  (sd of a constant drawn per run)
+``imu_noise``               8.7e-3 rad (0.5°)     orientation noise of a MEMS AHRS, per axis (white; e.g. the
+                                                  Xsens MTi-3's 0.5° roll/pitch, static)
+``imu_bias``                8.7e-3 rad (0.5°)     constant orientation error of each IMU (mounting/heading), per
+                                                  axis, drawn per run
+``imu_rate``                100 Hz                IMU output rate (samples held between updates)
+``torque_noise``            0.02 N·m              motor-current torque estimate, white
+``torque_scale``            0.02                  torque-constant error (sd of a gain drawn per run): it biases l0
+==========================  ====================  ===============================================================
+
+Method
+    1. *Rotation and joint type* (the paper's r_zθ, Eqs. 5-8, as regression basis): the sensed hand
+       rotations are projected, sample by sample, onto each variant's 2-D rotation surface R_j(q)
+       (Gauss-Newton in q); the residual is the twist each variant cannot explain. Reported as well:
+       β of r_zθ = β sin(θy/2) sin(θx/2) (least squares on the sensed zyx angles), which Eqs. 5-8 predict to
+       be 0 (ellipsoidal), +1 (fe-rud), −1 (rud-fe), +½ (double-universal).
+    2. *Centre path* (TAWE-v0): for each variant, the cuff displacement b + c0·h(q; kc) + R(q) r_c, with
+       c0·h = q_d − c0 ẑ of Eqs. 9-11, is fitted by separable least squares (linear in c0, r_c, b; a bounded
+       1-D search in kc). Standard errors from the Jacobian and the residual variance, inflated by the
+       residuals' correlation time (an effective number of independent samples).
+    3. *Joint type*: scores = softmax of the Gaussian log-likelihood of the rotation (and centre) residuals
+       of each variant, with the noise variance of the best one; the estimate is the best-scoring variant.
+    4. *l0* from the holding torque vs posture (gravity on): the generalized torque the device exerts on
+       (q1, q2) (TAWE-v0: Gᵀ(u − τ_exo), G = J_exo⁻¹ J_cuff from the exo's own model and the fitted wrist,
+       τ_exo the exo's own inverse dynamics) balances −g(q) + M q̈ + C q̇ of the identified wrist; −g is
+       linear in l0 given the hand mass, which the device must be told (``hand_mass``, default 1 kg, the
+       paper's Eq. 32): statics identify the static moment m·l0. The hand's inertia uses the nominal
+       Φ = diag(3, 3, 1.5)e-3 kg·m² (a 2nd-order effect for the slow motion); a passive wrist stiffness and
+       damping on (q1, q2) are fitted alongside as nuisance parameters. Wrist-v0 uses the nominal c0 = 0.02 m,
+       kc = 1.5 for the small centre term of g.
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import math
+import numbers
+
+import mujoco
+import numpy as np
+from scipy.optimize import minimize_scalar
+from scipy.signal import savgol_filter
+
+from . import kinematics, validation
+from .exoskeleton import NEUTRAL_ANGLES
+from .parameters import GRAVITY, JOINT_TYPES, make_parameters
+from .reference import ReducedWristModel
+
+#: the ``realistic`` sensor preset (see the module docstring for the reasoning)
+REALISTIC = {
+    "encoder_bits": 14,
+    "encoder_noise": 2 * math.pi / 2**14,
+    "encoder_bias": math.radians(0.05),
+    "imu_noise": math.radians(0.5),
+    "imu_bias": math.radians(0.5),
+    "imu_rate": 100.0,
+    "torque_noise": 0.02,
+    "torque_scale": 0.02,
+}
+#: ideal sensors: every imperfection off (encoder_bits 0 = no quantisation, imu_rate 0 = every control step)
+IDEAL = {"encoder_bits": 0, "encoder_noise": 0.0, "encoder_bias": 0.0, "imu_noise": 0.0, "imu_bias": 0.0,
+         "imu_rate": 0.0, "torque_noise": 0.0, "torque_scale": 0.0}
+SENSOR_PRESETS = {"ideal": IDEAL, "realistic": REALISTIC}
+#: the wrist the device assumes before it knows the patient (population defaults, Eq. 32)
+NOMINAL = {"c0": 0.02, "kc": 1.5, "l0": 0.10, "phi0": 3e-3, "kphi": 0.5}
+PARAMETERS = ("c0", "kc", "l0")
+_KC_BOUNDS = (1.0005, 3.0)
+_FIT_HZ = 50.0
+_SMOOTH_SECONDS = 0.2
+
+
+def sensor_model(sensor_noise) -> dict:
+    """The full sensor dict for ``sensor_noise`` (None, a preset name, or a dict of overrides of ``ideal``)."""
+    if sensor_noise is None:
+        return dict(IDEAL)
+    if isinstance(sensor_noise, str):
+        if sensor_noise not in SENSOR_PRESETS:
+            raise ValueError(f"sensor_noise={sensor_noise!r} is not a preset; valid: None, "
+                             f"{', '.join(map(repr, SENSOR_PRESETS))} or a dict with keys {', '.join(IDEAL)}")
+        return dict(SENSOR_PRESETS[sensor_noise])
+    if not isinstance(sensor_noise, dict):
+        raise ValueError(f"sensor_noise must be None, a preset name ({', '.join(SENSOR_PRESETS)}) or a dict, "
+                         f"got {sensor_noise!r}")
+    unknown = sorted(set(sensor_noise) - set(IDEAL))
+    if unknown:
+        raise ValueError(f"sensor_noise has unknown key(s) {unknown}; valid keys: {', '.join(IDEAL)}")
+    model = dict(IDEAL, **sensor_noise)
+    for key, value in model.items():
+        if key == "encoder_bits":
+            model[key] = validation.integer("sensor_noise['encoder_bits']", value, low=0, high=32)
+        else:
+            model[key] = validation.number(f"sensor_noise[{key!r}]", value, low=0.0)
+    return model
+
+
+# --- vectorised kinematics ---------------------------------------------------------------------------
+def _rot(axis: int, angle) -> np.ndarray:
+    """(N, 3, 3) elementary rotations about x (0), y (1), z (2)."""
+    angle = np.asarray(angle, float)
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros(angle.shape + (3, 3))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out[..., axis, axis] = 1.0
+    out[..., i, i] = c
+    out[..., j, j] = c
+    out[..., i, j] = -s
+    out[..., j, i] = s
+    return out
+
+
+def rotations(joint: str, q1, q2) -> np.ndarray:
+    """Hand rotations R_j(q) (N, 3, 3) of a joint variant (Eqs. 1-4), vectorised over samples."""
+    if joint == "ellipsoidal":
+        return _rot(2, kinematics.twist_eq5(q1, q2)) @ _rot(1, q1) @ _rot(0, q2)
+    if joint == "fe-rud":
+        return _rot(1, q1) @ _rot(0, q2)
+    if joint == "rud-fe":
+        return _rot(0, q2) @ _rot(1, q1)
+    if joint == "double-universal":
+        half = _rot(1, q1 / 2) @ _rot(0, q2 / 2)
+        return half @ half
+    kinematics.check_joint(joint)
+    raise AssertionError("unreachable")
+
+
+def centre_shape(rotation: np.ndarray, kc: float) -> np.ndarray:
+    """h(q; kc) = q_d/c0 − ẑ (N, 3): the ellipsoid centre's path (Eqs. 9-11) per unit c0, zero at neutral."""
+    d = np.array([1.0, kc * kc, 1.0])
+    w = rotation[:, 2, :]                               # Rᵀẑ per sample
+    dw = d * w
+    qd = np.einsum("nij,nj->ni", rotation, dw) / np.sqrt(np.sum(w * dw, axis=1))[:, None]
+    return qd - np.array([0.0, 0.0, 1.0])
+
+
+def _vee_skew(a: np.ndarray) -> np.ndarray:
+    """The rotation vector of small rotations A (N, 3, 3), from their skew part."""
+    return 0.5 * np.stack([a[:, 2, 1] - a[:, 1, 2], a[:, 0, 2] - a[:, 2, 0], a[:, 1, 0] - a[:, 0, 1]], axis=1)
+
+
+def zyx(rotation: np.ndarray) -> np.ndarray:
+    """(θx, θy, θz) (N, 3) with R = Rz(θz) Ry(θy) Rx(θx)."""
+    return np.stack([np.arctan2(rotation[:, 2, 1], rotation[:, 2, 2]),
+                     -np.arcsin(np.clip(rotation[:, 2, 0], -1.0, 1.0)),
+                     np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])], axis=1)
+
+
+def project(joint: str, measured: np.ndarray, iterations: int = 8):
+    """Per sample, q minimising the rotation between R_j(q) and the measured R (Gauss-Newton from the zyx
+    angles). Returns (q (N, 2), residual rotation vectors (N, 3))."""
+    angles = zyx(measured)
+    q = np.stack([angles[:, 1], angles[:, 0]], axis=1)
+    eps = 1e-7
+    for _ in range(iterations):
+        r0 = _vee_skew(np.swapaxes(rotations(joint, q[:, 0], q[:, 1]), 1, 2) @ measured)
+        jac = np.empty(r0.shape + (2,))
+        for k in range(2):
+            dq = q.copy()
+            dq[:, k] += eps
+            jac[..., k] = (_vee_skew(np.swapaxes(rotations(joint, dq[:, 0], dq[:, 1]), 1, 2) @ measured) - r0) / eps
+        jtj = np.einsum("nik,nil->nkl", jac, jac)
+        jtr = np.einsum("nik,ni->nk", jac, r0)
+        q = q - np.linalg.solve(jtj, jtr[..., None])[..., 0]
+    residual = _vee_skew(np.swapaxes(rotations(joint, q[:, 0], q[:, 1]), 1, 2) @ measured)
+    return q, residual
+
+
+def twist_coefficient(measured: np.ndarray):
+    """β and its standard error in r_zθ = β sin(θy/2) sin(θx/2) (Eqs. 5-8) on the measured zyx angles."""
+    tx, ty, tz = zyx(measured).T
+    r = kinematics.twist_constraint_eq5(tx, ty, tz)
+    basis = np.sin(ty / 2) * np.sin(tx / 2)
+    beta = float(basis @ r / (basis @ basis))
+    dof = max(len(r) - 1, 1)
+    sigma2 = float(np.sum((r - beta * basis) ** 2) / dof)
+    return beta, math.sqrt(sigma2 / float(basis @ basis))
+
+
+def _effective_fraction(residual: np.ndarray) -> float:
+    """n_eff/n ≤ 1 for correlated residuals (rows = time): 1/(1 + 2 Σ ρ_k) summed while ρ_k > 0."""
+    r = residual.reshape(len(residual), -1)
+    r = r - r.mean(axis=0)
+    var = np.sum(r * r)
+    if var <= 0:
+        return 1.0
+    tau = 1.0
+    for lag in range(1, len(r) // 4):
+        rho = np.sum(r[lag:] * r[:-lag]) / var
+        if rho <= 0.05:
+            break
+        tau += 2.0 * rho
+    return 1.0 / tau
+
+
+# --- the TAWE alone: the device maker's model -----------------------------------------------------------
+class TaweModel:
+    """The exoskeleton alone (``assets/tawe.xml``), base frame = forearm frame, gravity −x: forward
+    kinematics of the cuff, its 6x6 Jacobian and the exo's own inverse dynamics."""
+
+    def __init__(self):
+        path = importlib.resources.files("wrist_gym.assets").joinpath("tawe.xml")
+        with importlib.resources.as_file(path) as real_path:
+            self.model = mujoco.MjModel.from_xml_path(str(real_path))
+        self.model.opt.gravity[:] = (-GRAVITY, 0.0, 0.0)
+        self.data = mujoco.MjData(self.model)
+        self._site = self.model.site("cuff").id
+        self.neutral = self.cuff_pose(NEUTRAL_ANGLES)
+
+    def cuff_pose(self, angles):
+        """(R (3, 3), p (3,)) of the cuff in the base frame."""
+        self.data.qpos[:] = angles
+        mujoco.mj_kinematics(self.model, self.data)
+        return self.data.site_xmat[self._site].reshape(3, 3).copy(), self.data.site_xpos[self._site].copy()
+
+    def jacobian_and_inverse_dynamics(self, angles, velocities, accelerations):
+        """J (6, 6) (linear; angular) of the cuff and the joint torques the exo alone needs (6,)."""
+        m, d = self.model, self.data
+        d.qpos[:], d.qvel[:], d.qacc[:] = angles, velocities, accelerations
+        mujoco.mj_inverse(m, d)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, self._site)
+        return np.concatenate([jacp, jacr]), d.qfrc_inverse.copy()
+
+
+_TAWE_MODEL = None
+
+
+def _tawe_model():
+    global _TAWE_MODEL
+    if _TAWE_MODEL is None:
+        _TAWE_MODEL = TaweModel()
+    return _TAWE_MODEL
+
+
+# --- results -----------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class IdentificationResult:
+    """What :func:`identify` found.
+
+    Attributes:
+        device: ``"tawe"`` (encoders + motor torques) or ``"imu"`` (IMU pair + device torque).
+        joint: the best-scoring joint variant.
+        scores: {variant: probability} (softmax of the residual log-likelihoods; sums to 1).
+        estimates: {"c0": m, "kc": -, "l0": m} (NaN where not observable).
+        uncertainty: standard errors of the estimates (inf where not observable).
+        twist_coefficient: (β, se) of r_zθ = β sin(θy/2) sin(θx/2); Eqs. 5-8: 0, +1, −1, +½.
+        residual: rms fit residuals: "rotation" (rad), "position" (m, TAWE), "torque" (N·m).
+        nuisance: the fitted nuisance parameters (cuff offset r_c and mounting b in m; stiffness, damping).
+        seconds, samples: calibration length and the number of fitted samples.
+        sensor_noise: the sensor model used.
+        truth: the simulation's parameters, filled in by :func:`identify` for the report only (never fitted).
+    """
+
+    device: str
+    joint: str
+    scores: dict
+    estimates: dict
+    uncertainty: dict
+    twist_coefficient: tuple
+    residual: dict
+    nuisance: dict
+    seconds: float
+    samples: int
+    sensor_noise: dict
+    truth: dict | None = None
+
+    def relative_errors(self) -> dict:
+        """(estimate − truth)/truth of c0, kc, l0 (needs ``truth``)."""
+        if self.truth is None:
+            raise ValueError("relative_errors() needs the truth (identify(..., report_truth=True))")
+        return {k: (self.estimates[k] - self.truth[k]) / self.truth[k] for k in PARAMETERS}
+
+    def summary(self) -> str:
+        lines = [f"device {self.device}, {self.seconds:g} s calibration, {self.samples} samples fitted"]
+        truth = self.truth or {}
+        units = {"c0": ("mm", 1e3), "kc": ("", 1.0), "l0": ("mm", 1e3)}
+        for key in PARAMETERS:
+            unit, scale = units[key]
+            est, se = self.estimates[key], self.uncertainty[key]
+            text = (f"  {key:3s} = {est * scale:9.4f} ± {se * scale:.4f} {unit}" if math.isfinite(est)
+                    else f"  {key:3s} = not observable with this device's sensors")
+            if key in truth:
+                text += f"   (truth {truth[key] * scale:.4f} {unit}"
+                text += f", error {100 * (est - truth[key]) / truth[key]:+.2f} %)" if math.isfinite(est) else ")"
+            lines.append(text)
+        lines.append(f"  joint = {self.joint}" + (f"   (truth {truth['joint']})" if "joint" in truth else ""))
+        lines.append("  scores: " + ", ".join(f"{j} {p:.3f}" for j, p in self.scores.items()))
+        beta, se = self.twist_coefficient
+        lines.append(f"  r_zθ coefficient β = {beta:+.4f} ± {se:.4f} (Eqs. 5-8: ellipsoidal 0, fe-rud +1, "
+                     f"rud-fe -1, double-universal +0.5)")
+        lines.append("  residual rms: " + ", ".join(f"{k} {v:.3g}" for k, v in self.residual.items()))
+        return "\n".join(lines)
+
+
+def true_parameters(env) -> dict:
+    """The simulated patient's c0, kc, l0 and joint (for the accuracy report only; never used by the fit)."""
+    wrist = env.unwrapped.wrist
+    return {"c0": wrist.params.c0, "kc": wrist.params.kc, "l0": float(wrist.params.com[2]),
+            "joint": wrist.joint}
+
+
+# --- recording -----------------------------------------------------------------------------------------
+def _nominal_input_jacobian():
+    from .wrist import Wrist
+    wrist = Wrist(exo="tawe", **NOMINAL)
+    wrist.set_angles(0.0, 0.0)
+    return wrist.input_jacobian()
+
+
+_NOMINAL_JU = None
+
+
+def _reference(t, amplitude, centre, frequencies):
+    ramp = np.clip(t, 0.0, 1.0)
+    ramp = ramp * ramp * (3 - 2 * ramp)
+    dramp = np.where((t > 0) & (t < 1), 6 * np.clip(t, 0, 1) * (1 - np.clip(t, 0, 1)), 0.0)
+    w = 2 * np.pi * np.asarray(frequencies)
+    phase = np.array([0.0, 0.5 * np.pi])
+    s, c = np.sin(w * t + phase), np.cos(w * t + phase)
+    rho = np.asarray(centre) * ramp + np.asarray(amplitude) * ramp * s
+    drho = np.asarray(centre) * dramp + np.asarray(amplitude) * (dramp * s + ramp * w * c)
+    return rho, drho
+
+
+def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, hand_mass):
+    """Run the calibration motion; returns the sensor record (and the true angles, for diagnostics only)."""
+    global _NOMINAL_JU
+    base = env.unwrapped
+    tawe = base.exo == "tawe"
+    rng = np.random.default_rng([int(seed), 12])
+    dt = base.control_dt
+    steps = int(round(seconds / dt))
+    if steps > base.episode_steps:
+        raise ValueError(f"seconds={seconds!r} is longer than the env's episode ({base.episode_steps * dt:g} s): "
+                         f"make the env with episode_seconds >= {seconds:g}")
+    env.reset(seed=int(seed))
+    if gains is None:
+        gains = (15.0, 0.6) if tawe else (6.0, 0.25)
+    kp, kd = gains
+    if tawe:
+        exo = _tawe_model()
+        if _NOMINAL_JU is None:
+            _NOMINAL_JU = _nominal_input_jacobian()
+        ju_t_inv = np.linalg.inv(_NOMINAL_JU.T)
+        bits = sensors["encoder_bits"]
+        resolution = 2 * math.pi / 2**bits if bits else 0.0
+        encoder_bias = rng.normal(0.0, sensors["encoder_bias"], 6) if sensors["encoder_bias"] else np.zeros(6)
+        rc_t = exo.neutral[0].T
+    else:
+        def random_rotation(sd):
+            vector = rng.normal(0.0, sd, 3) if sd else np.zeros(3)
+            out = np.empty(9)
+            quat = np.empty(4)
+            mujoco.mju_axisAngle2Quat(quat, vector / (np.linalg.norm(vector) or 1.0), np.linalg.norm(vector))
+            mujoco.mju_quat2Mat(out, quat)
+            return out.reshape(3, 3)
+        imu_bias = (random_rotation(sensors["imu_bias"]), random_rotation(sensors["imu_bias"]))
+        hold = max(1, int(round(1.0 / (sensors["imu_rate"] * dt)))) if sensors["imu_rate"] else 1
+    torque_gain = 1.0 + (rng.normal(0.0, sensors["torque_scale"]) if sensors["torque_scale"] else 0.0)
+    encoders = np.empty((steps, 6)) if tawe else None
+    hand = np.empty((steps, 3, 3))
+    torque = np.empty((steps, 2))
+    truth_q = np.empty((steps, 2))
+    q_previous, dq, fresh_steps = None, np.zeros(2), 0
+    sample_steps = 1 if tawe else hold
+    alpha = 1.0 - math.exp(-2 * math.pi * 5.0 * dt * sample_steps)   # 5 Hz low-pass on the velocity estimate
+    nominal = ReducedWristModel("ellipsoidal", make_parameters(
+        "paper", c0=NOMINAL["c0"], kc=NOMINAL["kc"], l0=NOMINAL["l0"], m=hand_mass, phi0=NOMINAL["phi0"],
+        kphi=NOMINAL["kphi"]))
+    imu = None
+    for k in range(steps):
+        wrist = base.wrist
+        truth_q[k] = wrist.angles()                          # diagnostics only
+        if tawe:                                             # --- the encoders and the exo's own FK
+            angles = wrist.exo_angles() + encoder_bias
+            if sensors["encoder_noise"]:
+                angles = angles + rng.normal(0.0, sensors["encoder_noise"], 6)
+            if resolution:
+                angles = np.round(angles / resolution) * resolution
+            encoders[k] = angles
+            rotation = exo.cuff_pose(angles)[0] @ rc_t
+        else:                                                # --- the IMU pair
+            if imu is None or k % hold == 0:
+                noise = [random_rotation(sensors["imu_noise"]) for _ in range(2)]
+                forearm = np.eye(3) @ imu_bias[0] @ noise[0]
+                hand_imu = wrist.hand_rotation() @ imu_bias[1] @ noise[1]
+                imu = forearm.T @ hand_imu
+            rotation = imu
+        hand[k] = rotation
+        angles_zyx = zyx(rotation[None])[0]
+        q_hat = np.array([angles_zyx[1], angles_zyx[0]])
+        if k % sample_steps == 0:                              # a new sensor sample: update q̇'s estimate
+            if q_previous is not None:
+                dq = dq + alpha * ((q_hat - q_previous) / (sample_steps * dt) - dq)
+            q_previous = q_hat
+        rho, drho = _reference(k * dt, amplitude, centre, frequencies)
+        # PD on the sensed angles plus the nominal wrist's gravity compensation (what the device assumes)
+        tau = kp * (rho - q_hat) + kd * (drho - dq) - nominal.gravity_torque(q_hat)
+        action = ju_t_inv @ tau if tawe else tau
+        _, _, terminated, truncated, info = env.step(action)
+        applied = np.asarray(info["applied_torque"], float)
+        measured = torque_gain * applied
+        if sensors["torque_noise"]:
+            measured = measured + rng.normal(0.0, sensors["torque_noise"], 2)
+        torque[k] = measured
+        if info.get("unstable"):
+            raise RuntimeError(f"the simulation diverged during the calibration at t = {k * dt:.3f} s")
+        if terminated:
+            raise RuntimeError(f"the calibration left the ROM at t = {k * dt:.3f} s; reduce amplitude")
+    return {"tawe": tawe, "dt": dt, "encoders": encoders, "hand": hand, "torque": torque, "truth_q": truth_q}
+
+
+# --- fitting -------------------------------------------------------------------------------------------
+def _smooth(x, dt, deriv=0):
+    window = max(5, int(round(_SMOOTH_SECONDS / dt)) | 1)
+    return savgol_filter(x, window, 3, deriv=deriv, delta=dt, axis=0, mode="interp")
+
+
+def _orthonormalise(rotation):
+    u, _, vt = np.linalg.svd(rotation)
+    fix = np.sign(np.linalg.det(u @ vt))
+    u[:, :, 2] *= fix[:, None]
+    return u @ vt
+
+
+def _fit_centre(q, rotation, displacement, kc=None):
+    """Separable least squares of displacement ≈ b + c0 h(q; kc) + R r_c. Returns dict with the fit."""
+    n = len(q)
+    rot_minus = rotation                               # R r_c; the constant parts go into b
+
+    def design(kc_value):
+        h = centre_shape(rotation, kc_value)           # (n, 3)
+        a = np.zeros((n, 3, 7))
+        a[:, :, 0] = h
+        a[:, :, 1:4] = rot_minus
+        a[:, :, 4:7] = np.eye(3)
+        return a.reshape(3 * n, 7)
+
+    y = displacement.reshape(3 * n)
+
+    def rss(kc_value):
+        a = design(kc_value)
+        theta, *_ = np.linalg.lstsq(a, y, rcond=None)
+        return float(np.sum((y - a @ theta) ** 2)), theta
+
+    if kc is None:
+        grid = np.linspace(_KC_BOUNDS[0], _KC_BOUNDS[1], 41)
+        values = [rss(k)[0] for k in grid]
+        i = int(np.argmin(values))
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+        kc = float(minimize_scalar(lambda k: rss(k)[0], bounds=(lo, hi), method="bounded",
+                                   options={"xatol": 1e-7}).x)
+    value, theta = rss(kc)
+    # Jacobian in (c0, kc, r_c, b) for the standard errors (kc column by central differences)
+    a = design(kc)
+    step = 1e-6
+    dh = (centre_shape(rotation, kc + step) - centre_shape(rotation, kc - step)) / (2 * step)
+    jac = np.concatenate([a[:, :1], (theta[0] * dh).reshape(3 * n, 1), a[:, 1:]], axis=1)
+    residual = (y - a @ theta).reshape(n, 3)
+    dof = max(3 * n - jac.shape[1], 1)
+    sigma2 = value / dof / _effective_fraction(residual)
+    try:
+        cov = sigma2 * np.linalg.inv(jac.T @ jac)
+    except np.linalg.LinAlgError:
+        cov = np.full((8, 8), np.inf)
+    return {"c0": float(theta[0]), "kc": kc, "r_c": theta[1:4], "b": theta[4:7], "rss": value,
+            "residual": residual, "se_c0": math.sqrt(max(cov[0, 0], 0.0)), "se_kc": math.sqrt(max(cov[1, 1], 0.0))}
+
+
+def _scores(loglik: dict) -> dict:
+    best = max(loglik.values())
+    weights = {j: math.exp(max(v - best, -700.0)) for j, v in loglik.items()}
+    total = sum(weights.values())
+    return {j: w / total for j, w in weights.items()}
+
+
+def _gravity_fit(joint, c0, kc, hand_mass, q, dq, ddq, tau_q):
+    """l0 (and the nuisance stiffness, damping) from τ_q = M q̈ + C q̇ − g(q) + K q + B q̇."""
+    l0 = 0.1
+    g_vec = np.array([-GRAVITY, 0.0, 0.0])
+    n = len(q)
+    for _ in range(3):
+        params = make_parameters("paper", c0=c0, kc=kc, l0=l0, m=hand_mass, phi0=NOMINAL["phi0"],
+                                 kphi=NOMINAL["kphi"])
+        reduced = ReducedWristModel(joint, params)
+        rows, rhs = [], []
+        for k in range(n):
+            rotation, j_omega = kinematics.rotation_and_angular_jacobian(joint, q[k])
+            j_d = kinematics.centre_velocity_jacobian(rotation, j_omega, params.semi_axes)
+            j_lever = kinematics.cross_columns(j_omega, rotation @ np.array([0.0, 0.0, 1.0]))
+            inertial = reduced.mass_matrix(q[k]) @ ddq[k] + reduced.coriolis_matrix(q[k], dq[k]) @ dq[k]
+            # −g(q) = −m J_comᵀ g = −m J_dᵀ g − l0 m J_leverᵀ g
+            offset = -hand_mass * (j_d.T @ g_vec)
+            regressor = -hand_mass * (j_lever.T @ g_vec)
+            rhs.append(tau_q[k] - inertial - offset)
+            row = np.zeros((2, 5))
+            row[:, 0] = regressor
+            row[0, 1], row[1, 2] = q[k, 0], q[k, 1]
+            row[0, 3], row[1, 4] = dq[k, 0], dq[k, 1]
+            rows.append(row)
+        a = np.concatenate(rows)
+        y = np.concatenate(rhs)
+        theta, *_ = np.linalg.lstsq(a, y, rcond=None)
+        l0 = float(theta[0])
+    residual = (y - a @ theta).reshape(n, 2)
+    dof = max(len(y) - a.shape[1], 1)
+    sigma2 = float(np.sum(residual**2)) / dof / _effective_fraction(residual)
+    cov = sigma2 * np.linalg.inv(a.T @ a)
+    return {"l0": l0, "se_l0": math.sqrt(max(cov[0, 0], 0.0)), "stiffness": theta[1:3], "damping": theta[3:5],
+            "residual": residual}
+
+
+def fit(record, hand_mass=1.0, torque_scale=0.0):
+    """Fit the record of :func:`_record` (sensor data only). Returns the pieces of an IdentificationResult."""
+    dt = record["dt"]
+    tawe = record["tawe"]
+    stride = max(1, int(round(1.0 / (_FIT_HZ * dt))))
+    start = int(round(1.0 / dt))                         # skip the ramp-in second
+    if tawe:
+        exo = _tawe_model()
+        enc = _smooth(record["encoders"], dt)
+        enc_v = _smooth(record["encoders"], dt, 1)
+        enc_a = _smooth(record["encoders"], dt, 2)
+        idx = np.arange(start, len(enc), stride)
+        poses = [exo.cuff_pose(a) for a in enc[idx]]
+        rc_t = exo.neutral[0].T
+        hand = np.array([p[0] for p in poses]) @ rc_t
+        cuff = np.array([p[1] for p in poses])
+    else:
+        smooth = _smooth(record["hand"].reshape(len(record["hand"]), 9), dt).reshape(-1, 3, 3)
+        idx = np.arange(start, len(smooth), stride)
+        hand = _orthonormalise(smooth[idx])
+    torque = _smooth(record["torque"], dt)[idx]
+    n = len(idx)
+    loglik, fits = {}, {}
+    rot_rss = {}
+    for joint in JOINT_TYPES:
+        q, residual = project(joint, hand)
+        rot_rss[joint] = float(np.sum(residual**2))
+        fits[joint] = {"q": q, "rot_residual": residual}
+        if tawe:
+            fits[joint]["centre"] = _fit_centre(q, rotations(joint, q[:, 0], q[:, 1]), cuff)
+    best_rot = min(rot_rss.values())
+    sigma_rot = max(best_rot / (3 * n), 1e-18)
+    for joint in JOINT_TYPES:
+        loglik[joint] = -0.5 * rot_rss[joint] / sigma_rot
+    if tawe:
+        best_pos = min(f["centre"]["rss"] for f in fits.values())
+        sigma_pos = max(best_pos / (3 * n), 1e-18)
+        for joint in JOINT_TYPES:
+            loglik[joint] += -0.5 * fits[joint]["centre"]["rss"] / sigma_pos
+    # the correlated residuals make the raw likelihood ratios overconfident: scale by n_eff/n
+    best_joint = max(loglik, key=loglik.get)
+    fraction = _effective_fraction(fits[best_joint]["rot_residual"])
+    scores = _scores({j: v * fraction for j, v in loglik.items()})
+    chosen = fits[best_joint]
+    q = chosen["q"]
+    # velocities and accelerations of q from the smoothed full-rate signal: differentiate q at full rate
+    if tawe:
+        centre = chosen["centre"]
+        c0, kc, se_c0, se_kc = centre["c0"], centre["kc"], centre["se_c0"], centre["se_kc"]
+        # generalized device torque on (q1, q2): Gᵀ(u − τ_exo), G = J_exo⁻¹ J_cuff
+        tau_q = np.empty((n, 2))
+        semi_axes = np.array([c0, kc * c0, c0])
+        for k, i in enumerate(idx):
+            jac, tau_exo = exo.jacobian_and_inverse_dynamics(enc[i], enc_v[i], enc_a[i])
+            rotation, j_omega = kinematics.rotation_and_angular_jacobian(best_joint, q[k])
+            j_d = kinematics.centre_velocity_jacobian(rotation, j_omega, semi_axes)
+            j_cuff = np.concatenate([j_d + kinematics.cross_columns(j_omega, rotation @ centre["r_c"]), j_omega])
+            g_map = np.linalg.solve(jac, j_cuff)
+            motor = np.zeros(6)
+            motor[:2] = torque[k]
+            tau_q[k] = g_map.T @ (motor - tau_exo)
+        nuisance = {"r_c": centre["r_c"].tolist(), "b": centre["b"].tolist()}
+        residual = {"rotation": math.sqrt(rot_rss[best_joint] / n),
+                    "position": float(np.sqrt(np.mean(np.sum(centre["residual"] ** 2, axis=1))))}
+    else:
+        c0, kc, se_c0, se_kc = float("nan"), float("nan"), float("inf"), float("inf")
+        tau_q = torque
+        nuisance = {}
+        residual = {"rotation": math.sqrt(rot_rss[best_joint] / n)}
+    # q̇, q̈ of the projected angles: re-project the full-rate signal is costly; differentiate at the fit rate
+    fit_dt = stride * dt
+    window = max(5, int(round(_SMOOTH_SECONDS / fit_dt)) | 1)
+    dq = savgol_filter(q, window, 3, deriv=1, delta=fit_dt, axis=0, mode="interp")
+    ddq = savgol_filter(q, window, 3, deriv=2, delta=fit_dt, axis=0, mode="interp")
+    gravity = _gravity_fit(best_joint, c0 if tawe else NOMINAL["c0"], kc if tawe else NOMINAL["kc"],
+                           hand_mass, q, dq, ddq, tau_q)
+    # the torque sensor's gain uncertainty (a spec of the sensor, not seen in the residuals) scales m·l0
+    gravity["se_l0"] = math.hypot(gravity["se_l0"], gravity["l0"] * torque_scale)
+    residual["torque"] = float(np.sqrt(np.mean(np.sum(gravity["residual"] ** 2, axis=1))))
+    nuisance.update(stiffness=gravity["stiffness"].tolist(), damping=gravity["damping"].tolist())
+    beta = twist_coefficient(hand)
+    return {"device": "tawe" if tawe else "imu", "joint": best_joint, "scores": scores,
+            "estimates": {"c0": c0, "kc": kc, "l0": gravity["l0"]},
+            "uncertainty": {"c0": se_c0, "kc": se_kc, "l0": gravity["se_l0"]},
+            "twist_coefficient": beta, "residual": residual, "nuisance": nuisance, "samples": n}
+
+
+def _check_env(env):
+    base = getattr(env, "unwrapped", None)
+    if base is None or not hasattr(base, "wrist") or not hasattr(base, "control_dt"):
+        raise ValueError(f"env must be a wrist-gym environment (WristGym/Wrist-v0 or WristGym/TAWE-v0), got {env!r}")
+    return base
+
+
+def identify(env, seconds: float = 10.0, seed: int = 0, sensor_noise=None, *, hand_mass: float = 1.0,
+             amplitude=(0.6, 0.3), centre=(0.0, -0.1), frequencies=(0.1, 0.15), gains=None,
+             report_truth: bool = True) -> IdentificationResult:
+    """Identify the wrist of ``env``'s patient from a calibration motion through the device.
+
+    Args:
+        env: a ``WristGym/TAWE-v0`` or ``WristGym/Wrist-v0`` env (``gymnasium.make`` or the class), made with
+            ``episode_seconds >= seconds``; the device's sensors decide what can be identified (module doc).
+        seconds: calibration length (s, > 1.5; the first second is the ramp-in).
+        seed: seeds the env's reset and the sensor imperfections (int >= 0).
+        sensor_noise: None/"ideal", "realistic", or a dict of overrides (keys of :data:`IDEAL`).
+        hand_mass: the hand mass the device is told (kg): the holding torque gives m·l0.
+        amplitude, centre, frequencies: the Lissajous (rad, rad, Hz) of (FE, RUD).
+        gains: PD (Kp N·m/rad, Kd N·m·s/rad) on the sensed wrist angles; default (15, 0.6) on TAWE-v0's
+            encoders, (6, 0.25) on Wrist-v0's noisier IMUs (plus the nominal wrist's gravity compensation).
+        report_truth: attach the simulation's true parameters to the result (report only; never fitted).
+    """
+    base = _check_env(env)
+    seconds = validation.number("seconds", seconds, low=1.5, unit="s")
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    sensors = sensor_model(sensor_noise)
+    hand_mass = validation.number("hand_mass", hand_mass, low=0.0, low_open=True, unit="kg")
+    amplitude = validation.array("amplitude", amplitude, (2,), low=0.0, unit="rad")
+    centre = validation.array("centre", centre, (2,), unit="rad")
+    frequencies = validation.array("frequencies", frequencies, (2,), low=0.0, low_open=True, unit="Hz")
+    if gains is not None:
+        gains = validation.array("gains", gains, (2,), low=0.0, unit="N·m/rad, N·m·s/rad")
+    from .envs.wrist_v0 import ROM_HIGH, ROM_LOW
+    if np.any(centre - amplitude < ROM_LOW) or np.any(centre + amplitude > ROM_HIGH):
+        raise ValueError(f"amplitude={amplitude.tolist()} around centre={centre.tolist()} rad leaves the ROM "
+                         f"(FE ±75°, RUD −45°..25°)")
+    record = _record(env, seconds, int(seed), sensors, amplitude, centre, frequencies, gains, hand_mass)
+    result = IdentificationResult(**fit(record, hand_mass, sensors["torque_scale"]), seconds=seconds, sensor_noise=sensors)
+    if report_truth:
+        result.truth = true_parameters(base)
+    return result
