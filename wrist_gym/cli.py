@@ -1,4 +1,4 @@
-"""The ``wrist-gym`` console script: ``bench``, ``train``, ``replay``, ``info`` (each with ``--help``)."""
+"""The ``wrist-gym`` console script: ``bench``, ``train``, ``replay``, ``info``, ``identify`` (each with ``--help``)."""
 from __future__ import annotations
 
 import argparse
@@ -50,6 +50,25 @@ def _replay(args):
     replay(args.file)
 
 
+def _identify(args):
+    from . import identification
+    if args.population:
+        accuracy = identification.population_accuracy(args.env, n=args.population, seconds=args.seconds,
+                                                      seed=args.seed)
+        print(f"{args.env}, {args.population} patients (c0 16-24 mm, kc 1.3-1.8, l0 80-120 mm, the four joints "
+              f"in turn), {args.seconds:g} s calibration each, seed {args.seed}:")
+        print(identification.accuracy_table(accuracy))
+        return
+    import gymnasium
+    patient = {k: getattr(args, k) for k in ("c0", "kc", "l0", "m") if getattr(args, k) is not None}
+    env = gymnasium.make(args.env, tremor="none", episode_seconds=args.seconds, joint=args.joint, **patient)
+    hand_mass = args.hand_mass if args.hand_mass is not None else (args.m if args.m is not None else 1.0)
+    result = identification.identify(env, seconds=args.seconds, seed=args.seed, sensor_noise=args.noise,
+                                     hand_mass=hand_mass)
+    print(f"{args.env}, sensors {args.noise}:")
+    print(result.summary())
+
+
 def _integer(minimum):
     """argparse type: an integer >= minimum (the error names the valid values)."""
     def parse(text):
@@ -98,6 +117,33 @@ def build_parser():
     replay = sub.add_parser("replay", help="open a rerun recording (or print its summary)")
     replay.add_argument("file")
     replay.set_defaults(func=_replay)
+    identify = sub.add_parser(
+        "identify", help="identify a simulated patient's wrist (c0, kc, l0, joint type) from a calibration motion",
+        description="Drive a slow Lissajous calibration motion through the device, record what its sensors see "
+                    "(TAWE-v0: the six exo encoders through the exo's own forward kinematics, and the motor "
+                    "torques; Wrist-v0: an IMU pair and the device torque) and fit the wrist: joint type from "
+                    "the twist pattern (the paper's r_zθ), c0 and kc from the centre path (TAWE only: IMUs do "
+                    "not see translation), l0 from the holding torque. Prints estimates ± standard error and "
+                    "the simulation's truth. --population N prints the accuracy table over N patients instead.")
+    identify.add_argument("--env", default="WristGym/TAWE-v0", choices=("WristGym/TAWE-v0", "WristGym/Wrist-v0"))
+    identify.add_argument("--joint", default="ellipsoidal",
+                          choices=("ellipsoidal", "fe-rud", "rud-fe", "double-universal"),
+                          help="the simulated patient's joint (the truth)")
+    identify.add_argument("--c0", type=float, help="the patient's ellipsoid semi-axis c0 (m; default 0.02)")
+    identify.add_argument("--kc", type=float, help="the patient's axis ratio kc > 1 (default 1.5)")
+    identify.add_argument("--l0", type=float, help="the patient's hand COM distance l0 (m; default 0.10)")
+    identify.add_argument("--m", type=float, help="the patient's hand mass (kg; default 1.0)")
+    identify.add_argument("--hand-mass", type=float, default=None,
+                          help="the hand mass the device is told (kg; default: --m, i.e. a weighed hand, else "
+                               "1.0): the holding torque gives m*l0")
+    identify.add_argument("--seconds", type=float, default=10.0, help="calibration length (s, >= 1.5; default 10)")
+    identify.add_argument("--seed", type=_integer(0), default=0, help="seed of the env and the sensor noise, >= 0")
+    identify.add_argument("--noise", default="ideal", choices=("ideal", "realistic"),
+                          help="sensor model: ideal (exact) or realistic (14-bit encoders, 0.5° IMUs, torque "
+                               "noise and gain error; see wrist_gym.identification)")
+    identify.add_argument("--population", type=_integer(1), default=None, metavar="N",
+                          help="instead: the accuracy table over N patients, ideal and realistic sensors")
+    identify.set_defaults(func=_identify)
     info = sub.add_parser("info", help="versions, registered environments, shipped policies")
     info.set_defaults(func=_info)
     return parser

@@ -402,6 +402,8 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
         "paper", c0=NOMINAL["c0"], kc=NOMINAL["kc"], l0=NOMINAL["l0"], m=hand_mass, phi0=NOMINAL["phi0"],
         kphi=NOMINAL["kphi"]))
     imu = None
+    rho_all, drho_all = _reference(np.arange(steps)[:, None] * dt, amplitude, centre, frequencies)
+    feedforward = np.zeros(2)
     for k in range(steps):
         wrist = base.wrist
         truth_q[k] = wrist.angles()                          # diagnostics only
@@ -427,9 +429,11 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
             if q_previous is not None:
                 dq = dq + alpha * ((q_hat - q_previous) / (sample_steps * dt) - dq)
             q_previous = q_hat
-        rho, drho = _reference(k * dt, amplitude, centre, frequencies)
-        # PD on the sensed angles plus the nominal wrist's gravity compensation (what the device assumes)
-        tau = kp * (rho - q_hat) + kd * (drho - dq) - nominal.gravity_torque(q_hat)
+        # PD on the sensed angles plus the nominal wrist's gravity compensation (what the device assumes,
+        # refreshed every 10 steps: the motion is slow)
+        if k % 10 == 0:
+            feedforward = -nominal.gravity_torque(q_hat)
+        tau = kp * (rho_all[k] - q_hat) + kd * (drho_all[k] - dq) + feedforward
         action = ju_t_inv @ tau if tawe else tau
         _, _, terminated, truncated, info = env.step(action)
         applied = np.asarray(info["applied_torque"], float)
@@ -513,7 +517,7 @@ def _gravity_fit(joint, c0, kc, hand_mass, q, dq, ddq, tau_q):
     l0 = 0.1
     g_vec = np.array([-GRAVITY, 0.0, 0.0])
     n = len(q)
-    for _ in range(3):
+    for _ in range(2):                         # the inertial terms with the last l0 (they are small)
         params = make_parameters("paper", c0=c0, kc=kc, l0=l0, m=hand_mass, phi0=NOMINAL["phi0"],
                                  kphi=NOMINAL["kphi"])
         reduced = ReducedWristModel(joint, params)
@@ -675,3 +679,57 @@ def identify(env, seconds: float = 10.0, seed: int = 0, sensor_noise=None, *, ha
     if report_truth:
         result.truth = true_parameters(base)
     return result
+
+
+# --- accuracy over a population ---------------------------------------------------------------------------
+#: the population of patients the accuracy is measured on (uniform draws; each joint variant in turn)
+POPULATION_RANGES = {"c0": (0.016, 0.024), "kc": (1.3, 1.8), "l0": (0.08, 0.12)}
+
+
+def patients(n: int, seed: int = 0) -> list:
+    """n patients: c0, kc, l0 uniform in :data:`POPULATION_RANGES`, the joint variants in turn (seeded)."""
+    n = validation.integer("n", n, low=1)
+    rng = np.random.default_rng([int(seed), 1212])
+    out = []
+    for i in range(n):
+        draw = {k: float(rng.uniform(*bounds)) for k, bounds in POPULATION_RANGES.items()}
+        out.append({"joint": JOINT_TYPES[i % len(JOINT_TYPES)], **draw})
+    return out
+
+
+def population_accuracy(env_id: str, n: int = 8, seconds: float = 10.0, seed: int = 0,
+                        noises=("ideal", "realistic"), **env_kwargs) -> dict:
+    """identify() on :func:`patients` (n, seed) for each sensor preset: {noise: [result, ...]}."""
+    import gymnasium
+    out = {}
+    for noise in noises:
+        results = []
+        for i, patient in enumerate(patients(n, seed)):
+            env = gymnasium.make(env_id, tremor="none", episode_seconds=seconds, **env_kwargs, **patient)
+            results.append(identify(env, seconds=seconds, seed=seed + i, sensor_noise=noise))
+            env.close()
+        out[noise] = results
+    return out
+
+
+def accuracy_table(accuracy: dict) -> str:
+    """Markdown table of :func:`population_accuracy`: relative errors (mean |e| / max |e|), |e|/se, joint."""
+    lines = ["| sensors | patients | c0 error mean / max | kc error mean / max | l0 error mean / max | "
+             "mean \\|e\\|/se (c0, kc, l0) | joint type correct |",
+             "|---|---|---|---|---|---|---|"]
+    for noise, results in accuracy.items():
+        cells = []
+        ratios = []
+        for key in PARAMETERS:
+            errors = np.array([abs(r.relative_errors()[key]) for r in results])
+            if not np.all(np.isfinite(errors)):
+                cells.append("not observable")
+                ratios.append("–")
+                continue
+            cells.append(f"{100 * errors.mean():.2f} % / {100 * errors.max():.2f} %")
+            ratio = np.array([abs(r.estimates[key] - r.truth[key]) / r.uncertainty[key] for r in results])
+            ratios.append(f"{ratio.mean():.1f}")
+        correct = sum(r.joint == r.truth["joint"] for r in results)
+        lines.append(f"| {noise} | {len(results)} | " + " | ".join(cells) + f" | {', '.join(ratios)} | "
+                     f"{correct}/{len(results)} |")
+    return "\n".join(lines)
