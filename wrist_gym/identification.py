@@ -6,11 +6,13 @@ read from the simulation for the fit: the sensors below are the only input, and 
 (:func:`true_parameters`) is read only for the accuracy report.
 
 Calibration motion
-    A slow Lissajous over a safe part of the ROM, ramped in over the first second: FE = 0.6 sin(2π·0.1 t),
-    RUD = −0.1 + 0.3 sin(2π·0.15 t + π/2)·… rad (``amplitude``, ``centre``, ``frequencies``), tracked by a
-    PD on the wrist angles the device estimates from its own sensors (zyx angles of the sensed hand
-    rotation, joint-type agnostic), in the env's action units: Wrist-v0 applies the wrist torque directly,
-    TAWE-v0 maps it to motor torques with J_u of the *nominal* wrist (population defaults) at neutral.
+    A slow Lissajous over a safe part of the ROM, ramped in (smoothstep) over the first second:
+    FE = 0.6 sin(2π·0.1 t), RUD = −0.1 + 0.3 cos(2π·0.15 t) rad by default (``amplitude``, ``centre``,
+    ``frequencies``; one full figure in 10 s), tracked by a PD on the wrist angles the device estimates from
+    its own sensors (the zyx angles (θy, θx) of the sensed hand rotation, joint-type agnostic) plus the
+    *nominal* wrist's gravity compensation (population defaults :data:`NOMINAL`), in the env's action units:
+    Wrist-v0 applies the wrist torque directly, TAWE-v0 maps it to motor torques with J_u of the nominal
+    wrist at neutral. The tracking need not be good: the fit only needs the motion to sweep the ROM.
 
 What the sensors see
     TAWE-v0: the six joint encoders J1..J6, turned into the hand-cuff pose by the exoskeleton's own forward
@@ -54,7 +56,8 @@ Method
        1-D search in kc). Standard errors from the Jacobian and the residual variance, inflated by the
        residuals' correlation time (an effective number of independent samples).
     3. *Joint type*: scores = softmax of the Gaussian log-likelihood of the rotation (and centre) residuals
-       of each variant, with the noise variance of the best one; the estimate is the best-scoring variant.
+       of each variant, with the noise variance of the best one and scaled by the effective fraction of
+       independent samples; the estimate is the best-scoring variant.
     4. *l0* from the holding torque vs posture (gravity on): the generalized torque the device exerts on
        (q1, q2) (TAWE-v0: Gᵀ(u − τ_exo), G = J_exo⁻¹ J_cuff from the exo's own model and the fitted wrist,
        τ_exo the exo's own inverse dynamics) balances −g(q) + M q̈ + C q̇ of the identified wrist; −g is
@@ -62,7 +65,13 @@ Method
        paper's Eq. 32): statics identify the static moment m·l0. The hand's inertia uses the nominal
        Φ = diag(3, 3, 1.5)e-3 kg·m² (a 2nd-order effect for the slow motion); a passive wrist stiffness and
        damping on (q1, q2) are fitted alongside as nuisance parameters. Wrist-v0 uses the nominal c0 = 0.02 m,
-       kc = 1.5 for the small centre term of g.
+       kc = 1.5 for the small centre term of g. The l0 standard error adds the torque sensor's gain
+       uncertainty (``torque_scale``) in quadrature: a gain error is invisible in the residuals.
+
+    The signals are smoothed (Savitzky-Golay, 0.2 s, cubic; derivatives from the same filter), the ramp-in
+    second is skipped and the fit uses 50 Hz samples. The simulation is read only by the sensor models
+    (``_record``: the exo joint angles, or the segment orientations an IMU would sense, and the applied
+    torque); :func:`fit` sees nothing but their output.
 """
 from __future__ import annotations
 
@@ -357,7 +366,7 @@ def _reference(t, amplitude, centre, frequencies):
 
 
 def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, hand_mass):
-    """Run the calibration motion; returns the sensor record (and the true angles, for diagnostics only)."""
+    """Run the calibration motion; returns the sensor record: what the device's sensors output, nothing else."""
     global _NOMINAL_JU
     base = env.unwrapped
     tawe = base.exo == "tawe"
@@ -394,7 +403,6 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
     encoders = np.empty((steps, 6)) if tawe else None
     hand = np.empty((steps, 3, 3))
     torque = np.empty((steps, 2))
-    truth_q = np.empty((steps, 2))
     q_previous, dq, fresh_steps = None, np.zeros(2), 0
     sample_steps = 1 if tawe else hold
     alpha = 1.0 - math.exp(-2 * math.pi * 5.0 * dt * sample_steps)   # 5 Hz low-pass on the velocity estimate
@@ -406,7 +414,6 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
     feedforward = np.zeros(2)
     for k in range(steps):
         wrist = base.wrist
-        truth_q[k] = wrist.angles()                          # diagnostics only
         if tawe:                                             # --- the encoders and the exo's own FK
             angles = wrist.exo_angles() + encoder_bias
             if sensors["encoder_noise"]:
@@ -445,7 +452,7 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
             raise RuntimeError(f"the simulation diverged during the calibration at t = {k * dt:.3f} s")
         if terminated:
             raise RuntimeError(f"the calibration left the ROM at t = {k * dt:.3f} s; reduce amplitude")
-    return {"tawe": tawe, "dt": dt, "encoders": encoders, "hand": hand, "torque": torque, "truth_q": truth_q}
+    return {"tawe": tawe, "dt": dt, "encoders": encoders, "hand": hand, "torque": torque}
 
 
 # --- fitting -------------------------------------------------------------------------------------------
