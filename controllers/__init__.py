@@ -132,7 +132,17 @@ def model_plant_kwargs(env, model="true", identified=None) -> dict:
     if model == "identified":
         if identified is None:
             raise ValueError("model='identified' needs identified= (run wrist_gym.identification.identify(env) first)")
-        found = identified if isinstance(identified, dict) else getattr(identified, "estimates", None)
+        found = identified
+        if not isinstance(identified, dict) and hasattr(identified, "estimates"):     # an identify() result
+            import math
+            found = {"joint": identified.joint,
+                     **{k: v for k, v in identified.estimates.items() if math.isfinite(v)}}   # observable ones
+            extra = getattr(identified, "nuisance", {}) or {}
+            if "hand_mass" in extra:                    # l0 was fitted for this mass: keep them together
+                found["m"] = extra["hand_mass"]
+            for key in ("stiffness", "damping"):       # the passive impedance fitted alongside
+                if key in extra:
+                    kwargs[key] = tuple(max(float(v), 0.0) for v in extra[key])     # a fit can dip below 0
         if not isinstance(found, dict):
             raise ValueError(f"identified must be a dict of joint, c0, kc, l0 or an identify() result, got {identified!r}")
         valid = ("joint", "c0", "kc", "l0", "m")

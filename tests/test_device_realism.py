@@ -178,3 +178,16 @@ def test_nominal_controllers_cannot_see_the_patient(env_id, name):
         controllers.make(name, env, model="identified")
     identified = controllers.make(name, env, model="identified", identified={"c0": 0.021, "kc": 1.6, "l0": 0.105})
     assert identified.plant.wrist.params.c0 == 0.021 and identified.plant.wrist.params.com[2] == 0.105
+
+
+def test_identified_model_comes_from_identify():
+    from wrist_gym.identification import identify
+    env = gymnasium.make("WristGym/TAWE-v0", joint="rud-fe", c0=0.022, kc=1.7, l0=0.11)
+    result = identify(env, seconds=5.0, seed=0)
+    ctrl = controllers.make("pd", env, model="identified", identified=result)
+    params = ctrl.plant.wrist.params
+    assert ctrl.plant.wrist.joint == "rud-fe"
+    assert params.c0 == pytest.approx(0.022, rel=0.05) and params.kc == pytest.approx(1.7, rel=0.05)
+    assert params.com[2] == pytest.approx(0.11, rel=0.05)
+    assert params.mass == result.nuisance["hand_mass"]     # the mass the device was told, with which l0 was fitted
+    assert params.stiffness == pytest.approx(env.unwrapped.wrist.params.stiffness, abs=0.3)
