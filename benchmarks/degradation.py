@@ -120,17 +120,24 @@ def plot(rows, out):
         width = 0.8 / len(CONDITIONS)
         for c, condition in enumerate(CONDITIONS):
             values = [rows[(task_name, env_name, n)][c] for n in names]
-            ax.bar(np.arange(len(names)) + (c - len(CONDITIONS) / 2 + 0.5) * width, np.nan_to_num(values),
-                   width, color=palette[c], label=condition if ax is np.atleast_1d(axes)[0] else None)
+            x = np.arange(len(names)) + (c - len(CONDITIONS) / 2 + 0.5) * width
+            ax.bar(x, np.nan_to_num(values), width, color=palette[c],
+                   label=condition if ax is np.atleast_1d(axes)[0] else None)
+            for xi, v in zip(x, values):        # an episode that ended early has no spectrum: marked ×
+                if np.isnan(v):
+                    ax.plot(xi, 1.0, marker="x", color=palette[c], ms=7, mew=2)
         ax.set_xticks(np.arange(len(names)), names)
         ax.set_ylabel("tremor reduction [dB]")
         ax.set_title(f"{task_name} task, {env_name}: hold under Parkinsonian tremor", fontsize=10)
         ax.axhline(0, color="k", lw=0.5)
-    fig.legend(title="made realistic", loc="center right", fontsize=8)
+    fig.legend(title="made realistic\n(× ended early)", loc="center right", fontsize=8)
     fig.tight_layout(rect=(0, 0, 0.87, 1))
     out.mkdir(parents=True, exist_ok=True)
     fig.savefig(out / "degradation.png", dpi=110)
     plt.close(fig)
+    import json
+    (out / "degradation.json").write_text(json.dumps({"conditions": CONDITIONS, "rows": [
+        {"task": t, "env": e, "controller": n, "reduction_db": v} for (t, e, n), v in rows.items()]}, indent=1))
     print(f"figure: {(out / 'degradation.png').resolve()}")
 
 
