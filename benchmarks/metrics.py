@@ -23,10 +23,21 @@ FS_DEFAULT = 500.0
 VOLUNTARY_HZ = 2.0
 
 
-def tremor_band(tremor: str):
+def tremor_band(tremor: str, band=None):
+    """The band (Hz) the tremor-band power integrates: ``band`` if given (a scenario's own tremor band), else
+    the preset's (3-12 Hz without tremor)."""
+    if band is not None and tremor != "none":
+        return (float(band[0]), float(band[1]))
     if tremor == "none":
         return (3.0, 12.0)
     return make_tremor(tremor).band
+
+
+def tremor_signal(angles, fs):
+    """Exactly the signal the tremor-band power is measured on: the angles after the first second (half of an
+    episode shorter than 2 s), high-passed above 2 Hz. Its Welch PSD (:func:`psd`) is what the figures show."""
+    skip = min(int(fs), len(angles) // 2)
+    return high_pass(np.asarray(angles)[skip:], fs)
 
 
 def high_pass(signal, fs, cutoff=VOLUNTARY_HZ):
@@ -46,7 +57,7 @@ def band_power(signal, fs, band):
     return float(p[inside].sum() * (f[1] - f[0]))           # rectangle rule: also right for one bin
 
 
-def episode_metrics(log: dict, fs: float, tremor: str) -> dict:
+def episode_metrics(log: dict, fs: float, tremor: str, band=None) -> dict:
     """Metrics of one episode; an episode that ended early is measured on what it has (after half of it if
     it is shorter than 2 s)."""
     skip = min(int(fs), len(log["angles"]) // 2)
@@ -57,7 +68,7 @@ def episode_metrics(log: dict, fs: float, tremor: str) -> dict:
     voluntary = filtfilt(b, a, error, axis=0) if len(error) > 30 else error
     du = np.diff(applied, axis=0)
     return {
-        "tremor_band_power": band_power(q, fs, tremor_band(tremor)),
+        "tremor_band_power": band_power(q, fs, tremor_band(tremor, band)),
         "tracking_rmse_deg": float(np.degrees(np.sqrt((voluntary**2).mean()))),
         "tracking_max_deg": float(np.degrees(np.abs(voluntary).max())),
         "control_rms": float(np.sqrt((applied**2).mean())),
@@ -98,7 +109,7 @@ def voluntary_lag_ms(motion, intended, fs, window_s=LAG_WINDOW_S):
 
 
 def suppress_metrics(log: dict, fs: float, tremor: str, no_device: dict | None = None,
-                     intent: dict | None = None) -> dict:
+                     intent: dict | None = None, band=None) -> dict:
     """The cost to the person of one suppress-task episode (definitions in the README).
 
     ``log`` holds angles, velocities, the device's wrist-equivalent torque (``wrist_torque``) and the person's
@@ -107,7 +118,7 @@ def suppress_metrics(log: dict, fs: float, tremor: str, no_device: dict | None =
     """
     skip = min(int(fs), len(log["angles"]) // 2)
     q = log["angles"][skip:]
-    metrics = {"tremor_band_power": band_power(q, fs, tremor_band(tremor))}
+    metrics = {"tremor_band_power": band_power(q, fs, tremor_band(tremor, band))}
     torque = log["wrist_torque"][skip:]
     metrics["resistance_nm"] = float(np.sqrt((low_pass(torque, fs) ** 2).mean()))
     muscle_rms = float(np.sqrt((log["muscle"][skip:] ** 2).mean()))

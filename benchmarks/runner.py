@@ -6,20 +6,27 @@ Output folder:
   killed run resumes without repeating or losing episodes. The file is only ever appended to, by one bench
   at a time (a lock on the folder); bad lines go to ``results.quarantine.jsonl`` (see :mod:`.store`).
 * ``trajectories/<key>.npz``: the logged episode (angles, reference, actions, tremor) for the plots.
-* ``summary.md``: mean ± sd over seeds per scenario and controller, with the tremor-power reduction against
-  the no-control run of the same scenario and seed; also printed.
-* ``psd_<scenario>.png`` (wrist-angle PSD per controller, tremor band shaded) and ``traces.png``.
-Results do not depend on ``--jobs`` (every episode is seeded); only the timing columns do.
+* ``results.parquet``, ``results.csv``: the same records, one row per episode with every metric and the
+  scenario's parameters (``param.<name>`` columns), rewritten from ``results.jsonl`` after every run.
+* ``summary.md``: mean ± sample sd over seeds per scenario and controller (over patients for a sampled
+  population), with the tremor-power reduction against the reference run of the same scenario and seed.
+* ``figures/``: the paper figures (:mod:`.report`); ``wrist-gym report OUT`` rebuilds summary, tables and
+  figures from the results alone.
+Results do not depend on ``--jobs`` or ``--executor`` (every episode is seeded); only the timing columns do.
 """
 from __future__ import annotations
 
+import fnmatch
+import functools
 import pathlib
+import pickle
 import time
 
 import numpy as np
 
+from . import report as results_report
 from . import store as results_store
-from .metrics import episode_metrics, psd, suppress_metrics, tremor_band
+from .metrics import episode_metrics, suppress_metrics
 from .suites import INTENT, NO_DEVICE, get_suite
 
 TIMING_FIELDS = ("compute_mean_s", "compute_median_s", "compute_p99_s", "realtime_factor", "wall_s")
@@ -92,16 +99,20 @@ def run_episode(task):
     folder.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(folder / f"{_safe_name(key)}.npz", fs=fs, **log)
     stats = ctrl.stats()
-    metrics = episode_metrics(log, fs, scenario.tremor)
+    band = scenario.band
+    metrics = episode_metrics(log, fs, scenario.tremor, band)
     if suppress:
         def baseline(name):
             if name == controller_name:
                 return None
             path = folder / f"{_safe_name(episode_key(suite, scenario, name, seed))}.npz"
             return dict(np.load(path)) if path.exists() else None
-        metrics.update(suppress_metrics(log, fs, scenario.tremor, baseline(NO_DEVICE), baseline(INTENT)))
-    return {"key": key, "suite": suite.name, "suite_version": suite.version, "scenario": scenario.name,
+        metrics.update(suppress_metrics(log, fs, scenario.tremor, baseline(NO_DEVICE), baseline(INTENT), band))
+    return {"key": key, "suite": suite.name, "suite_version": suite.version, "suite_hash": suite.content_hash,
+            "scenario": scenario.name, "scenario_index": suite.scenarios.index(scenario),
+            "scenario_group": scenario.group or scenario.name, "grid": scenario.grid,
             "env_id": env_id, "tremor": scenario.tremor, "reference": scenario.reference, "task": scenario.task,
+            "episode_seconds": scenario.episode_seconds, "band_hz": list(band), "params": scenario.param_dict(),
             "controller": controller_name, "seed": seed, "steps": len(log["angles"]),
             "terminated": bool(terminated), "unstable": bool(info.get("unstable", False)),
             **metrics,
@@ -116,38 +127,91 @@ def read_results(path):
     return results_store.read_records(path)
 
 
+EXECUTORS = ("process", "ray")
+
+
 def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="out/bench", record=False,
-              progress=True):
-    """Run (or resume) a suite; returns the summary markdown. Holds the lock on ``out`` while it runs."""
+              progress=True, executor="process", address=None, record_filter=None, policies=(),
+              ray_options=None):
+    """Run (or resume) a suite; returns the summary markdown. Holds the lock on ``out`` while it runs.
+
+    ``suite_name``: a shipped suite, a path to a suite file (``.toml``) or a :class:`Suite`. ``executor``:
+    ``"process"`` (``jobs`` worker processes) or ``"ray"`` (``jobs`` Ray workers, a local Ray instance unless
+    ``address`` names a cluster). ``record_filter``: glob patterns over the episode keys
+    (``suite@v1|scenario|controller|seed``); only matching episodes are recorded (implies ``record``).
+    ``policies``: paths of saved SB3 policies, run as controllers ``policy:<file stem>``."""
     if seeds is not None and not (isinstance(seeds, int) and seeds >= 1):
         raise ValueError(f"seeds must be an integer >= 1, got {seeds!r}")
     if not (isinstance(jobs, int) and jobs >= 1):
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r}; valid: {', '.join(EXECUTORS)}")
     duplicated = sorted({n for n in (controllers or ()) if list(controllers).count(n) > 1})
     if duplicated:
         raise ValueError(f"controller(s) given more than once: {', '.join(duplicated)}")
-    get_suite(suite_name)                                   # an unknown suite fails before the folder is locked
+    suite = get_suite(suite_name)                           # an unknown suite fails before the folder is locked
+    from wrist_gym import controllers as registry
+    policy_names = [registry.register_policy(path) for path in (policies or ())]
+    if policy_names:
+        controllers = list(controllers or ()) + [n for n in policy_names if n not in (controllers or ())]
+    if isinstance(record_filter, str):
+        record_filter = [record_filter]
+    record = bool(record or record_filter)
     with results_store.ResultsStore(out) as store:
-        return _run_suite(store, suite_name, controllers, seeds, jobs, out, record, progress)
+        return _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, executor, address,
+                          tuple(record_filter or ()), ray_options)
 
 
-def _run_suite(store, suite_name, controllers, seeds, jobs, out, record, progress):
+def _with_controllers(user, function, task):
+    """Run ``function(task)`` in a worker after registering the driver's own controllers there."""
+    from wrist_gym import controllers
+    for name, entry in user.items():
+        controllers._USER.setdefault(name, entry)
+    return function(task)
+
+
+def _picklable(entries: dict) -> dict:
+    out = {}
+    for name, entry in entries.items():
+        try:
+            pickle.dumps(entry)
+            out[name] = entry
+        except Exception:                   # a lambda: inherited by forked workers only (documented)
+            pass
+    return out
+
+
+def check_hashes(store, suite):
+    """Refuse an --out that holds results of this suite's name and version from another file content."""
+    foreign = [r for r in store.records if r.get("suite") == suite.name and r.get("suite_version") == suite.version
+               and not suite.accepts(r)]
+    if foreign:
+        hashes = sorted({str(r.get("suite_hash", "none (before hashes)")) for r in foreign})
+        raise ValueError(f"{store.path} holds {len(foreign)} result(s) of suite {suite.name!r} v{suite.version} from "
+                         f"a different suite file (content hash {', '.join(hashes)}; this file: {suite.content_hash}). "
+                         f"A changed suite never mixes with old results: bump its version, or choose another --out")
+
+
+def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, executor, address, record_filter,
+               ray_options):
     from tqdm import tqdm
 
-    from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS, available_policies, controller_tasks
+    from wrist_gym import controllers as registry
+    from wrist_gym.controllers import POLICY_ALGOS, available_policies, controller_tasks
     from wrist_gym.rl import has_shipped_policy
-    suite = get_suite(suite_name)
     policies = available_policies() if suite.task == "assist" else ()
     names = tuple(controllers or (suite.controllers + policies))
-    valid = CONTROLLERS + available_policies()
-    unknown = [n for n in names if n not in valid]
+    unknown = [n for n in names if not registry.known(n) and n not in suite.baselines]
     if unknown:
-        raise ValueError(f"unknown controller(s) {unknown}; valid controllers: {', '.join(valid)}")
-    wrong = [n for n in names if suite.task not in controller_tasks(n)]
+        raise ValueError(f"unknown controller(s) {unknown}; valid controllers: {', '.join(registry.all_names())} "
+                         f"(or package.module:Class, an entry point in group {registry.ENTRY_POINT_GROUP!r}, "
+                         f"--policy PATH)")
+    wrong = [n for n in names if n not in suite.baselines and suite.task not in controller_tasks(n)]
     if wrong:
-        fitting = [n for n in CONTROLLERS if suite.task in controller_tasks(n)]
+        fitting = [n for n in registry.all_names() if suite.task in controller_tasks(n)]
         raise ValueError(f"controller(s) {wrong} do not support the {suite.task!r} task of suite {suite.name!r}; "
                          f"valid: {', '.join(fitting)}")
+    check_hashes(store, suite)
     # the reference runs every metric needs come first (suppress: no device, and the intent alone)
     names = tuple(b for b in suite.baselines if b not in names) + names
     seeds = int(seeds or suite.seeds)
@@ -160,14 +224,21 @@ def _run_suite(store, suite_name, controllers, seeds, jobs, out, record, progres
     def runnable(scenario, name):          # a learned policy runs only on the env it was trained for
         return name not in POLICY_ALGOS or has_shipped_policy(name, scenario.env_id)
 
+    def recorded(key):                     # --record-filter: only the matching episodes are recorded
+        return record and (not record_filter or any(fnmatch.fnmatchcase(key, p) for p in record_filter))
+
     def wanted(key):                       # not stored yet, or stored but its recording is missing
-        return key not in done or (record and not _recording_path(out, key).exists())
+        return key not in done or (recorded(key) and not _recording_path(out, key).exists())
 
     def todo(group):
-        return [(suite, scenario, name, seed, str(out), record)
-                for scenario in suite.scenarios for name in names for seed in range(seeds)
-                if (name in suite.baselines) == group and runnable(scenario, name)
-                and wanted(episode_key(suite, scenario, name, seed))]
+        tasks = []
+        for scenario in suite.scenarios:
+            for name in names:
+                for seed in range(seeds):
+                    key = episode_key(suite, scenario, name, seed)
+                    if (name in suite.baselines) == group and runnable(scenario, name) and wanted(key):
+                        tasks.append((suite, scenario, name, seed, str(out), recorded(key)))
+        return tasks
 
     # the baselines first: the suppress metrics of every other episode are measured against them
     phases = [todo(True), todo(False)] if suite.task == "suppress" else [todo(True) + todo(False)]
@@ -188,20 +259,34 @@ def _run_suite(store, suite_name, controllers, seeds, jobs, out, record, progres
             store.append(record_)          # refuses (returns False) a key already stored
         bar.update()
 
-    for tasks in phases:
-        if jobs <= 1:
-            for task in tasks:
-                finish(run_episode_safely(task))
-        else:
-            keys = [episode_key(*task[:4]) for task in tasks]
-            for record_ in results_store.run_parallel(run_episode_safely, tasks, keys, jobs):
-                finish(record_)
+    user = _picklable(registry.user_controllers())
+    function = functools.partial(_with_controllers, user, run_episode_safely) if user else run_episode_safely
+    started = time.perf_counter()
+    if executor == "ray" and every:
+        from .ray_executor import RayExecutor
+        with RayExecutor(jobs, address=address, options=ray_options) as pool:
+            for tasks in phases:
+                keys = [episode_key(*task[:4]) for task in tasks]
+                for record_ in pool.map(run_episode_safely, tasks, keys, user):
+                    finish(record_)
+    else:
+        for tasks in phases:
+            if jobs <= 1:
+                for task in tasks:
+                    finish(run_episode_safely(task))
+            else:
+                keys = [episode_key(*task[:4]) for task in tasks]
+                for record_ in results_store.run_parallel(function, tasks, keys, jobs):
+                    finish(record_)
+    elapsed = time.perf_counter() - started
     bar.close()
     summary = summarize(store.records, suite, names, seeds)
     (out / "summary.md").write_text(summary)
+    results_report.write_tables(out, store.records)
     plot(out, suite, names)
     print(summary)
-    print(f"results: {results.resolve()}\nsummary: {(out / 'summary.md').resolve()}")
+    print(f"results: {results.resolve()} (+ results.parquet, results.csv)\nsummary: {(out / 'summary.md').resolve()}")
+    print(f"wall time: {elapsed:.1f} s for {len(every)} episode(s) ({executor} executor, {jobs} job(s))")
     if failures:
         for failure in failures:
             print(f"FAILED {failure['key']}: {failure['error']}")
@@ -209,145 +294,23 @@ def _run_suite(store, suite_name, controllers, seeds, jobs, out, record, progres
     return summary
 
 
-def _fmt(values, digits=2):
-    values = np.asarray([v for v in values if v is not None], float)
-    if values.size == 0:
-        return "n/a"
-    return f"{values.mean():.{digits}f} ± {values.std():.{digits}f}" if len(values) > 1 else f"{values.mean():.{digits}f}"
+def _mine(records, suite, names, seeds):
+    return [r for r in records if suite.accepts(r) and r["controller"] in names and r["seed"] < seeds]
 
 
 def summarize_suppress(records, suite, names, seeds) -> str:
     """The suppress table: reduction against the same person without the device, and the cost to the person."""
-    mine = [r for r in records if r["suite"] == suite.name and r["suite_version"] == suite.version
-            and r["controller"] in names and r["seed"] < seeds]
-    base = {(r["scenario"], r["seed"]): r["tremor_band_power"] for r in mine if r["controller"] == NO_DEVICE}
-    lines = [f"## Benchmark `{suite.name}` v{suite.version} ({seeds} seed{'s' * (seeds > 1)}; mean ± sd)", "",
-             "| scenario | controller | tremor power reduction (dB) | reduction (%) | voluntary distortion (deg) | "
-             "lag (ms) | velocity error (deg/s) | resistance (N·m) | extra muscle effort (N·m) | ended early | "
-             "compute median / p99 (ms) |", "|" + "---|" * 11]
-    for scenario in suite.scenarios:
-        for name in names:
-            if name == INTENT:
-                continue
-            rows = [r for r in mine if r["scenario"] == scenario.name and r["controller"] == name]
-            if not rows:
-                continue
-            ratio = [r["tremor_band_power"] / base[(r["scenario"], r["seed"])] for r in rows
-                     if scenario.tremor != "none" and not r["terminated"] and not r.get("unstable", False)
-                     and base.get((r["scenario"], r["seed"]), 0) > 0 and r["tremor_band_power"] > 0]
-            db = _fmt([-10 * np.log10(x) for x in ratio], 1) if ratio else "n/a"
-            pct = _fmt([100 * (1 - x) for x in ratio], 1) if ratio else "n/a"
-            early = sum(r["terminated"] or r.get("unstable", False) for r in rows)
-            timing = (f"{np.mean([r.get('compute_median_s', r['compute_mean_s']) for r in rows]) * 1e3:.3f} / "
-                      f"{np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f}")
-            lines.append(
-                f"| {scenario.name} | {name} | {db} | {pct} | {_fmt([r['distortion_rmse_deg'] for r in rows])} | "
-                f"{_fmt([r['distortion_lag_ms'] for r in rows], 0)} | {_fmt([r['velocity_error_dps'] for r in rows])} | "
-                f"{_fmt([r['resistance_nm'] for r in rows], 3)} | {_fmt([r['extra_effort_nm'] for r in rows], 3)} | "
-                f"{early}/{len(rows)} | {timing} |")
-    return "\n".join(lines) + "\n"
+    return results_report.summary_markdown(_mine(records, suite, names, seeds), scenario_order=suite.scenarios)
 
 
 def summarize(records, suite, names, seeds) -> str:
-    """Markdown table: mean ± sd over seeds per scenario and controller.
-
-    The reduction is n/a without tremor (nothing to reduce) and for episodes that ended early (terminated
-    out of the ROM or diverged: their spectrum is not comparable); "ended early" counts those."""
-    if suite.task == "suppress":
-        return summarize_suppress(records, suite, names, seeds)
-    mine = [r for r in records if r["suite"] == suite.name and r["suite_version"] == suite.version
-            and r["controller"] in names and r["seed"] < seeds]
-    none = {(r["scenario"], r["seed"]): r["tremor_band_power"] for r in mine if r["controller"] == "none"}
-    lines = [f"## Benchmark `{suite.name}` v{suite.version} ({seeds} seed{'s' * (seeds > 1)}; mean ± sd)", "",
-             "| scenario | controller | tremor power reduction (dB) | reduction (%) | voluntary RMSE (deg) | "
-             "max error (deg) | control RMS (N·m) | control TV (N·m) | input viol. | state viol. (%) | "
-             "ended early | compute mean / p99 (ms) | real-time factor |",
-             "|" + "---|" * 13]
-
-    def fmt(values, digits=2):
-        values = np.asarray(values, float)
-        return f"{values.mean():.{digits}f} ± {values.std():.{digits}f}" if len(values) > 1 else f"{values.mean():.{digits}f}"
-
-    for scenario in suite.scenarios:
-        for name in names:
-            rows = [r for r in mine if r["scenario"] == scenario.name and r["controller"] == name]
-            if not rows:
-                continue
-            # a reduction needs tremor, a baseline, and a full episode (one that ended early has no spectrum)
-            ratio = [r["tremor_band_power"] / none[(r["scenario"], r["seed"])] for r in rows
-                     if scenario.tremor != "none" and not r["terminated"]
-                     and none.get((r["scenario"], r["seed"]), 0) > 0 and r["tremor_band_power"] > 0]
-            db = fmt([-10 * np.log10(x) for x in ratio], 1) if ratio else "n/a"
-            pct = fmt([100 * (1 - x) for x in ratio], 1) if ratio else "n/a"
-            early = sum(r["terminated"] or r.get("unstable", False) for r in rows)
-            lines.append(
-                f"| {scenario.name} | {name} | {db} | {pct} | {fmt([r['tracking_rmse_deg'] for r in rows])} | "
-                f"{fmt([r['tracking_max_deg'] for r in rows])} | {fmt([r['control_rms'] for r in rows])} | "
-                f"{fmt([r['control_total_variation'] for r in rows], 1)} | "
-                f"{fmt([r['input_violations'] for r in rows], 0)} | "
-                f"{fmt([100 * r['state_violation_fraction'] for r in rows], 1)} | {early}/{len(rows)} | "
-                f"{np.mean([r['compute_mean_s'] for r in rows]) * 1e3:.3f} / {np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f} | "
-                f"{np.mean([r['realtime_factor'] for r in rows]):.1f} |")
-    return "\n".join(lines) + "\n"
+    """Markdown table: mean ± sample sd over seeds per scenario and controller (:mod:`.report`), from the
+    records of this suite (its content hash), these controllers and seeds."""
+    return results_report.summary_markdown(_mine(records, suite, names, seeds), scenario_order=suite.scenarios)
 
 
 def plot(out, suite, names):
-    """PSD per controller for each hold scenario (tremor band shaded) and traces of one episode (PNG)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = pathlib.Path(out)
-
-    def load(scenario, name, seed=0):
-        path = out / "trajectories" / f"{_safe_name(episode_key(suite, scenario, name, seed))}.npz"
-        return np.load(path) if path.exists() else None
-
-    for scenario in suite.scenarios:
-        if scenario.tremor == "none":
-            continue
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-        band = tremor_band(scenario.tremor)
-        for name in names:
-            log = load(scenario, name)
-            if log is None:
-                continue
-            skip = min(int(log["fs"]), len(log["angles"]) // 2)          # as the metrics do
-            f, p = psd(log["angles"][skip:], float(log["fs"]))
-            for axis, ax in enumerate(axes):
-                ax.semilogy(f, p[:, axis], label=name)
-        top = max(line.get_ydata().max() for ax in axes for line in ax.get_lines())
-        for axis, ax in enumerate(axes):
-            ax.set_ylim(top * 1e-9, top * 10)           # 90 dB of range: below it is numerical floor
-            ax.axvspan(*band, color="orange", alpha=0.15, label="tremor band" if axis == 0 else None)
-            ax.set_xlim(0, 20)
-            ax.set_xlabel("frequency [Hz]")
-            ax.set_title(("FE q1", "RUD q2")[axis])
-        axes[0].set_ylabel("PSD of the wrist angle [rad²/Hz]")
-        axes[0].legend(fontsize=8)
-        fig.suptitle(f"{scenario.name} (seed 0)")
-        fig.tight_layout()
-        fig.savefig(out / f"psd_{_safe_name(scenario.name)}.png", dpi=110)
-        plt.close(fig)
-    scenario = suite.scenarios[0]
-    fig, axes = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
-    for name in names:
-        log = load(scenario, name)
-        if log is None:
-            continue
-        t = np.arange(len(log["angles"])) / float(log["fs"])
-        for axis, ax in enumerate(axes):
-            ax.plot(t, np.degrees(log["angles"][:, axis]), label=name, lw=0.8)
-    log = load(scenario, names[0])
-    if log is not None:
-        t = np.arange(len(log["reference"])) / float(log["fs"])
-        for axis, ax in enumerate(axes):
-            ax.plot(t, np.degrees(log["reference"][:, axis]), "k--", lw=1, label="reference")
-    axes[0].set_ylabel("FE q1 [deg]")
-    axes[1].set_ylabel("RUD q2 [deg]")
-    axes[1].set_xlabel("time [s]")
-    axes[0].legend(fontsize=7, ncol=4)
-    fig.suptitle(f"{scenario.name} (seed 0)")
-    fig.tight_layout()
-    fig.savefig(out / "traces.png", dpi=110)
-    plt.close(fig)
+    """The figures (:func:`.report.make_figures`) of this suite's stored results, in ``out/figures``."""
+    records = [r for r in read_results(pathlib.Path(out) / results_store.RESULTS) if suite.accepts(r)
+               and r["controller"] in names]
+    results_report.make_figures(out, records)

@@ -7,12 +7,135 @@
 
 Every controller gets a nominal copy of the plant (the env's MJCF without tremor; ``model_params`` for
 mismatched parameters), never the true tremor.
+
+Your own controllers (each then works everywhere a name does, ``wrist-gym bench --controllers`` included):
+
+* ``wrist_gym.controllers.register("mine", MyController, tasks=("suppress",))`` in the running process;
+* an entry point in your package's metadata, discovered by :func:`make`::
+
+      [project.entry-points."wrist_gym.controllers"]
+      mine = "my_pkg.module:MyController"        # a Controller subclass or a factory(env, **kwargs)
+
+* ``"my_pkg.module:MyController"`` as the name itself (imported on use);
+* ``register_policy(path)`` (``--policy path`` on the CLI): a saved stable-baselines3 policy (.zip).
+
+A factory's tasks are its ``tasks`` attribute (``Controller.tasks``, default ``("assist",)``) unless given.
+A minimal controller is ``examples/my_controller.py``.
 """
 from __future__ import annotations
 
+import functools
 
-def _registry():
-    """name -> (factory, tasks it supports)."""
+ENTRY_POINT_GROUP = "wrist_gym.controllers"
+#: name -> (factory, tasks) registered in this process with register()
+_USER: dict = {}
+
+
+def register(name: str, factory, tasks=None, replace: bool = False):
+    """Make ``factory(env, **kwargs) -> Controller`` available as ``name`` (tasks: those it supports;
+    default: ``factory.tasks``, else ``("assist",)``). A built-in name, or a registered one without
+    ``replace=True``, is refused."""
+    if not isinstance(name, str) or not name or any(c in name for c in "|/"):
+        raise ValueError(f"a controller name must be a non-empty string without '|' or '/', got {name!r}")
+    if not callable(factory):
+        raise ValueError(f"controller {name!r}: the factory must be callable (a Controller class or a function)")
+    if name in _builtin() or name in POLICY_ALGOS or (name in _USER and not replace):
+        raise ValueError(f"controller {name!r} is already registered (use another name"
+                         f"{'' if name in _builtin() or name in POLICY_ALGOS else ', or replace=True'})")
+    _USER[name] = (factory, _tasks_of(factory, tasks))
+    return name
+
+
+def unregister(name: str):
+    _USER.pop(name, None)
+
+
+def _tasks_of(factory, tasks=None) -> tuple:
+    tasks = tuple(tasks if tasks is not None else getattr(factory, "tasks", ("assist",)))
+    bad = [t for t in tasks if t not in ("assist", "suppress")]
+    if not tasks or bad:
+        raise ValueError(f"tasks must be a non-empty subset of ('assist', 'suppress'), got {tasks!r}")
+    return tasks
+
+
+def _load_spec(spec: str):
+    """``package.module:Attribute`` -> the object (ValueError naming the spec if it cannot be imported)."""
+    import importlib
+    module, _, attr = spec.partition(":")
+    try:
+        obj = importlib.import_module(module)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError) as error:
+        raise ValueError(f"controller {spec!r}: cannot import it ({type(error).__name__}: {error})") from None
+    if not callable(obj):
+        raise ValueError(f"controller {spec!r} is not callable (a Controller class or a factory(env, **kwargs))")
+    return obj
+
+
+def _entry_points() -> dict:
+    """name -> (factory, tasks) of the installed ``wrist_gym.controllers`` entry points (loaded on use)."""
+    from importlib.metadata import entry_points
+    found = {}
+    for point in entry_points(group=ENTRY_POINT_GROUP):
+        found.setdefault(point.name, point)
+    return found
+
+
+def _plugin(name):
+    """(factory, tasks) of a user controller name, or None: registered, module:Class, entry point."""
+    if name in _USER:
+        return _USER[name]
+    if ":" in name and not name.startswith("policy:"):
+        factory = _load_spec(name)
+        return factory, _tasks_of(factory)
+    point = _entry_points().get(name)
+    if point is not None:
+        try:
+            factory = point.load()
+        except Exception as error:
+            raise ValueError(f"controller {name!r} (entry point {point.value!r}) cannot be loaded: "
+                             f"{type(error).__name__}: {error}") from None
+        return factory, _tasks_of(factory)
+    return None
+
+
+def register_policy(path, name=None, algo=None, tasks=("assist",)) -> str:
+    """Register a saved stable-baselines3 policy (``.zip``) as controller ``policy:<file stem>`` (or ``name``);
+    its algorithm from the ``.json`` beside it (``wrist-gym train`` writes one), else the file name
+    (``sac_*``, ``ppo_*``), else ``algo``. Returns the name."""
+    import json
+    import pathlib
+    path = pathlib.Path(path).expanduser().resolve()
+    if not path.is_file():
+        raise ValueError(f"--policy {path}: no such file (a stable-baselines3 .zip, e.g. from wrist-gym train)")
+    if algo is None:
+        meta = path.with_suffix(".json")
+        if meta.is_file():
+            try:
+                algo = json.loads(meta.read_text())["config"]["algo"]
+            except (ValueError, KeyError, TypeError):
+                algo = None
+    if algo is None:
+        prefix = path.name.split("_")[0].lower()
+        algo = prefix if prefix in POLICY_ALGOS else None
+    if algo not in POLICY_ALGOS:
+        raise ValueError(f"--policy {path}: cannot tell its algorithm (none of {', '.join(POLICY_ALGOS)} in a .json "
+                         f"beside it or its file name); pass algo=")
+    name = name or f"policy:{path.stem}"
+    from .policy import PolicyController
+    _USER[name] = (functools.partial(PolicyController, algo=algo, path=str(path)), tuple(tasks))
+    return name
+
+
+def user_controllers() -> dict:
+    """The controllers registered in this process (name -> (factory, tasks)): a benchmark hands the picklable
+    ones to its worker processes."""
+    return dict(_USER)
+
+
+def _builtin():
+    """name -> (factory, tasks it supports): the controllers that ship with wrist-gym."""
     from .base import NoControl
     from .feedback import ComputedTorqueController, PDController
     from .mpc import MPCController
@@ -35,6 +158,27 @@ def _registry():
     }
 
 
+def _registry():
+    """name -> (factory, tasks it supports): the built-in controllers and those registered in this process
+    (entry points and module:Class names are resolved by name, see :func:`make`)."""
+    registry = _builtin()
+    for name, entry in _USER.items():
+        registry.setdefault(name, entry)
+    return registry
+
+
+def _lookup(name):
+    """(factory, tasks) of any controller name but the shipped policies, or None."""
+    entry = _registry().get(name)
+    return entry if entry is not None else _plugin(name)
+
+
+def all_names() -> tuple:
+    """Every controller name known without importing anything: built-in, registered, entry points, policies."""
+    names = tuple(_registry()) + available_policies()
+    return names + tuple(n for n in _entry_points() if n not in names)
+
+
 def _suppress_defaults(env, name) -> dict:
     """Tuned defaults that apply in the suppress task only (see controllers/suppress.py)."""
     from .base import task_of
@@ -52,10 +196,11 @@ def controller_tasks(name: str) -> tuple:
     """The tasks a controller supports ("assist", "suppress"); learned policies: assist (their training task)."""
     if name in POLICY_ALGOS:
         return ("assist",)
-    registry = _registry()
-    if name not in registry:
-        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(CONTROLLERS)}")
-    return registry[name][1]
+    entry = _lookup(name)
+    if entry is None:
+        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
+                         f"(or package.module:Class, an entry point in group {ENTRY_POINT_GROUP!r}, --policy PATH)")
+    return entry[1]
 POLICY_ALGOS = ("sac", "ppo")
 
 
@@ -79,11 +224,11 @@ def make(name: str, env, **kwargs):
                              f"{task!r}; suppress controllers: {', '.join(_for_task('suppress'))}")
         from .policy import PolicyController
         return PolicyController(env, name, **kwargs)
-    registry = _registry()
-    if name not in registry:
-        valid = CONTROLLERS + available_policies()
-        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(valid)}")
-    factory, tasks = registry[name]
+    entry = _lookup(name)
+    if entry is None:
+        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
+                         f"(or package.module:Class, an entry point in group {ENTRY_POINT_GROUP!r}, --policy PATH)")
+    factory, tasks = entry
     if task not in tasks:
         raise ValueError(f"controller {name!r} supports task(s) {', '.join(tasks)}, not {task!r}; controllers for "
                          f"{task!r}: {', '.join(_for_task(task))}")
@@ -92,3 +237,13 @@ def make(name: str, env, **kwargs):
 
 def _for_task(task):
     return tuple(n for n, (_, tasks) in _registry().items() if task in tasks)
+
+
+def known(name: str) -> bool:
+    """Whether ``name`` resolves to a controller (without building one)."""
+    if name in POLICY_ALGOS:
+        return name in available_policies()
+    try:
+        return _lookup(name) is not None
+    except ValueError:
+        return False

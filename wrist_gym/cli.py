@@ -1,4 +1,4 @@
-"""The ``wrist-gym`` console script: ``bench``, ``train``, ``replay``, ``info`` (each with ``--help``)."""
+"""The ``wrist-gym`` console script: ``bench``, ``report``, ``train``, ``replay``, ``info`` (each with ``--help``)."""
 from __future__ import annotations
 
 import argparse
@@ -21,14 +21,16 @@ def _info(args):
     from .rl import versions
     from .tremor import PRESETS
     from .voluntary import REFERENCES
-    from .controllers import CONTROLLERS
+    from .controllers import all_names
     for key, value in versions().items():
         print(f"{key:18s} {value}")
     print("environments      ", ", ".join(e for e in gymnasium.registry if e.startswith("WristGym/")))
     print("joints            ", ", ".join(JOINT_TYPES))
     print("tremors           ", ", ".join(PRESETS))
     print("references        ", ", ".join(REFERENCES))
-    print("controllers       ", ", ".join(CONTROLLERS))
+    print("controllers       ", ", ".join(all_names()))
+    from .benchmarks.suites import SUITES
+    print("suites            ", ", ".join(SUITES))
     folder = importlib.resources.files("wrist_gym.policies")
     policies = sorted(p.name for p in folder.iterdir() if p.name.endswith(".json"))
     for name in policies:
@@ -42,7 +44,13 @@ def _info(args):
 def _bench(args):
     from .benchmarks.runner import run_suite
     run_suite(args.suite, controllers=args.controllers, seeds=args.seeds, jobs=args.jobs, out=args.out,
-              record=args.record)
+              record=args.record, executor=args.executor, address=args.address, record_filter=args.record_filter,
+              policies=args.policy)
+
+
+def _report(args):
+    from .benchmarks.report import report
+    report(args.out)
 
 
 def _replay(args):
@@ -78,14 +86,31 @@ def build_parser():
     parser = argparse.ArgumentParser(prog="wrist-gym", description="Wrist tremor-suppression benchmarks.")
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", help="run a scenario suite for several controllers (resumable)")
-    bench.add_argument("--suite", default="suppress", help="scenario suite: suppress (default), default (the assist task), smoke, suppress-smoke")
+    bench.add_argument("--suite", default="suppress",
+                       help="a shipped suite: suppress (default), suppress-smoke, default (the assist task), smoke, "
+                            "population; or a path to a suite file (.toml)")
     bench.add_argument("--controllers", nargs="+", default=None, action=_UniqueNames,
-                       help="controller names, each once (default: the suite's)")
+                       help="controller names, each once (default: the suite's): built-in, registered, an entry point "
+                            "of group wrist_gym.controllers, or package.module:Class")
+    bench.add_argument("--policy", action="append", default=[], metavar="PATH",
+                       help="a saved stable-baselines3 policy (.zip) to run as controller policy:<file stem>; "
+                            "repeatable")
     bench.add_argument("--seeds", type=_integer(1), default=None, help="seeds per scenario, >= 1 (default: the suite's)")
     bench.add_argument("--jobs", type=_integer(1), default=1, help="parallel worker processes, >= 1")
     bench.add_argument("--out", default="out/bench", help="output folder (results.jsonl, summary.md, PNGs)")
     bench.add_argument("--record", action="store_true", help="write a rerun recording per episode")
+    bench.add_argument("--record-filter", action="append", default=None, metavar="GLOB",
+                       help="record only the episodes whose key (suite@vN|scenario|controller|seed) matches this "
+                            "glob, e.g. '*|mpc|0' (implies --record; repeatable)")
+    bench.add_argument("--executor", choices=("process", "ray"), default="process",
+                       help="process: --jobs local worker processes (default); ray: --jobs Ray workers")
+    bench.add_argument("--address", default=None,
+                       help="with --executor ray: an existing Ray cluster ('auto', 'ray://host:10001'); "
+                            "default: a local Ray instance")
     bench.set_defaults(func=_bench)
+    report = sub.add_parser("report", help="rebuild summary, tables and figures of a bench folder from its results")
+    report.add_argument("out", help="a wrist-gym bench output folder (with results.jsonl)")
+    report.set_defaults(func=_report)
     train = sub.add_parser("train", help="train a stable-baselines3 policy")
     train.add_argument("--algo", choices=("sac", "ppo"), required=True)
     train.add_argument("--env", default="WristGym/Wrist-v0")
