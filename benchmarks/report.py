@@ -451,6 +451,9 @@ def _tradeoff(out, group, head):
             points.append((x, y))
             who.append(name)
         front = pareto_front(points)
+        if front:
+            ax.scatter([points[i][0] for i in front], [points[i][1] for i in front], s=150, facecolors="none",
+                       edgecolors="black", lw=0.8, zorder=2)
         if len(front) > 1:
             xs, ys = [points[i][0] for i in front], [points[i][1] for i in front]
             ax.step(xs, ys, where="post", color="black", ls="--", lw=0.8, zorder=2)
@@ -464,7 +467,8 @@ def _tradeoff(out, group, head):
     from matplotlib.lines import Line2D
     fig.suptitle(f"Benchmark {group[0]['suite']} v{group[0]['suite_version']}: tremor reduction against the cost to "
                  f"voluntary motion\n(mean and 95 % confidence interval per controller; up and left is better)")
-    _legend(fig, names, extra=[(Line2D([], [], color="black", ls="--", lw=0.8), "Pareto front")])
+    _legend(fig, names, extra=[(Line2D([], [], color="black", ls="--", lw=0.8, marker="o", mfc="none", ms=9),
+                                "Pareto front")])
     fig.tight_layout()
     path = out / f"{head}tradeoff.png"
     fig.savefig(path, dpi=130, bbox_inches="tight")

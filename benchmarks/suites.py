@@ -327,7 +327,8 @@ def shipped_suite_path(name: str):
 
 def _shipped():
     folder = importlib.resources.files("wrist_gym.benchmarks").joinpath("suite_files")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    found = {p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml")}
+    return [n for n in SHIPPED if n in found] + sorted(found - set(SHIPPED))
 
 
 class _Suites(dict):
