@@ -5,7 +5,8 @@
 * **Append-only.** ``results.jsonl`` is never rewritten: each record is one ``os.write`` of one line on an
   ``O_APPEND`` descriptor, then ``fsync``. A line torn by a kill is left where it is; the next append starts
   on a fresh line, and the fragment is quarantined when the file is read.
-* **Keyed.** Every record has a key (suite@version|scenario|controller|seed) that must agree with its fields;
+* **Keyed.** Every record has a key (suite@version|scenario|controller|seed) that must agree with its fields
+  (and, since suites are files, the suite's content hash in ``suite_hash``: see :mod:`.suites`);
   on load the first record of a key wins and later ones are reported as duplicates (never counted).
 * **Validated.** A line that is not JSON, not an object, or lacks a required field (or has the wrong type) is
   copied to ``results.quarantine.jsonl`` (once, with its line number, byte offset and the reason) and
@@ -61,6 +62,8 @@ def record_problem(record) -> str | None:
             return f"field {name!r} must be {_kind_name(kind)}, got a boolean"
         if not isinstance(value, kind):
             return f"field {name!r} must be {_kind_name(kind)}, got {type(value).__name__}"
+    if "suite_hash" in record and not isinstance(record["suite_hash"], str):
+        return f"field 'suite_hash' must be a string, got {type(record['suite_hash']).__name__}"
     if record["seed"] < 0 or record["steps"] < 0:
         return "seed and steps must be non-negative"
     key = f"{record['suite']}@v{record['suite_version']}|{record['scenario']}|{record['controller']}|{record['seed']}"
