@@ -97,7 +97,9 @@ def run_episode(task):
     key = episode_key(suite, scenario, controller_name, seed)
     folder = pathlib.Path(out) / "trajectories"
     folder.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(folder / f"{_safe_name(key)}.npz", fs=fs, **log)
+    partial = folder / f".{_safe_name(key)}.partial.npz"        # complete or absent: another episode reads it
+    np.savez_compressed(partial, fs=fs, **log)
+    partial.replace(folder / f"{_safe_name(key)}.npz")
     stats = ctrl.stats()
     band = scenario.band
     metrics = episode_metrics(log, fs, scenario.tremor, band)
@@ -230,18 +232,24 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
     def wanted(key):                       # not stored yet, or stored but its recording is missing
         return key not in done or (recorded(key) and not _recording_path(out, key).exists())
 
-    def todo(group):
+    def todo(chosen):
         tasks = []
         for scenario in suite.scenarios:
             for name in names:
                 for seed in range(seeds):
                     key = episode_key(suite, scenario, name, seed)
-                    if (name in suite.baselines) == group and runnable(scenario, name) and wanted(key):
+                    if chosen(name) and runnable(scenario, name) and wanted(key):
                         tasks.append((suite, scenario, name, seed, str(out), recorded(key)))
         return tasks
 
-    # the baselines first: the suppress metrics of every other episode are measured against them
-    phases = [todo(True), todo(False)] if suite.task == "suppress" else [todo(True) + todo(False)]
+    # the baselines first: the suppress metrics of every other episode are measured against them; in
+    # suppress the intent before the no-device run (whose distortion is measured against it), each phase
+    # finished before the next, so no episode depends on which reference happened to finish first
+    if suite.task == "suppress":
+        phases = [todo(lambda n: n == INTENT), todo(lambda n: n == NO_DEVICE),
+                  todo(lambda n: n not in suite.baselines)]
+    else:
+        phases = [todo(lambda n: n in suite.baselines) + todo(lambda n: n not in suite.baselines)]
     every = [task for tasks in phases for task in tasks]
     rerecord = sum(episode_key(*task[:4]) in done for task in every)
     if rerecord:
