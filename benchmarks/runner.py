@@ -203,6 +203,9 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
     from wrist_gym.rl import has_shipped_policy
     policies = available_policies() if suite.task == "assist" else ()
     names = tuple(controllers or (suite.controllers + policies))
+    for name in names:                     # package.module:Class: say why it cannot be imported
+        if ":" in name and not name.startswith("policy:"):
+            controller_tasks(name)
     unknown = [n for n in names if not registry.known(n) and n not in suite.baselines]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; valid controllers: {', '.join(registry.all_names())} "

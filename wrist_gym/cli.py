@@ -42,7 +42,10 @@ def _info(args):
 
 
 def _bench(args):
+    import os
     from .benchmarks.runner import run_suite
+    if os.getcwd() not in sys.path:          # --controllers package.module:Class from the current folder
+        sys.path.insert(0, os.getcwd())
     run_suite(args.suite, controllers=args.controllers, seeds=args.seeds, jobs=args.jobs, out=args.out,
               record=args.record, executor=args.executor, address=args.address, record_filter=args.record_filter,
               policies=args.policy)
