@@ -355,9 +355,11 @@ def make_figures(out, records, prefix=None):
     return written
 
 
-def _legend(fig, names, extra=()):
+def _legend(fig, names, extra=(), patches=False):
     from matplotlib.lines import Line2D
-    handles = [Line2D([], [], color=colour(n), ls=linestyle(n), lw=2) for n in names] + [h for h, _ in extra]
+    from matplotlib.patches import Patch
+    handles = [Patch(color=colour(n)) if patches else Line2D([], [], color=colour(n), ls=linestyle(n), lw=2)
+               for n in names] + [h for h, _ in extra]
     fig.legend(handles, list(names) + [label for _, label in extra], loc="center left", bbox_to_anchor=(1.0, 0.5),
                frameon=False, title="controller")
 
@@ -402,7 +404,7 @@ def _bars(out, group, head):
     over = "patients and seeds" if any(p for _, p, _ in rows) else f"{seeds} seed{'s' * (seeds > 1)}"
     fig.suptitle(f"Benchmark {group[0]['suite']} v{group[0]['suite_version']}: each metric per scenario\n"
                  f"(bars: mean over {over}; whiskers: 95 % confidence interval, Student's t, sample sd)")
-    _legend(fig, names)
+    _legend(fig, names, patches=True)
     fig.tight_layout()
     path = out / f"{head}bars.png"
     fig.savefig(path, dpi=130, bbox_inches="tight")

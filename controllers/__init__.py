@@ -175,7 +175,7 @@ def _lookup(name):
 
 def all_names() -> tuple:
     """Every controller name known without importing anything: built-in, registered, entry points, policies."""
-    names = tuple(_registry()) + available_policies()
+    names = CONTROLLERS + tuple(n for n in _registry() if n not in CONTROLLERS) + available_policies()
     return names + tuple(n for n in _entry_points() if n not in names)
 
 
