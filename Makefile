@@ -16,7 +16,7 @@ $(BIN)/python:
 
 venv: $(BIN)/python
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test,daqp,ray]'
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[all,test,docs]'
 
 demo: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m wrist_gym.demo --out $(OUT)
