@@ -25,10 +25,9 @@ MAX_RETRIES = 3
 
 
 def _import_ray():
-    try:
-        import ray
-    except ImportError:
-        raise RuntimeError("--executor ray needs Ray: pip install 'wrist-gym[ray]' (or pip install ray)") from None
+    from wrist_gym.extras import require
+    require("ray", "--executor ray")
+    import ray
     return ray
 
 

@@ -123,6 +123,8 @@ def register_policy(path, name=None, algo=None, tasks=("assist",)) -> str:
         raise ValueError(f"--policy {path}: cannot tell its algorithm (none of {', '.join(POLICY_ALGOS)} in a .json "
                          f"beside it or its file name); pass algo=")
     name = name or f"policy:{path.stem}"
+    from wrist_gym.extras import require
+    require("rl", f"controller {name!r} (a stable-baselines3 policy)")
     from .policy import PolicyController
     _USER[name] = (functools.partial(PolicyController, algo=algo, path=str(path)), tuple(tasks))
     return name
@@ -226,6 +228,8 @@ def make(name: str, env, **kwargs):
         if task != "assist":
             raise ValueError(f"controller {name!r} (a policy trained on the assist task) does not support task "
                              f"{task!r}; suppress controllers: {', '.join(_for_task('suppress'))}")
+        from wrist_gym.extras import require
+        require("rl", f"controller {name!r} (a stable-baselines3 policy)")
         from .policy import PolicyController
         return PolicyController(env, name, **kwargs)
     entry = _lookup(name)

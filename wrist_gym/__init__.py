@@ -3,33 +3,49 @@ from .parameters import HAND_PRESETS, JOINT_TYPES, PASSIVE_IMPEDANCE, WristParam
 from .wrist import Wrist
 
 
-def __getattr__(name):
+def __getattr__(name: str):
     if name == "RerunRecorder":        # imported lazily: rerun-sdk is large
         from .recorder import RerunRecorder
         return RerunRecorder
     raise AttributeError(name)
 
 __all__ = ["JOINT_TYPES", "HAND_PRESETS", "PASSIVE_IMPEDANCE", "WristParameters", "Wrist", "make_parameters",
-           "RerunRecorder"]
+           "RerunRecorder", "ENV_IDS", "__version__"]
 __version__ = "0.1.0"
 
 
 #: kwargs of the registered suppress ids: the person's task, with the Charles-lab passive impedance (a
 #: person's wrist is not a free hinge)
 SUPPRESS_DEFAULTS = {"task": "suppress", **PASSIVE_IMPEDANCE}
+#: kwargs of the v1 assist ids: the v0 task with the person's passive impedance on (v0 has none: with zero
+#: torque its hand leaves the ROM in 0.22 s), as in the benchmark's assist scenarios
+ASSIST_V1_DEFAULTS = dict(PASSIVE_IMPEDANCE)
+
+#: every registered id -> (entry point, vector entry point, kwargs). v0 ids keep their behaviour (golden
+#: hashes in tests/test_person.py); a behaviour change gets a new version.
+ENV_IDS = {
+    "WristGym/Wrist-v0": ("wrist_gym.envs.registration:make_wrist", "wrist_gym.vector:make_wrist_vector", {}),
+    "WristGym/TAWE-v0": ("wrist_gym.envs.registration:make_tawe", "wrist_gym.vector:make_tawe_vector", {}),
+    "WristGym/Wrist-v1": ("wrist_gym.envs.registration:make_wrist", "wrist_gym.vector:make_wrist_vector",
+                          ASSIST_V1_DEFAULTS),
+    "WristGym/TAWE-v1": ("wrist_gym.envs.registration:make_tawe", "wrist_gym.vector:make_tawe_vector",
+                         ASSIST_V1_DEFAULTS),
+    # the suppress task: the person moves by their own muscles, the device does not see the intent
+    "WristGym/WristSuppress-v0": ("wrist_gym.envs.registration:make_wrist", "wrist_gym.vector:make_wrist_vector",
+                                  SUPPRESS_DEFAULTS),
+    "WristGym/TAWESuppress-v0": ("wrist_gym.envs.registration:make_tawe", "wrist_gym.vector:make_tawe_vector",
+                                 SUPPRESS_DEFAULTS),
+}
 
 
-def _register_environments():
-    """Gymnasium >= 1.0 has no plugin entry points: register on import (``gymnasium.register_envs(wrist_gym)``)."""
+def _register_environments() -> None:
+    """Gymnasium >= 1.0 has no plugin entry points: register on import (``gymnasium.register_envs(wrist_gym)``).
+
+    ``max_episode_steps`` stays None in the registry: each entry point wraps its env in a ``TimeLimit`` of the
+    env's own ``episode_seconds`` (see :mod:`wrist_gym.envs.registration`)."""
     from gymnasium.envs.registration import register, registry
 
-    wrist, tawe = "wrist_gym.vector:make_wrist_vector", "wrist_gym.vector:make_tawe_vector"
-    for env_id, entry_point, vector_entry_point, kwargs in (
-            ("WristGym/Wrist-v0", "wrist_gym.envs.wrist_v0:WristEnv", wrist, {}),
-            ("WristGym/TAWE-v0", "wrist_gym.envs.tawe_v0:TaweEnv", tawe, {}),
-            # the suppress task: the person moves by their own muscles, the device does not see the intent
-            ("WristGym/WristSuppress-v0", "wrist_gym.envs.wrist_v0:WristEnv", wrist, SUPPRESS_DEFAULTS),
-            ("WristGym/TAWESuppress-v0", "wrist_gym.envs.tawe_v0:TaweEnv", tawe, SUPPRESS_DEFAULTS)):
+    for env_id, (entry_point, vector_entry_point, kwargs) in ENV_IDS.items():
         if env_id not in registry:
             # gymnasium.make_vec(id, n, vectorization_mode="vector_entry_point"): the batched wrist_gym.vector
             register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=dict(kwargs))

@@ -52,6 +52,8 @@ class EpisodeRecording:
     """One rerun recording of one episode, written on close()."""
 
     def __init__(self, model: mujoco.MjModel, path, properties: dict | None = None):
+        from .extras import require
+        require("replay", "recording an episode (rerun)")
         import rerun as rr
         self.rr = rr
         self.model = model

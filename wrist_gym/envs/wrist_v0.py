@@ -67,10 +67,13 @@ from __future__ import annotations
 
 import math
 
+from typing import Any
+
 import gymnasium
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import EzPickle
 
 from .. import validation
 from ..devices import Actuator, Cuff, Sensors
@@ -90,6 +93,10 @@ _BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mj
 BLOCK_STEPS = 8192
 #: the first block of an episode (then doubling up to BLOCK_STEPS): a reset evaluates 0.13 s, not 16 s
 FIRST_BLOCK_STEPS = 64
+#: the free camera's view when ``camera_name=None`` and ``camera_id=None`` (Gymnasium v5's default_camera_config)
+DEFAULT_CAMERA_CONFIG = {"distance": 0.6, "azimuth": 90.0, "elevation": -15.0, "lookat": np.array([0.0, 0.0, 0.06])}
+#: keys of ``reset(options=...)``; the seeds are the suppress task's
+RESET_OPTIONS = ("angles", "velocities", "tremor_seed", "intent_seed")
 
 
 def torque_box(limits: dict | None):
@@ -103,8 +110,16 @@ def torque_box(limits: dict | None):
     return (np.array([-limits["flexion"], -limits["ulnar"]]), np.array([limits["extension"], limits["radial"]]))
 
 
-class WristEnv(gymnasium.Env):
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 500}
+def camera_names(model: mujoco.MjModel) -> list[str]:
+    """The named cameras of a model (what ``camera_name`` accepts)."""
+    return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) or f"<unnamed {i}>" for i in range(model.ncam)]
+
+
+class WristEnv(gymnasium.Env, EzPickle):
+    """The forearm-wrist-hand under a tremor, with the exoskeleton's torques on (FE, RUD) as the action (see the
+    module docstring for spaces, reward, episode end and kwargs)."""
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 500}
     exo = None
 
     def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", tremor: str = "parkinsonian",
@@ -114,9 +129,20 @@ class WristEnv(gymnasium.Env):
                  tracking_weights=(200.0, 1000.0, 0.1, 0.1), effort_weights=(0.4, 0.4),
                  reset_noise_scale: float = 0.01, termination_margin: float = 0.2,
                  render_mode: str | None = None, width: int = 640, height: int = 480,
-                 camera_name: str = "side", task: str = "assist", tremor_weights=(1000.0, 1000.0),
+                 camera_name: str | None = "side", task: str = "assist", tremor_weights=(1000.0, 1000.0),
                  resistance_weights=(4.0, 4.0), person_kwargs: dict | None = None, intent_onset: float = 1.0,
-                 sensors="ideal", actuator="ideal", cuff="ideal", **model_params):
+                 sensors="ideal", actuator="ideal", cuff="ideal", camera_id: int | None = None,
+                 default_camera_config: dict | None = None, **model_params: Any) -> None:
+        EzPickle.__init__(self, joint=joint, hand=hand, tremor=tremor, tremor_kwargs=tremor_kwargs,
+                          reference=reference, reference_kwargs=reference_kwargs, control_hz=control_hz,
+                          sim_dt=sim_dt, episode_seconds=episode_seconds, torque_limits=torque_limits,
+                          obs_noise=obs_noise, tracking_weights=tracking_weights, effort_weights=effort_weights,
+                          reset_noise_scale=reset_noise_scale, termination_margin=termination_margin,
+                          render_mode=render_mode, width=width, height=height, camera_name=camera_name, task=task,
+                          tremor_weights=tremor_weights, resistance_weights=resistance_weights,
+                          person_kwargs=person_kwargs, intent_onset=intent_onset, sensors=sensors,
+                          actuator=actuator, cuff=cuff, camera_id=camera_id,
+                          default_camera_config=default_camera_config, **model_params)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {', '.join(self.metadata['render_modes'])}")
         validation.number("control_hz", control_hz, low=0.0, low_open=True, unit="Hz")
@@ -180,7 +206,12 @@ class WristEnv(gymnasium.Env):
         self._equality_rows = int((self._data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY).sum())
         self._low, self._high = self.action_space.low.tolist(), self.action_space.high.tolist()
         self._rom_low, self._rom_high = ROM_LOW.tolist(), ROM_HIGH.tolist()
-        self._camera_name, self._width, self._height = camera_name, int(width), int(height)
+        self._camera_name, self._camera_id = self._check_camera(camera_name, camera_id)
+        self._width, self._height = int(width), int(height)
+        if default_camera_config is not None and not isinstance(default_camera_config, dict):
+            raise ValueError(f"default_camera_config must be a dict (MujocoRenderer's default_cam_config: distance, "
+                             f"azimuth, elevation, lookat), got {default_camera_config!r}")
+        self.default_camera_config = dict(DEFAULT_CAMERA_CONFIG, **(default_camera_config or {}))
         self._stateful_tremor = bool(getattr(self.tremor, "stateful", False))
         # what the device senses and does (wrist_gym.devices); all "ideal" = the simulation's state and a rigid,
         # instantaneous torque, exactly as before
@@ -192,6 +223,44 @@ class WristEnv(gymnasium.Env):
         self._device_torque = np.zeros(2)
         if hasattr(self.task, "bind"):
             self.task.bind(self)
+
+    def _check_camera(self, camera_name, camera_id):
+        """Validate ``camera_name`` / ``camera_id`` against the model's cameras (both None: the free camera)."""
+        names = camera_names(self.wrist.model)
+        if camera_name is not None and camera_id is not None:
+            raise ValueError(f"give camera_name or camera_id, not both (camera_name={camera_name!r}, "
+                             f"camera_id={camera_id!r})")
+        if camera_name is not None and camera_name not in names:
+            raise ValueError(f"unknown camera_name {camera_name!r}; valid cameras: {', '.join(names) or 'none'} "
+                             f"(or camera_name=None and camera_id=None for the free camera)")
+        if camera_id is not None:
+            if isinstance(camera_id, bool) or not isinstance(camera_id, (int, np.integer)) \
+                    or not -1 <= camera_id < len(names):
+                raise ValueError(f"camera_id must be an int in -1..{len(names) - 1} (-1: the free camera), got "
+                                 f"{camera_id!r}; cameras: {', '.join(names) or 'none'}")
+            camera_id = int(camera_id)
+        return camera_name, camera_id
+
+    # --- Gymnasium v5 conventions ------------------------------------------------------------------------
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The MuJoCo model (``env.unwrapped.model``, as in Gymnasium's MuJoCo envs); also ``self.wrist.model``."""
+        return self.wrist.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo data (``env.unwrapped.data``); also ``self.wrist.data``."""
+        return self.wrist.data
+
+    @property
+    def dt(self) -> float:
+        """Seconds per ``step()`` (the control period; ``frame_skip`` physics steps of ``sim_dt``)."""
+        return self.control_dt
+
+    @property
+    def frame_skip(self) -> int:
+        """Physics steps per ``step()``."""
+        return self.substeps
 
     def _bind_views(self):
         """Cached views into MjData (valid for the data's lifetime) keep pybind lookups off the hot path;
@@ -223,14 +292,33 @@ class WristEnv(gymnasium.Env):
         self.wrist.apply_torque(applied[0], applied[1])
 
     # --- Gymnasium API -----------------------------------------------------------------------------------
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        """Start an episode. ``seed`` fixes tremor, reference and initial-state noise.
+
+        ``options`` (all optional): ``"angles"`` (q1, q2) the initial posture in rad (default: the reference's
+        start plus uniform noise of ``reset_noise_scale``), ``"velocities"`` (q̇1, q̇2) in rad/s (default: the
+        reference's); suppress task only: ``"tremor_seed"``, ``"intent_seed"`` (ints) re-draw the tremor or the
+        intent alone. The noise is drawn whether or not ``angles`` is given, so the other draws do not move.
+        """
         super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; valid: {', '.join(RESET_OPTIONS)}")
+        start = {}
+        for key in ("angles", "velocities"):
+            if options.get(key) is not None:
+                start[key] = validation.array(f"options[{key!r}]", options[key], (2,),
+                                              unit="rad" if key == "angles" else "rad/s")
         rng = self.np_random
         if self.task.name == "assist":        # one stream, in this order: the environments' historical draws
             tremor_rng = intent_rng = rng
+            for key in ("tremor_seed", "intent_seed"):
+                if key in options:
+                    raise ValueError(f"options[{key!r}] is an option of the suppress task (task='suppress'); "
+                                     f"this env's task is 'assist' (reset(seed=...) seeds everything)")
         else:                                 # independent streams: the intent never shifts the tremor
             tremor_rng, intent_rng, rng = rng.spawn(3)
-            options = options or {}
             for key in ("tremor_seed", "intent_seed"):
                 if key in options and not isinstance(options[key], (int, np.integer)):
                     raise ValueError(f"options[{key!r}] must be an int seed, got {options[key]!r}")
@@ -242,8 +330,11 @@ class WristEnv(gymnasium.Env):
         self.reference.reset(intent_rng)
         self._load_block(0, FIRST_BLOCK_STEPS)
         q0 = self._rho[0] + rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, 2)
+        dq0 = self._drho[0]
+        q0 = start.get("angles", q0)
+        dq0 = start.get("velocities", dq0)
         mujoco.mj_resetData(self._model, self._data)
-        self.wrist.set_angles(q0[0], q0[1], self._drho[0, 0], self._drho[0, 1])
+        self.wrist.set_angles(q0[0], q0[1], dq0[0], dq0[1])
         self._step_index = 0
         self._warnings = self._warning_count()
         self._read_state()
@@ -257,7 +348,8 @@ class WristEnv(gymnasium.Env):
         self.task.reset(self)
         return self._observe(), self._info(self.task.zero_reward_terms(), unstable=False)
 
-    def step(self, action):
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One control period: clip the action to the box, apply it and the tremor, ``frame_skip`` physics steps."""
         previous = self._begin_step(action)
         mujoco.mj_step(self._model, self._data, nstep=self.substeps)
         return self._finish_step(previous)
@@ -311,18 +403,23 @@ class WristEnv(gymnasium.Env):
             self.render()
         return observation, reward, terminated, truncated, info
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
+        """``rgb_array``: (height, width, 3) uint8; ``depth_array``: (height, width) float32 (metres);
+        ``human``: a window (needs a display). Camera: ``camera_name`` / ``camera_id``, else the free camera at
+        ``default_camera_config``."""
         if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array', "
+                                  "'depth_array' or 'human'")
             return None
         if self._renderer is None:
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
-            self._renderer = MujocoRenderer(self._model, self._data, width=self._width, height=self._height,
+            self._renderer = MujocoRenderer(self._model, self._data, default_cam_config=self.default_camera_config,
+                                            width=self._width, height=self._height, camera_id=self._camera_id,
                                             camera_name=self._camera_name)
         mujoco.mj_forward(self._model, self._data)
         return self._renderer.render(self.render_mode)
 
-    def close(self):
+    def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
