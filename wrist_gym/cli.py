@@ -1,5 +1,5 @@
-"""The ``wrist-gym`` console script: ``bench``, ``report``, ``train``, ``replay``, ``info``, ``identify`` (each with
-``--help``)."""
+"""The ``wrist-gym`` console script: ``bench``, ``report``, ``train``, ``replay``, ``info``, ``identify``, ``view``,
+``export-mjcf`` (each with ``--help``; ``wrist-gym --version``)."""
 from __future__ import annotations
 
 import argparse
@@ -7,6 +7,8 @@ import sys
 
 
 def _train(args):
+    from .extras import require
+    require("rl", "wrist-gym train")
     from .rl import train
     path = train(args.algo, args.env, args.steps, args.out, seed=args.seed, n_envs=args.n_envs,
                  progress_bar=not args.no_progress)
@@ -19,12 +21,14 @@ def _info(args):
     import json
 
     from . import JOINT_TYPES
-    from .rl import versions
+    from .extras import EXTRAS, available, versions
     from .tremor import PRESETS
     from .voluntary import REFERENCES
     from .controllers import all_names
     for key, value in versions().items():
         print(f"{key:18s} {value}")
+    print("extras            ", ", ".join(f"{name} ({'installed' if available(name) else 'missing'})"
+                                          for name in EXTRAS))
     print("environments      ", ", ".join(e for e in gymnasium.registry if e.startswith("WristGym/")))
     print("joints            ", ", ".join(JOINT_TYPES))
     print("tremors           ", ", ".join(PRESETS))
@@ -44,6 +48,11 @@ def _info(args):
 
 def _bench(args):
     import os
+    from .extras import require
+    if args.record or args.record_filter:
+        require("replay", "wrist-gym bench --record")
+    if args.executor == "ray":
+        require("ray", "wrist-gym bench --executor ray")
     from .benchmarks.runner import run_suite
     if os.getcwd() not in sys.path:          # --controllers package.module:Class from the current folder
         sys.path.insert(0, os.getcwd())
@@ -58,6 +67,8 @@ def _report(args):
 
 
 def _replay(args):
+    from .extras import require
+    require("replay", "wrist-gym replay")
     from .replay import replay
     replay(args.file)
 
@@ -79,6 +90,39 @@ def _identify(args):
                                      hand_mass=hand_mass)
     print(f"{args.env}, sensors {args.noise}:")
     print(result.summary())
+
+
+def _env_kwargs(pairs):
+    """``KEY=VALUE`` pairs -> kwargs; values are Python literals where they parse (``m=0.8``, ``gravity=False``,
+    ``stiffness=(1,2)``), else strings (``tremor=essential``)."""
+    import ast
+    kwargs = {}
+    for pair in pairs or []:
+        key, sep, text = pair.partition("=")
+        if not sep or not key.isidentifier():
+            raise ValueError(f"--kwarg {pair!r}: expected KEY=VALUE, e.g. tremor=essential or m=0.8")
+        try:
+            kwargs[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            kwargs[key] = text
+    return kwargs
+
+
+def _make_env(args):
+    import gymnasium
+    return gymnasium.make(args.env, **_env_kwargs(args.kwarg))
+
+
+def _view(args):
+    from .viewer import view
+    view(_make_env(args), seconds=args.seconds, controller=args.controller)
+
+
+def _export(args):
+    from .export import export_mjcf
+    env = _make_env(args)
+    path = export_mjcf(env, args.out)
+    print(f"wrote {path} (the composed model of {args.env}; mujoco.MjModel.from_xml_path loads it)")
 
 
 def _integer(minimum):
@@ -106,7 +150,10 @@ class _UniqueNames(argparse.Action):
 
 
 def build_parser():
+    from . import __version__
     parser = argparse.ArgumentParser(prog="wrist-gym", description="Wrist tremor-suppression benchmarks.")
+    parser.add_argument("--version", action="version", version=f"wrist-gym {__version__}",
+                        help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", help="run a scenario suite for several controllers (resumable)")
     bench.add_argument("--suite", default="suppress",
@@ -135,16 +182,17 @@ def build_parser():
     report.add_argument("out", help="a wrist-gym bench output folder (with results.jsonl)")
     report.set_defaults(func=_report)
     train = sub.add_parser("train", help="train a stable-baselines3 policy")
-    train.add_argument("--algo", choices=("sac", "ppo"), required=True)
-    train.add_argument("--env", default="WristGym/Wrist-v0")
+    train.add_argument("--algo", choices=("sac", "ppo"), required=True,
+                       help="stable-baselines3 algorithm: sac or ppo (needs wrist-gym[rl])")
+    train.add_argument("--env", default="WristGym/Wrist-v0", help="registered env id (default WristGym/Wrist-v0)")
     train.add_argument("--steps", type=_integer(1), default=60000, help="training steps, >= 1")
     train.add_argument("--seed", type=_integer(0), default=0, help="seed, >= 0")
     train.add_argument("--n-envs", type=_integer(1), default=2, help="parallel training envs, >= 1")
-    train.add_argument("--out", default="out/train")
+    train.add_argument("--out", default="out/train", help="output folder for the .zip policy and its .json")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)
     replay = sub.add_parser("replay", help="open a rerun recording (or print its summary)")
-    replay.add_argument("file")
+    replay.add_argument("file", help="a .rrd recording (from wrist-gym bench --record or RerunRecorder)")
     replay.set_defaults(func=_replay)
     identify = sub.add_parser(
         "identify", help="identify a simulated patient's wrist (c0, kc, l0, joint type) from a calibration motion",
@@ -154,7 +202,8 @@ def build_parser():
                     "the twist pattern (the paper's r_zθ), c0 and kc from the centre path (TAWE only: IMUs do "
                     "not see translation), l0 from the holding torque. Prints estimates ± standard error and "
                     "the simulation's truth. --population N prints the accuracy table over N patients instead.")
-    identify.add_argument("--env", default="WristGym/TAWE-v0", choices=("WristGym/TAWE-v0", "WristGym/Wrist-v0"))
+    identify.add_argument("--env", default="WristGym/TAWE-v0", choices=("WristGym/TAWE-v0", "WristGym/Wrist-v0"),
+                          help="the device: TAWE-v0 (exo encoders, default) or Wrist-v0 (an IMU pair)")
     identify.add_argument("--joint", default="ellipsoidal",
                           choices=("ellipsoidal", "fe-rud", "rud-fe", "double-universal"),
                           help="the simulated patient's joint (the truth)")
@@ -173,8 +222,23 @@ def build_parser():
     identify.add_argument("--population", type=_integer(1), default=None, metavar="N",
                           help="instead: the accuracy table over N patients, ideal and realistic sensors")
     identify.set_defaults(func=_identify)
-    info = sub.add_parser("info", help="versions, registered environments, shipped policies")
+    info = sub.add_parser("info", help="versions of every dependency, extras, environments, shipped policies")
     info.set_defaults(func=_info)
+    for name, helptext, func in (
+            ("view", "open MuJoCo's interactive viewer on an env (needs a display)", _view),
+            ("export-mjcf", "write an env's composed model (Wrist, or Wrist + TAWE) as one MJCF file", _export)):
+        command = sub.add_parser(name, help=helptext, description=helptext)
+        command.add_argument("--env", default="WristGym/Wrist-v1", help="registered env id (default WristGym/Wrist-v1)")
+        command.add_argument("--kwarg", action="append", default=[], metavar="KEY=VALUE",
+                             help="an env kwarg, e.g. joint=fe-rud, m=0.8, tremor=essential (repeatable)")
+        if name == "view":
+            command.add_argument("--seconds", type=float, default=None,
+                                 help="close after this many simulated seconds (default: when the window closes)")
+            command.add_argument("--controller", default="none",
+                                 help="controller acting in the viewer (a wrist-gym controller name; default none)")
+        else:
+            command.add_argument("--out", default="model.xml", help="output MJCF file (default model.xml)")
+        command.set_defaults(func=func)
     return parser
 
 
@@ -182,7 +246,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except (ValueError, RuntimeError) as error:
+    except (ValueError, RuntimeError, ImportError) as error:
         print(f"wrist-gym: error: {error}", file=sys.stderr)
         return 2
     return 0

@@ -68,10 +68,7 @@ class Wrist:
             integrator=defaults.integrator if integrator is None else integrator,
             armature=defaults.armature if armature is None else armature,
         ).validate()
-        spec = build_spec(self.joint, self.params, self.options)
-        if self.exo == "tawe":
-            timeconst = self.options.solref_timeconst_steps * self.options.timestep
-            attach_tawe(spec, self.params.c0, (timeconst, 1.0), self.options.solimp)
+        spec = self.build_spec()
         try:
             self.model = spec.compile()
         except ValueError as error:               # MuJoCo's compiler: name the settings that built the model
@@ -87,6 +84,22 @@ class Wrist:
         self._predict_closure = True
 
     # --- set-up -------------------------------------------------------------------------------------
+    def build_spec(self) -> mujoco.MjSpec:
+        """The :class:`mujoco.MjSpec` this wrist's model is compiled from (a new one each call; with
+        ``exo="tawe"`` the TAWE attached and welded to the hand)."""
+        spec = build_spec(self.joint, self.params, self.options)
+        if self.exo == "tawe":
+            timeconst = self.options.solref_timeconst_steps * self.options.timestep
+            attach_tawe(spec, self.params.c0, (timeconst, 1.0), self.options.solimp)
+        return spec
+
+    def to_xml(self) -> str:
+        """The composed model as MJCF text (MjSpec.to_xml): ``mujoco.MjModel.from_xml_string`` of it gives
+        the same dynamics as :attr:`model` (tested by stepping both)."""
+        spec = self.build_spec()
+        spec.compile()
+        return spec.to_xml()
+
     def _qpos_index(self, name):
         return int(self.model.jnt_qposadr[self.model.joint(name).id])
 
