@@ -110,6 +110,14 @@ def torque_box(limits: dict | None):
     return (np.array([-limits["flexion"], -limits["ulnar"]]), np.array([limits["extension"], limits["radial"]]))
 
 
+def _has_display() -> bool:
+    from ..viewer import has_display
+    return has_display()
+
+
+RENDER_MODES = ("human", "rgb_array", "depth_array")
+
+
 def camera_names(model: mujoco.MjModel) -> list[str]:
     """The named cameras of a model (what ``camera_name`` accepts)."""
     return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) or f"<unnamed {i}>" for i in range(model.ncam)]
@@ -119,7 +127,10 @@ class WristEnv(gymnasium.Env, EzPickle):
     """The forearm-wrist-hand under a tremor, with the exoskeleton's torques on (FE, RUD) as the action (see the
     module docstring for spaces, reward, episode end and kwargs)."""
 
-    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 500}
+    #: "human" is declared only where a window can open (check_env renders every declared mode; without a
+    #: display GLFW aborts the process): see :func:`wrist_gym.viewer.has_display`
+    metadata = {"render_modes": (["human"] if _has_display() else []) + ["rgb_array", "depth_array"],
+                "render_fps": 500}
     exo = None
 
     def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", tremor: str = "parkinsonian",
@@ -143,8 +154,9 @@ class WristEnv(gymnasium.Env, EzPickle):
                           person_kwargs=person_kwargs, intent_onset=intent_onset, sensors=sensors,
                           actuator=actuator, cuff=cuff, camera_id=camera_id,
                           default_camera_config=default_camera_config, **model_params)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {', '.join(self.metadata['render_modes'])}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {', '.join(RENDER_MODES)} (human needs a "
+                             f"display)")
         validation.number("control_hz", control_hz, low=0.0, low_open=True, unit="Hz")
         validation.number("sim_dt", sim_dt, low=0.0, low_open=True, unit="s")
         substeps = round(1.0 / (control_hz * sim_dt))
@@ -227,6 +239,8 @@ class WristEnv(gymnasium.Env, EzPickle):
     def _check_camera(self, camera_name, camera_id):
         """Validate ``camera_name`` / ``camera_id`` against the model's cameras (both None: the free camera)."""
         names = camera_names(self.wrist.model)
+        if camera_id is not None and camera_name == "side":      # the default name gives way to a given id
+            camera_name = None
         if camera_name is not None and camera_id is not None:
             raise ValueError(f"give camera_name or camera_id, not both (camera_name={camera_name!r}, "
                              f"camera_id={camera_id!r})")
