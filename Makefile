@@ -1,7 +1,7 @@
 # Two commands do everything on a fresh machine (see README.md):
 #   make bench  -- create/update .venv from the lock file, then run the suppress benchmark (1 seed)
 #   make test   -- create/update .venv from the lock file, then run the test suite
-# Also: make demo (the ellipsoidal-joint paper's Figs. 6-10), make bench-full (3 seeds).
+# Also: make docs (the docs site, strict), make demo (the ellipsoidal-joint paper's Figs. 6-10), make bench-full (3 seeds).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -9,7 +9,7 @@ OUT ?= out/demo
 
 BENCH_OUT ?= out/bench
 
-.PHONY: venv demo bench bench-full bench-assist test clean
+.PHONY: venv demo bench bench-full bench-assist docs test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,8 +30,12 @@ bench-full: venv
 bench-assist: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite default --seeds 3 --jobs 2 --out out/bench-assist
 
-test: venv
+# the docs site (docs/, mkdocs.yml), strict: a warning fails the build (make test runs it first)
+docs: venv
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet -d out/site
+
+test: venv docs
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
 
 clean:
-	rm -rf $(VENV) out build *.egg-info
+	rm -rf $(VENV) out build site *.egg-info

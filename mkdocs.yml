@@ -1,0 +1,37 @@
+site_name: wrist-gym
+site_description: MuJoCo models and Gymnasium environments for wrist tremor-suppression exoskeleton research
+docs_dir: docs
+strict: true
+theme:
+  name: material
+  features: [navigation.sections, content.code.copy]
+nav:
+  - Getting started: index.md
+  - Model and validation: model.md
+  - Tasks and environments: tasks.md
+  - Controllers: controllers.md
+  - Benchmark and metrics: benchmark.md
+  - Reinforcement learning: rl.md
+  - Replays: replays.md
+  - Viewer and MJCF export: viewer.md
+  - API reference: api.md
+  - About these docs: about.md
+markdown_extensions:
+  - admonition
+  - tables
+  - toc: {permalink: true}
+  - pymdownx.highlight
+  - pymdownx.superfences
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            heading_level: 2
+            members_order: source
+            filters: ["!^_"]
