@@ -74,7 +74,7 @@ def test_user_controllers_run_through_wrist_gym_bench(user_bench):
     assert set(records) == {"none", "brake-ep", "examples.my_controller:ViscousBrake", f"policy:{stem}"}
     for name in ("brake-ep", "examples.my_controller:ViscousBrake"):     # dampers reduce the tremor
         assert records[name]["tremor_band_power"] < 0.5 * records["none"]["tremor_band_power"]
-        assert f"| Wrist-v0:hold+parkinsonian | {name} |" in stdout
+        assert f"| Wrist-v0:hold+narrowband-parkinsonian | {name} |" in stdout
     assert records[f"policy:{stem}"]["steps"] > 0
 
 
@@ -111,45 +111,49 @@ def test_entry_points_are_discovered_by_make(monkeypatch):
 
 
 # --- 2. suites as files -----------------------------------------------------------------------------------------
-def _old_suites():
-    """The Python suite definitions the shipped TOML files replace (as they were before issue 15)."""
+def _expected_suites():
+    """The shipped suites as designed: the issue-12 realism rule on top of the issue-10/16 scenario grids."""
     from wrist_gym.parameters import PASSIVE_IMPEDANCE
 
-    def grid(envs, tasks, seconds, task="assist"):
+    def grid(envs, tasks, seconds, task="assist", device="ideal"):
+        extra = {} if device == "ideal" else dict(sensors=device, actuator=device, cuff=device)
         return [(f"{env.split('/')[1]}:{ref}+{tremor}", env, tremor, ref, seconds, task,
-                 dict(tremor=tremor, reference=ref, episode_seconds=seconds, **PASSIVE_IMPEDANCE))
+                 dict(tremor=tremor, reference=ref, episode_seconds=seconds, **PASSIVE_IMPEDANCE, **extra))
                 for env in envs for ref, tremor in tasks]
 
-    default = (("hold", "parkinsonian"), ("hold", "essential"), ("eq33", "parkinsonian"),
-               ("quasiperiodic", "essential"), ("eq33", "none"))
-    suppress = (("hold", "parkinsonian"), ("hold", "essential"), ("quasiperiodic", "parkinsonian"),
-                ("quasiperiodic", "essential"), ("reach", "parkinsonian"), ("eq33", "essential"))
+    pd, et = "narrowband-parkinsonian", "narrowband-essential"
+    default = (("hold", pd), ("hold", et), ("eq33", pd), ("quasiperiodic", et), ("eq33", "none"), ("hold", "oscillator"))
+    suppress = (("hold", pd), ("hold", et), ("quasiperiodic", pd), ("quasiperiodic", et), ("reach", pd), ("eq33", et),
+                ("hold", "oscillator"), ("hold", "parkinsonian"))
     return {
-        "suppress": (1, grid(("WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0"), suppress, 5.0, "suppress"),
-                     ("none", "damping", "bmflc", "pd-lowpass", "mpc-bmflc"), 3, "suppress"),
-        "suppress-smoke": (1, grid(("WristGym/WristSuppress-v0",), (("hold", "parkinsonian"),), 2.0, "suppress"),
+        "suppress": (3, grid(("WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0"), suppress, 5.0, "suppress",
+                             "realistic"), ("none", "damping", "bmflc", "pd-lowpass", "mpc-bmflc"), 3, "suppress"),
+        "suppress-smoke": (2, grid(("WristGym/WristSuppress-v0",), (("hold", pd),), 2.0, "suppress", "realistic"),
                            ("none", "damping", "bmflc"), 1, "suppress"),
-        "default": (1, grid(("WristGym/Wrist-v0", "WristGym/TAWE-v0"), default, 5.0),
+        "default": (3, grid(("WristGym/Wrist-v0", "WristGym/TAWE-v0"), default, 5.0),
                     ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "smc"), 3, "assist"),
-        "smoke": (1, grid(("WristGym/Wrist-v0",), (("hold", "parkinsonian"),), 2.0), ("none", "pd", "mpc"), 1,
-                  "assist"),
+        "smoke": (2, grid(("WristGym/Wrist-v0",), (("hold", pd),), 2.0), ("none", "pd", "mpc"), 1, "assist"),
     }
 
 
-def test_shipped_toml_suites_equal_the_old_python_ones():
-    for name, (version, scenarios, ctrls, seeds, task) in _old_suites().items():
+def test_shipped_toml_suites_are_the_designed_ones():
+    for name, (version, scenarios, ctrls, seeds, task) in _expected_suites().items():
         suite = suites.get_suite(name)
         assert (suite.version, suite.controllers, suite.seeds, suite.task) == (version, ctrls, seeds, task)
         got = [(s.name, s.env_id, s.tremor, s.reference, s.episode_seconds, s.task, s.env_kwargs())
                for s in suite.scenarios]
         assert got == scenarios
         for scenario in suite.scenarios:
+            assert scenario.model == ("nominal" if task == "suppress" else "true")     # the realism rule
+            for baseline in suite.baselines:                  # the reference runs wear no device
+                if baseline != "none":
+                    assert "sensors" not in scenario.run_spec(baseline)[1]
             for controller in suite.baselines + ctrls:
                 key = runner.episode_key(suite, scenario, controller, 2)
                 assert key == f"{name}@v{version}|{scenario.name}|{controller}|2"
-        # old results (no hash field) stay valid while the shipped file is unchanged
-        assert suites.LEGACY_HASHES[(name, version)] == suite.content_hash
-        assert suite.accepts({"suite": name, "suite_version": version})
+        # records without a hash were written before hashes (v1): they never count for a new version
+        assert not suite.accepts({"suite": name, "suite_version": version})
+        assert suite.accepts({"suite": name, "suite_version": version, "suite_hash": suite.content_hash})
 
 
 GRID = '''
@@ -242,7 +246,7 @@ def test_record_filter_records_only_the_matching_episodes(tmp_path, monkeypatch)
     monkeypatch.setattr(runner, "plot", lambda *a, **k: None)
     run_suite("smoke", controllers=["pd"], seeds=3, out=tmp_path, record_filter="*|pd|1", progress=False)
     assert sorted(p.name for p in (tmp_path / "recordings").iterdir()) == [
-        "smoke_v1__Wrist-v0-hold_parkinsonian__pd__1.rrd"]
+        "smoke_v2__Wrist-v0-hold_narrowband-parkinsonian__pd__1.rrd"]
     result = _cli("bench", "--help")
     assert "--record-filter" in result.stdout and "--executor" in result.stdout and "--policy" in result.stdout
 
@@ -273,8 +277,8 @@ def test_report_rebuilds_summary_and_figures_from_the_results_alone(user_bench, 
     result = _cli("report", str(copy))
     assert result.returncode == 0, result.stderr[-3000:]
     assert (copy / "summary.md").read_text() == (out / "summary.md").read_text()
-    figures = {"bars.png", "tradeoff.png", "traces.png", "psd_Wrist-v0-hold_parkinsonian.png",
-               "traces_Wrist-v0-hold_parkinsonian.png"}
+    figures = {"bars.png", "tradeoff.png", "traces.png", "psd_Wrist-v0-hold_narrowband-parkinsonian.png",
+               "traces_Wrist-v0-hold_narrowband-parkinsonian.png"}
     assert figures <= {p.name for p in copy.iterdir()}
     assert all((copy / f).stat().st_size > 10_000 for f in figures)
     assert pathlib.Path(copy / "results.parquet").exists()

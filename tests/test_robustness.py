@@ -38,7 +38,7 @@ def fake_record(task):
     return {"key": runner.episode_key(suite, scenario, name, seed), "suite": suite.name,
             "suite_version": suite.version, "scenario": scenario.name, "env_id": scenario.env_id,
             "tremor": scenario.tremor, "reference": scenario.reference, "controller": name, "seed": seed,
-            "steps": 10, "terminated": False, "unstable": False, **fields}
+            "steps": 10, "terminated": False, "unstable": False, "suite_hash": suite.content_hash, **fields}
 '''
 namespace = {}
 exec(FAKE, namespace)
