@@ -191,3 +191,17 @@ def test_identified_model_comes_from_identify():
     assert params.com[2] == pytest.approx(0.11, rel=0.05)
     assert params.mass == result.nuisance["hand_mass"]     # the mass the device was told, with which l0 was fitted
     assert params.stiffness == pytest.approx(env.unwrapped.wrist.params.stiffness, abs=0.3)
+
+
+def test_tawe_angles_come_from_the_encoders_forward_kinematics():
+    """Unquantised, undelayed encoders through the exo's own kinematics give the wrist angles (ellipsoidal)."""
+    env = gymnasium.make("WristGym/TAWE-v0", sensors={"quantum": 0.0, "latency_steps": 0})
+    obs, info = env.reset(seed=0)
+    errors = []
+    for k in range(150):
+        obs, _, _, _, info = env.step(np.array([3 * np.sin(k / 30), -2 * np.cos(k / 20)]))
+        errors.append(np.abs(obs[:2] - info["angles"]).max())
+    assert max(errors) < 2e-4                      # the weld's compliance, not the estimator
+    quantised = gymnasium.make("WristGym/TAWE-v0", sensors={"latency_steps": 0})
+    obs, info = quantised.reset(seed=0)
+    assert 0 < np.abs(obs[:2] - info["angles"]).max() < 2e-3        # a few encoder counts through J_u

@@ -14,16 +14,19 @@ Wrist-v0: IMUs     relative orientation of a forearm and    angle noise 0.1° sd
 on forearm and     a hand IMU: white noise + a bias that     accuracy 0.1–0.5°), bias random walk 0.02°/√s
 hand               drifts (random walk); rates from the      (drift of fused heading/tilt), gyro noise 0.3 °/s
                    gyros: white noise + a constant bias     sd and bias U(±0.2) °/s (MEMS gyros)
-TAWE-v0: joint     closed-chain angles from 14-bit          quantum 2π/2¹⁴ = 3.8e-4 rad on each wrist angle
-encoders           encoders: quantised angles; rates by     (J_u ≈ 0.65–1 at neutral maps joint to wrist
-                   backward difference, low-passed 50 Hz    angles near one-to-one); derivative filter 50 Hz
+TAWE-v0: joint     the six 14-bit joint encoders J1..J6,     quantum 2π/2¹⁴ = 3.8e-4 rad per joint; the cuff
+encoders           quantised, through the exoskeleton's     strapped on at neutral (its orientation on the
+                   own forward kinematics (assets/tawe.xml  hand known); the nominal (ellipsoidal) joint's
+                   alone) to the cuff's, hence the hand's,  (q1, q2) = (θy, θx) of R = Rz Ry Rx; rates by
+                   orientation; rates by backward           backward difference low-passed at 50 Hz
+                   difference
 both               sample and latency                       500 Hz (the control rate); 1 control period (2 ms:
                                                             acquisition + bus)
 =================  ======================================  =================================================
 
-Simplification (documented): the estimate is modelled in wrist-angle space (the encoder quantum mapped through
-J_u at neutral; the IMUs' relative orientation expressed as (FE, RUD) errors); the TAWE's closed-chain forward
-kinematics from six encoders is not solved per step.
+Simplification (documented): the IMUs' relative-orientation error is expressed directly as (FE, RUD) angle
+errors. ``forward_kinematics=0`` quantises the wrist angles themselves instead of solving the TAWE's forward
+kinematics (faster, for studies).
 
 Actuator: transport delay ``delay_steps`` control periods, rate limit ``rate_limit`` N·m/s, then the motor's
 current loop as a first-order lag of time constant ``time_constant`` (realistic: 1 step = 2 ms CAN bus,
@@ -46,7 +49,7 @@ SENSOR_PRESETS = {
     "realistic-imu": {"kind": "imu", "angle_noise": math.radians(0.1), "bias_walk": math.radians(0.02),
                       "rate_noise": math.radians(0.3), "rate_bias": math.radians(0.2), "latency_steps": 1},
     "realistic-encoder": {"kind": "encoder", "quantum": 2 * math.pi / 2**14, "rate_cutoff_hz": 50.0,
-                          "latency_steps": 1},
+                          "latency_steps": 1, "forward_kinematics": 1},
 }
 ACTUATOR_PRESETS = {"ideal": None, "realistic": {"delay_steps": 1, "rate_limit": 200.0, "time_constant": 0.005}}
 CUFF_PRESETS = {"ideal": None, "realistic": {"stiffness": 20.0, "damping": 0.2, "inertia": 2e-4, "substeps": 8}}
@@ -91,11 +94,11 @@ class Sensors:
         self._previous = None
         self._rate = np.zeros(2)
         n = int(s["latency_steps"]) + 1
-        first = self._estimate(np.asarray(state, float))
+        first = self._estimate(np.asarray(state, float), getattr(self, "_reset_exo", None))
         self._buffer = [first.copy() for _ in range(n)]
         self._head = 0
 
-    def _estimate(self, state):
+    def _estimate(self, state, exo_angles=None):
         s, rng = self.spec, self.rng
         q, dq = state[:2], state[2:]
         if s["kind"] == "imu":
@@ -104,7 +107,11 @@ class Sensors:
             rates = dq + self._rate_bias + s["rate_noise"] * rng.standard_normal(2)
             return np.concatenate([angles, rates])
         quantum = s["quantum"]
-        angles = np.round(q / quantum) * quantum if quantum > 0 else q.copy()
+        if s.get("forward_kinematics") and exo_angles is not None:
+            encoders = np.round(exo_angles / quantum) * quantum if quantum > 0 else np.asarray(exo_angles, float)
+            angles = self._forward_kinematics(encoders)
+        else:
+            angles = np.round(q / quantum) * quantum if quantum > 0 else q.copy()
         if self._previous is None:
             self._previous = angles
             self._rate = np.zeros(2)
@@ -114,12 +121,22 @@ class Sensors:
         self._previous = angles
         return np.concatenate([angles, self._rate])
 
-    def measure(self, state):
+    def _forward_kinematics(self, encoders):
+        """(q1, q2) from the six encoder angles: the exo's own model gives the cuff's orientation, the cuff's
+        known mounting the hand's, and the nominal ellipsoidal joint (θy, θx) of R = Rz(θz) Ry(θy) Rx(θx)."""
+        if getattr(self, "_exo", None) is None:
+            from .identification import _tawe_model
+            self._exo = _tawe_model()
+            self._mount = self._exo.neutral[0].T                 # hand = cuff · (cuff at neutral)ᵀ
+        rotation = self._exo.cuff_pose(encoders)[0] @ self._mount
+        return np.array([-math.asin(max(-1.0, min(1.0, rotation[2, 0]))), math.atan2(rotation[2, 1], rotation[2, 2])])
+
+    def measure(self, state, exo_angles=None):
         """The estimate available now: the one made ``latency_steps`` control periods ago."""
         if self.ideal:
             return state
         n = len(self._buffer)
-        self._buffer[self._head] = self._estimate(np.asarray(state, float))
+        self._buffer[self._head] = self._estimate(np.asarray(state, float), exo_angles)
         self._head = (self._head + 1) % n
         return self._buffer[self._head].copy()          # the oldest entry
 

@@ -249,6 +249,7 @@ class WristEnv(gymnasium.Env):
         self._read_state()
         if self._device_models:              # their own stream: the ideal path's draws are untouched
             device_rng = rng.spawn(1)[0]
+            self.sensors._reset_exo = self.wrist.exo_angles() if self.exo else None
             self.sensors.reset(device_rng, self._state)
             self.actuator.reset()
             self.cuff.reset(self._state)
@@ -369,7 +370,7 @@ class WristEnv(gymnasium.Env):
 
     def sensed_state(self):
         """The device's estimate of (q1, q2, q̇1, q̇2) now (the state itself with ideal sensors); call once per step."""
-        return self.sensors.measure(self._state)
+        return self.sensors.measure(self._state, self.wrist.exo_angles() if self.exo else None)
 
     def _observe(self):
         return self.task.observe(self)
