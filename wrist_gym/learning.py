@@ -1,0 +1,612 @@
+"""Learned policies with memory and residual learning; their safe file format; named training configs.
+
+A policy is a small MLP behind a **front end** that is the same in training and in use (``PolicyFrontEnd``):
+
+* **observation**: the env's observation (scaled: angles ×10, velocities ×1) + a **history window** of the
+  sensed samples (q1, q2, q̇1, q̇2) — ``history`` samples, one every ``history_every`` control steps (default
+  20 × 10 steps at 500 Hz = 0.4 s at 50 Hz: more than one period of a 3 Hz tremor), newest first, zeros
+  before the episode's first sample — + (residual) the base controller's action / the action scale;
+* **action** in [-1, 1]²: the torque ``action · action_scale`` (0 = no torque), or with ``residual`` the base
+  controller's torque + ``residual_limit · action`` (N·m): the policy learns a bounded correction to
+  ``bmflc`` (suppress) or ``pd-bmflc`` (assist). ``action_repeat`` control steps per policy decision (the base
+  controller and the window still run every step).
+
+**Safe files**: ``<name>.pt`` holds only the actor's tensors (a plain state dict, read with
+``torch.load(weights_only=True)``: a crafted pickle cannot run code) and ``<name>.json`` its config (the front
+end, the layer sizes, the activation) and a model card. :func:`load_policy` reads them; no
+stable-baselines3 code or pickle is involved. A stable-baselines3 ``.zip`` is read the same safe way
+(``policy.pth`` as weights only, ``data`` as JSON text, its pickled fields never decoded).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+
+import gymnasium
+import numpy as np
+
+ANGLE_SCALE, VELOCITY_SCALE = 10.0, 1.0
+SAFE_FORMAT = "wrist-gym-policy/1"
+
+
+# --- the history window ----------------------------------------------------------------------------------
+class HistoryWindow:
+    """The last ``samples`` values of a signal taken every ``every`` pushes, newest first; zeros before the
+    first push after :meth:`reset`. ``window()[i]`` is the value pushed ``i·every`` pushes ago."""
+
+    def __init__(self, samples: int, every: int, channels: int):
+        if samples < 1 or every < 1 or channels < 1:
+            raise ValueError(f"samples, every and channels must be >= 1, got {samples}, {every}, {channels}")
+        self.samples, self.every, self.channels = int(samples), int(every), int(channels)
+        self._length = (self.samples - 1) * self.every + 1
+        self._buffer = np.zeros((self._length, self.channels))
+        self._index = np.arange(self.samples) * self.every
+        self.reset()
+
+    def reset(self):
+        self._buffer[:] = 0.0
+        self._head = -1          # position of the newest sample
+
+    def push(self, value):
+        self._head = (self._head + 1) % self._length
+        self._buffer[self._head] = value
+
+    def window(self) -> np.ndarray:
+        """(samples, channels), row 0 the newest."""
+        return self._buffer[(self._head - self._index) % self._length]
+
+
+# --- the front end ------------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class FrontEndSpec:
+    """What a policy sees and does (saved in its JSON)."""
+
+    task: str = "assist"
+    history: int = 20
+    history_every: int = 10
+    residual: str | None = None              # base controller name, or None
+    residual_kwargs: dict = dataclasses.field(default_factory=dict)
+    residual_limit: float = 1.0              # N·m of correction at |action| = 1
+    action_repeat: int = 1
+
+    def to_json(self):
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data):
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - fields)
+        if unknown:
+            raise ValueError(f"unknown front-end field(s) {unknown}; valid: {', '.join(sorted(fields))}")
+        return cls(**data)
+
+
+def action_scale(env) -> np.ndarray:
+    space = env.unwrapped.action_space
+    return np.maximum(np.abs(space.low), np.abs(space.high))
+
+
+def _obs_scale(size):
+    return np.array([ANGLE_SCALE, ANGLE_SCALE, VELOCITY_SCALE, VELOCITY_SCALE] * (size // 4))
+
+
+class PolicyFrontEnd:
+    """Observation vector and torque of a policy for one env (stateful: the window and the base controller).
+
+    ``env`` is what a controller gets (the env, or ``controllers.ModelView`` of it); ``controller_kwargs`` go to
+    the base controller (e.g. ``model="nominal"``)."""
+
+    def __init__(self, env, spec: FrontEndSpec, controller_kwargs=None):
+        self.spec = spec
+        self.env = env
+        base = env.unwrapped
+        self.obs_size = int(base.observation_space.shape[0])
+        self.scale = action_scale(env)
+        self.low, self.high = base.action_space.low.copy(), base.action_space.high.copy()
+        self.window = HistoryWindow(spec.history, spec.history_every, 4) if spec.history else None
+        self.base = None
+        if spec.residual:
+            from wrist_gym import controllers
+            self.base = controllers.make(spec.residual, env, **dict(spec.residual_kwargs, **(controller_kwargs or {})))
+        self._obs_scale = _obs_scale(self.obs_size)
+        self._base_action = np.zeros(2)
+        self.size = self.obs_size + (4 * spec.history if spec.history else 0) + (2 if self.base else 0)
+
+    def reset(self, seed=None):
+        if self.window is not None:
+            self.window.reset()
+        if self.base is not None:
+            self.base.reset(seed=seed)
+        self._base_action[:] = 0.0
+
+    def sense(self, obs, info):
+        """Call once per control step with the env's observation and (device) info: updates the window and
+        the base controller's action for this step."""
+        obs = np.asarray(obs, float)
+        if self.window is not None:
+            self.window.push(obs[:4])
+        if self.base is not None:
+            self._base_action[:] = self.base.act(obs, info)
+
+    def observation(self, obs) -> np.ndarray:
+        parts = [np.asarray(obs, float) * self._obs_scale]
+        if self.window is not None:
+            parts.append((self.window.window() * self._obs_scale[:4]).ravel())
+        if self.base is not None:
+            parts.append(self._base_action / self.scale)
+        return np.concatenate(parts).astype(np.float32)
+
+    def torque(self, action) -> np.ndarray:
+        action = np.clip(np.asarray(action, float), -1.0, 1.0)
+        if self.base is not None:
+            torque = self._base_action + self.spec.residual_limit * action
+        else:
+            torque = action * self.scale
+        return np.clip(torque, self.low, self.high)
+
+
+def controller_info(env, info):
+    """What a controller may read from info: in suppress only :func:`wrist_gym.tasks.device_info`."""
+    from wrist_gym.tasks import device_info
+    return device_info(info) if env.unwrapped.task.name == "suppress" else info
+
+
+class PolicyEnv(gymnasium.Wrapper):
+    """The env as the policy sees it in training: observations and actions through a :class:`PolicyFrontEnd`,
+    ``action_repeat`` control steps per action (rewards summed), rewards × ``reward_scale``; ``info`` gains
+    ``tremor_hp_power`` pieces for the evaluation (see :func:`evaluate`)."""
+
+    def __init__(self, env, spec: FrontEndSpec, reward_scale=1.0, controller_kwargs=None):
+        super().__init__(env)
+        self.front = PolicyFrontEnd(env, spec, controller_kwargs)
+        self.reward_scale = float(reward_scale)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, shape=(self.front.size,), dtype=np.float32)
+        self._obs, self._info = None, None
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.front.reset(seed=seed)
+        self.front.sense(obs, controller_info(self.env, info))
+        self._obs = obs
+        return self.front.observation(obs), info
+
+    def step(self, action):
+        total = 0.0
+        for i in range(self.front.spec.action_repeat):
+            obs, reward, terminated, truncated, info = self.env.step(self.front.torque(action))
+            total += reward
+            if terminated or truncated:
+                break
+            self.front.sense(obs, controller_info(self.env, info))
+        self._obs = obs
+        return self.front.observation(obs), self.reward_scale * total, terminated, truncated, info
+
+
+# --- the actor network and the safe files --------------------------------------------------------------
+ACTIVATIONS = ("relu", "tanh")
+
+
+def _layers_from_state(state, prefix):
+    """Linear layers ``prefix.<i>.weight`` in order -> [(weight key, bias key), ...]."""
+    indices = sorted({int(k[len(prefix):].split(".")[0]) for k in state if k.startswith(prefix) and k.endswith(".weight")})
+    return [(f"{prefix}{i}.weight", f"{prefix}{i}.bias") for i in indices]
+
+
+class Actor:
+    """The deterministic action of an MLP actor from its tensors (numpy): SAC tanh(mu(h)), PPO clip(mean)."""
+
+    def __init__(self, state: dict, config: dict):
+        self.algo = config["algo"]
+        activation = config.get("activation", "relu" if self.algo == "sac" else "tanh")
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"unknown activation {activation!r}; valid: {', '.join(ACTIVATIONS)}")
+        self._act = np.tanh if activation == "tanh" else (lambda x: np.maximum(x, 0.0))
+        state = {k: np.asarray(v.detach().cpu().numpy() if hasattr(v, "detach") else v, np.float64)
+                 for k, v in state.items()}
+        if self.algo == "sac":
+            hidden, head = _layers_from_state(state, "latent_pi."), ("mu.weight", "mu.bias")
+        elif self.algo == "ppo":
+            hidden, head = _layers_from_state(state, "mlp_extractor.policy_net."), ("action_net.weight", "action_net.bias")
+        else:
+            raise ValueError(f"unknown algorithm {self.algo!r}; valid: sac, ppo")
+        missing = [k for pair in hidden + [head] for k in pair if k not in state]
+        if missing or not hidden and head[0] not in state:
+            raise ValueError(f"the policy weights lack {missing or [head[0]]}")
+        self.layers = [(state[w], state[b]) for w, b in hidden]
+        self.head = (state[head[0]], state[head[1]])
+        self.input_size = int((self.layers[0][0] if self.layers else self.head[0]).shape[1])
+
+    def __call__(self, x):
+        h = np.asarray(x, np.float64)
+        for w, b in self.layers:
+            h = self._act(w @ h + b)
+        out = self.head[0] @ h + self.head[1]
+        return np.tanh(out) if self.algo == "sac" else np.clip(out, -1.0, 1.0)
+
+
+def actor_state(model) -> dict:
+    """The actor's tensors of a stable-baselines3 SAC or PPO model (what :class:`Actor` needs)."""
+    state = model.policy.state_dict()
+    if type(model).__name__ == "SAC":
+        keep = ("actor.latent_pi.", "actor.mu.")
+        return {k[len("actor."):]: v.detach().cpu().clone() for k, v in state.items() if k.startswith(keep)}
+    keep = ("mlp_extractor.policy_net.", "action_net.")
+    return {k: v.detach().cpu().clone() for k, v in state.items() if k.startswith(keep)}
+
+
+def save_policy(model, path, config: dict, card: dict | None = None) -> pathlib.Path:
+    """``<path>.pt`` (the actor's state dict) + ``<path>.json`` (``config`` + ``model_card``)."""
+    import torch
+    path = pathlib.Path(path).with_suffix(".pt")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(actor_state(model), path)
+    meta = dict(config, format=SAFE_FORMAT, model_card=card or {})
+    path.with_suffix(".json").write_text(json.dumps(meta, indent=2, default=_json_default))
+    return path
+
+
+def _json_default(value):
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating,)):
+        return float(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    raise TypeError(f"not JSON: {value!r}")
+
+
+def load_weights(path_or_file):
+    """A plain state dict with ``torch.load(weights_only=True)``: anything else (a pickled object) is refused
+    with a ValueError, and no code in the file runs."""
+    import pickle
+
+    import torch
+    try:
+        state = torch.load(path_or_file, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, AttributeError, TypeError, EOFError) as error:
+        raise ValueError(f"refused to load policy weights from {path_or_file}: not a plain state dict of tensors "
+                         f"({type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''})") from None
+    if not isinstance(state, dict) or not all(isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()):
+        raise ValueError(f"refused to load policy weights from {path_or_file}: not a dict of named tensors")
+    return state
+
+
+def _sb3_zip(path):
+    """(state dict, config) of a stable-baselines3 .zip, read without unpickling anything."""
+    import io
+    import zipfile
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+        if "policy.pth" not in names or "data" not in names:
+            raise ValueError(f"{path}: not a stable-baselines3 archive (no policy.pth and data)")
+        state = load_weights(io.BytesIO(archive.read("policy.pth")))
+        data = json.loads(archive.read("data").decode())
+    if any(k.startswith("actor.latent_pi.") for k in state):
+        algo = "sac"
+        state = {k[len("actor."):]: v for k, v in state.items() if k.startswith(("actor.latent_pi.", "actor.mu."))}
+    elif any(k.startswith("action_net.") for k in state):
+        algo = "ppo"
+    else:
+        raise ValueError(f"{path}: neither a SAC actor nor a PPO policy in policy.pth")
+    kwargs = data.get("policy_kwargs", {}) or {}
+    activation = "relu" if algo == "sac" else "tanh"
+    text = json.dumps(kwargs).lower()
+    if "activation_fn" in text:
+        activation = "relu" if "relu" in text else "tanh" if "tanh" in text else activation
+    shape = (data.get("observation_space") or {}).get("_shape") or (data.get("observation_space") or {}).get("shape")
+    config = {"algo": algo, "activation": activation, "front_end": "legacy",
+              "observation_shape": list(shape) if shape else None}
+    return state, config
+
+
+@dataclasses.dataclass
+class LoadedPolicy:
+    actor: Actor
+    config: dict
+    path: pathlib.Path
+
+    @property
+    def legacy(self):
+        return self.config.get("front_end") == "legacy"
+
+    def spec(self) -> FrontEndSpec | None:
+        front = self.config.get("front_end")
+        return None if front in (None, "legacy") else FrontEndSpec.from_json(front)
+
+
+def load_policy(path) -> LoadedPolicy:
+    """A policy from ``<name>.pt`` + ``<name>.json`` (or a stable-baselines3 ``.zip``), never unpickling."""
+    import importlib.resources
+    with importlib.resources.as_file(path) if not isinstance(path, (str, pathlib.Path)) else _Same(path) as real:
+        real = pathlib.Path(real)
+        if real.suffix == ".zip":
+            state, config = _sb3_zip(real)
+            meta = real.with_suffix(".json")
+            if meta.is_file():                                     # wrist-gym train's metadata beside it
+                extra = json.loads(meta.read_text())
+                config["metadata"] = extra
+        else:
+            meta = real.with_suffix(".json")
+            if not meta.is_file():
+                raise ValueError(f"{real}: its config {meta.name} is missing (a policy is <name>.pt + <name>.json)")
+            config = json.loads(meta.read_text())
+            if config.get("format") != SAFE_FORMAT:
+                raise ValueError(f"{meta}: format {config.get('format')!r}, expected {SAFE_FORMAT!r}")
+            state = load_weights(real)
+        return LoadedPolicy(Actor(state, config), config, real)
+
+
+class _Same:
+    def __init__(self, value):
+        self.value = value
+
+    def __enter__(self):
+        return self.value
+
+    def __exit__(self, *exc):
+        return False
+
+
+# --- named training configs -----------------------------------------------------------------------------
+#: A config: algorithm, env, front end, randomisation ranges, budget (steps and wall time), hyperparameters.
+CONFIGS = {
+    "suppress-residual-sac": {
+        "description": "SAC residual on bmflc, history window, WristSuppress-v0 under the suppress suite's "
+                       "realism rule (realistic device, nominal model)",
+        "algo": "sac", "env_id": "WristGym/WristSuppress-v0",
+        "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
+        "controller_kwargs": {"model": "nominal"},
+        "front_end": {"task": "suppress", "history": 20, "history_every": 10, "residual": "bmflc",
+                      "residual_limit": 0.5, "action_repeat": 5},
+        "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
+        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 6000, "checkpoint_every": 6000,
+        "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "net_arch": [128, 128], "gamma": 0.97,
+                            "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "assist-residual-sac": {
+        "description": "SAC residual on pd-bmflc, history window, Wrist-v0 (assist)",
+        "algo": "sac", "env_id": "WristGym/Wrist-v0", "env_kwargs": {}, "controller_kwargs": {},
+        "front_end": {"task": "assist", "history": 20, "history_every": 10, "residual": "pd-bmflc",
+                      "residual_limit": 1.5, "action_repeat": 5},
+        "ranges": "assist", "episode_seconds": 3.0, "reward_scale": 0.01,
+        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 6000, "checkpoint_every": 6000,
+        "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "net_arch": [128, 128], "gamma": 0.97,
+                            "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
+        "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "smoke": {
+        "description": "a few hundred steps to test the pipeline (CI)",
+        "algo": "sac", "env_id": "WristGym/WristSuppress-v0", "env_kwargs": {}, "controller_kwargs": {},
+        "front_end": {"task": "suppress", "history": 4, "history_every": 5, "residual": "bmflc",
+                      "residual_limit": 0.5, "action_repeat": 5},
+        "ranges": "suppress", "episode_seconds": 0.5, "reward_scale": 1.0,
+        "steps": 200, "wall_s": 120, "n_envs": 1, "eval_every": 100, "checkpoint_every": 100,
+        "hyperparameters": {"learning_starts": 50, "batch_size": 32, "net_arch": [16], "gamma": 0.97,
+                            "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 0.5, "seeds": [900]},
+    },
+}
+
+
+def get_config(name_or_path) -> dict:
+    path = pathlib.Path(str(name_or_path))
+    if name_or_path in CONFIGS:
+        return json.loads(json.dumps(CONFIGS[name_or_path])) | {"name": name_or_path}
+    if path.suffix == ".json" and path.is_file():
+        return json.loads(path.read_text()) | {"name": path.stem}
+    raise ValueError(f"unknown training config {name_or_path!r}; valid: {', '.join(CONFIGS)} (or a .json file)")
+
+
+def make_training_env(config: dict, seed: int = 0):
+    """Randomized(one compiled env) -> PolicyEnv: what one training worker steps."""
+    import wrist_gym  # noqa: F401
+    from .parameters import PASSIVE_IMPEDANCE
+    from .randomization import DEFAULT_RANGES, Randomized
+    kwargs = dict(config.get("env_kwargs", {}), episode_seconds=config["episode_seconds"])
+    if config["front_end"]["task"] == "assist":
+        kwargs = dict(PASSIVE_IMPEDANCE, **kwargs)
+    ranges = config["ranges"]
+    ranges = DEFAULT_RANGES[ranges] if isinstance(ranges, str) else ranges
+    env = Randomized(gymnasium.make(config["env_id"], **kwargs), ranges)
+    return PolicyEnv(env, FrontEndSpec.from_json(config["front_end"]), config["reward_scale"],
+                     config.get("controller_kwargs"))
+
+
+def _eval_env(config):
+    from .parameters import PASSIVE_IMPEDANCE
+    ev = config["eval"]
+    kwargs = dict(config.get("env_kwargs", {}), episode_seconds=ev["seconds"], reference=ev["reference"],
+                  tremor=ev["tremor"])
+    if config["front_end"]["task"] == "assist":
+        kwargs = dict(PASSIVE_IMPEDANCE, **kwargs)
+    return gymnasium.make(config["env_id"], **kwargs)
+
+
+def tremor_power(angles, fs, skip_s=1.0):
+    """Power of the angles above 2 Hz (causal-free: a zero-phase 2nd-order Butterworth), after ``skip_s``."""
+    from scipy.signal import butter, sosfiltfilt
+    sos = butter(2, 2.0 / (fs / 2), btype="high", output="sos")
+    x = np.asarray(angles, float)[int(skip_s * fs):]
+    return float(np.mean(sosfiltfilt(sos, x, axis=0) ** 2)) if len(x) > 12 else float("nan")
+
+
+def run_controller(config, act_factory, seed):
+    """(return, tremor power, ended early) of one evaluation episode; act_factory(env) -> (reset, act)."""
+    env = _eval_env(config)
+    reset, act = act_factory(env)
+    obs, info = env.reset(seed=seed)
+    reset(seed)
+    total, done, angles, terminated = 0.0, False, [], False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(act(obs, controller_info(env, info)))
+        total += reward
+        angles.append(info["angles"])
+        done = terminated or truncated
+    fs = 1.0 / env.unwrapped.control_dt
+    env.close()
+    return total, tremor_power(angles, fs), bool(terminated or info.get("unstable", False))
+
+
+def evaluate(config, predict, seeds=None) -> dict:
+    """Mean return, tremor reduction (dB against no device, same seed) and episodes ended early of the
+    policy ``predict(policy_obs) -> action`` on the config's evaluation scenario."""
+    seeds = seeds or config["eval"]["seeds"]
+    spec = FrontEndSpec.from_json(config["front_end"])
+    returns, reductions, early = [], [], 0
+
+    def policy_factory(env):
+        front = PolicyFrontEnd(env, spec, config.get("controller_kwargs"))
+        state = {"k": 0, "a": np.zeros(2)}
+
+        def reset(seed):
+            front.reset(seed)
+            state["k"] = 0
+
+        def act(obs, info):
+            front.sense(obs, info)
+            if state["k"] % spec.action_repeat == 0:
+                state["a"] = predict(front.observation(obs))
+            state["k"] += 1
+            return front.torque(state["a"])
+        return reset, act
+
+    for seed in seeds:
+        ret, power, ended = run_controller(config, policy_factory, seed)
+        _, none_power, _ = run_controller(config, lambda env: (lambda s: None, lambda o, i: np.zeros(2)), seed)
+        returns.append(ret)
+        reductions.append(10 * math.log10(none_power / power) if power > 0 else float("nan"))
+        early += ended
+    return {"mean_return": float(np.mean(returns)), "reduction_db": float(np.mean(reductions)),
+            "ended_early": int(early), "episodes": len(seeds)}
+
+
+# --- training ------------------------------------------------------------------------------------------
+def _versions():
+    from .rl import versions
+    return versions()
+
+
+def plot_curve(curve, path, title=""):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    steps = [c["steps"] for c in curve]
+    fig, left = plt.subplots(figsize=(6, 3.5))
+    left.plot(steps, [c["mean_return"] for c in curve], "o-", color="C0", label="evaluation return")
+    left.set_xlabel("training steps (policy decisions)")
+    left.set_ylabel("evaluation return", color="C0")
+    right = left.twinx()
+    right.plot(steps, [c["reduction_db"] for c in curve], "s--", color="C1", label="tremor reduction")
+    if curve and "base_reduction_db" in curve[0]:
+        right.axhline(curve[0]["base_reduction_db"], color="C1", lw=0.8, ls=":", label="base controller")
+    right.set_ylabel("tremor reduction (dB)", color="C1")
+    left.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=False, n_envs=None,
+                 progress_bar=False) -> pathlib.Path:
+    """Train a named config (:data:`CONFIGS` or a .json): ``<out>/<name>/`` gets ``checkpoint.zip`` (+ its
+    replay buffer, for ``resume``), ``curve.json``, ``curve.png``, and the safe policy ``<name>.pt`` +
+    ``<name>.json`` (config, versions, budget, curve, evaluation, model card). Stops at ``steps`` policy steps
+    or ``wall_s`` seconds of training, whichever comes first. Returns the .pt path."""
+    import functools
+    import time
+
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    config = get_config(name)
+    name = config["name"]
+    steps = int(steps or config["steps"])
+    wall_s = float(wall_s or config["wall_s"])
+    n_envs = int(n_envs or config["n_envs"])
+    folder = pathlib.Path(out) / name
+    folder.mkdir(parents=True, exist_ok=True)
+    factories = [functools.partial(make_training_env, config, seed + i) for i in range(n_envs)]
+    vec = SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
+    vec.seed(seed)
+    hp = dict(config["hyperparameters"])
+    net = hp.pop("net_arch")
+    algo = {"sac": SAC, "ppo": PPO}[config["algo"]]
+    checkpoint = folder / "checkpoint.zip"
+    curve_path = folder / "curve.json"
+    state = {"curve": [], "wall_before": 0.0}
+    if resume and checkpoint.is_file():
+        model = algo.load(checkpoint, env=vec, device="cpu")       # our own checkpoint (pickle: not for sharing)
+        if config["algo"] == "sac" and (folder / "replay.pkl").is_file():
+            model.load_replay_buffer(folder / "replay.pkl")
+        if curve_path.is_file():
+            state.update(json.loads(curve_path.read_text()))
+    else:
+        model = algo("MlpPolicy", vec, seed=seed, verbose=0, device="cpu", policy_kwargs={"net_arch": net}, **hp)
+    base_eval = None
+    if config["front_end"].get("residual"):             # the base controller alone (policy action 0)
+        base_eval = evaluate(config, lambda x: np.zeros(2))
+
+    def predict(x):
+        action, _ = model.predict(x, deterministic=True)
+        return action
+
+    start = time.perf_counter()
+
+    def record():
+        result = evaluate(config, predict)
+        result.update(steps=int(model.num_timesteps), wall_s=state["wall_before"] + time.perf_counter() - start)
+        if base_eval:
+            result["base_reduction_db"], result["base_return"] = base_eval["reduction_db"], base_eval["mean_return"]
+        state["curve"].append(result)
+        model.save(checkpoint)
+        if config["algo"] == "sac":
+            model.save_replay_buffer(folder / "replay.pkl")
+        curve_path.write_text(json.dumps({"curve": state["curve"], "wall_before": result["wall_s"]}, indent=1))
+        plot_curve(state["curve"], folder / "curve.png", f"{name} (seed {seed})")
+        print(f"[{name}] steps {result['steps']} wall {result['wall_s']:.0f} s return {result['mean_return']:.1f} "
+              f"reduction {result['reduction_db']:.1f} dB ended early {result['ended_early']}", flush=True)
+
+    class Budget(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.next_eval = model.num_timesteps + config["eval_every"]
+
+        def _on_step(self):
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += config["eval_every"]
+                record()
+            return state["wall_before"] + time.perf_counter() - start < wall_s
+
+    if not state["curve"]:
+        record()                                         # the untrained policy (residual: ≈ the base controller)
+    remaining = max(steps - model.num_timesteps, 0)
+    if remaining:
+        model.learn(total_timesteps=remaining, callback=Budget(), reset_num_timesteps=False, progress_bar=progress_bar)
+    if state["curve"][-1]["steps"] != model.num_timesteps:
+        record()
+    vec.close()
+    final = state["curve"][-1]
+    meta = {"name": name, "algo": config["algo"], "env_id": config["env_id"], "task": config["front_end"]["task"],
+            "front_end": config["front_end"], "env_kwargs": config.get("env_kwargs", {}),
+            "controller_kwargs": config.get("controller_kwargs", {}),
+            "activation": "relu" if config["algo"] == "sac" else "tanh", "net_arch": net,
+            "training": {"config": config, "seed": seed, "steps": int(model.num_timesteps),
+                         "control_steps": int(model.num_timesteps) * config["front_end"]["action_repeat"],
+                         "wall_s": final["wall_s"], "n_envs": n_envs, "budget": {"steps": steps, "wall_s": wall_s},
+                         "command": f"wrist-gym train --config {name} --seed {seed}"},
+            "versions": _versions(), "curve": state["curve"]}
+    card = {"trained_on": f"{config['env_id']} ({config['front_end']['task']}), {config['description']}; "
+                          f"randomised per episode: {config['ranges']} ranges of wrist_gym.randomization",
+            "evaluation": {"scenario": f"{config['eval']['reference']} + {config['eval']['tremor']}, "
+                                       f"{config['eval']['seconds']} s, seeds {config['eval']['seeds']}",
+                           **{k: final[k] for k in ("mean_return", "reduction_db", "ended_early")},
+                           **({"base_controller_reduction_db": base_eval["reduction_db"]} if base_eval else {})},
+            "fails": "not measured outside its training distribution (references hold and quasiperiodic only)"}
+    return save_policy(model, folder / name, meta, card)
