@@ -100,31 +100,27 @@ def _plugin(name):
     return None
 
 
-def register_policy(path, name=None, algo=None, tasks=("assist",)) -> str:
-    """Register a saved stable-baselines3 policy (``.zip``) as controller ``policy:<file stem>`` (or ``name``);
-    its algorithm from the ``.json`` beside it (``wrist-gym train`` writes one), else the file name
-    (``sac_*``, ``ppo_*``), else ``algo``. Returns the name."""
-    import json
+def register_policy(path, name=None, algo=None, tasks=None) -> str:
+    """Register a saved policy as controller ``policy:<file stem>`` (or ``name``): ``<name>.pt`` + ``<name>.json``
+    (``wrist-gym train --config``) or a stable-baselines3 ``.zip``, both read without unpickling
+    (:func:`wrist_gym.learning.load_policy`; a file that holds pickled objects is refused). Its algorithm and
+    task come from the file; ``tasks`` overrides the task (default: the policy's, a ``.zip``: assist).
+    Returns the name."""
     import pathlib
+    from wrist_gym.learning import load_policy
     path = pathlib.Path(path).expanduser().resolve()
     if not path.is_file():
-        raise ValueError(f"--policy {path}: no such file (a stable-baselines3 .zip, e.g. from wrist-gym train)")
-    if algo is None:
-        meta = path.with_suffix(".json")
-        if meta.is_file():
-            try:
-                algo = json.loads(meta.read_text())["config"]["algo"]
-            except (ValueError, KeyError, TypeError):
-                algo = None
-    if algo is None:
-        prefix = path.name.split("_")[0].lower()
-        algo = prefix if prefix in POLICY_ALGOS else None
-    if algo not in POLICY_ALGOS:
-        raise ValueError(f"--policy {path}: cannot tell its algorithm (none of {', '.join(POLICY_ALGOS)} in a .json "
-                         f"beside it or its file name); pass algo=")
+        raise ValueError(f"--policy {path}: no such file (a policy .pt + .json from wrist-gym train, or an SB3 .zip)")
+    policy = load_policy(path)                     # refuses unsafe files now, not in a worker later
+    found = policy.config.get("algo")
+    if algo is not None and found is not None and algo != found:
+        raise ValueError(f"--policy {path}: the file holds a {found} policy, not {algo}")
+    spec = policy.spec()
+    if tasks is None:
+        tasks = (spec.task,) if spec is not None else ("assist",)
     name = name or f"policy:{path.stem}"
     from .policy import PolicyController
-    _USER[name] = (functools.partial(PolicyController, algo=algo, path=str(path)), tuple(tasks))
+    _USER[name] = (functools.partial(PolicyController, algo=found, path=str(path)), _tasks_of(None, tasks))
     return name
 
 
@@ -195,7 +191,7 @@ CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", 
 def controller_tasks(name: str) -> tuple:
     """The tasks a controller supports ("assist", "suppress"); learned policies: assist (their training task)."""
     if name in POLICY_ALGOS:
-        return ("assist",)
+        return _policy_tasks(name)
     entry = _lookup(name)
     if entry is None:
         raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
@@ -208,8 +204,15 @@ def available_policies() -> tuple:
     """The RL controller names (``sac``, ``ppo``) with at least one policy shipped in the package."""
     import importlib.resources
     folder = importlib.resources.files("wrist_gym.policies")
-    names = {p.name.split("_")[0] for p in folder.iterdir() if p.name.endswith(".zip")}
+    names = {p.name.split("_")[0] for p in folder.iterdir() if p.name.endswith(".pt")}
     return tuple(a for a in POLICY_ALGOS if a in names)
+
+
+def _policy_tasks(algo) -> tuple:
+    """The tasks of the policies shipped for ``algo`` (assist if none)."""
+    from wrist_gym.rl import shipped_policies
+    tasks = {meta.get("task", "assist") for name, meta in shipped_policies().items() if name.split("_")[0] == algo}
+    return tuple(t for t in ("assist", "suppress") if t in tasks) or ("assist",)
 
 
 def make(name: str, env, **kwargs):
@@ -223,9 +226,9 @@ def make(name: str, env, **kwargs):
     if model != "true" or identified is not None:
         env = ModelView(env, model_plant_kwargs(env, model, identified))
     if name in POLICY_ALGOS:
-        if task != "assist":
-            raise ValueError(f"controller {name!r} (a policy trained on the assist task) does not support task "
-                             f"{task!r}; suppress controllers: {', '.join(_for_task('suppress'))}")
+        if task not in _policy_tasks(name) and "path" not in kwargs:
+            raise ValueError(f"controller {name!r} (policies trained on the {', '.join(_policy_tasks(name))} task) "
+                             f"does not support task {task!r}; {task} controllers: {', '.join(_for_task(task))}")
         from .policy import PolicyController
         return PolicyController(env, name, **kwargs)
     entry = _lookup(name)

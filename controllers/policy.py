@@ -1,46 +1,49 @@
-"""Stable-baselines3 policies as controllers (``sac``, ``ppo``), loaded from the policies shipped in the package."""
-from __future__ import annotations
+"""Learned policies as controllers (``sac``, ``ppo``, ``policy:<name>``), loaded safely.
 
-import importlib.resources
+A policy is ``<name>.pt`` (the actor's tensors, read with ``torch.load(weights_only=True)``) + ``<name>.json``
+(its front end: history window, residual base controller, action repeat; see :mod:`wrist_gym.learning`). A
+stable-baselines3 ``.zip`` is read the same way (its ``policy.pth`` as weights only; nothing is unpickled).
+The controller runs the same front end as training: the window and the base controller see every control
+step, the network acts every ``action_repeat`` steps.
+"""
+from __future__ import annotations
 
 import numpy as np
 
-from .base import Controller
+from .base import Controller, task_of
 
 
 class PolicyController(Controller):
-    """A trained SB3 policy, seeing the env through :class:`wrist_gym.rl.PolicyInterface`'s fixed scalings."""
+    tasks = ("assist", "suppress")
 
-    def __init__(self, env, algo: str, path=None, deterministic: bool = True):
-        super().__init__(env)
-        from stable_baselines3 import PPO, SAC
-
+    def __init__(self, env, algo: str | None = None, path=None, deterministic: bool = True):
+        from wrist_gym.learning import FrontEndSpec, PolicyFrontEnd, load_policy
         from wrist_gym.rl import shipped_policy
-        self.name = algo
-        self.deterministic = deterministic
+        self.name = algo or "policy"
         if path is None:
-            path, self.metadata = shipped_policy(algo, self.env.spec.id if self.env.spec else "WristGym/Wrist-v0")
-        else:
-            self.metadata = {}
-        with importlib.resources.as_file(path) if not isinstance(path, str) else _nullcontext(path) as real:
-            self.model = (SAC if algo == "sac" else PPO).load(str(real), device="cpu")
-        from wrist_gym.rl import action_scale
-        self._scale = action_scale(self.env)
-        if self.model.observation_space.shape != self.env.observation_space.shape:
-            raise ValueError(f"the {algo} policy expects observations of shape {self.model.observation_space.shape}")
+            unwrapped = env.unwrapped
+            env_id = unwrapped.spec.id if getattr(unwrapped, "spec", None) else "WristGym/Wrist-v0"
+            path, _ = shipped_policy(algo, env_id)
+        self.policy = load_policy(path)
+        self.metadata = self.policy.config.get("metadata", self.policy.config)
+        task = task_of(env.unwrapped)
+        spec = self.policy.spec() or FrontEndSpec(task=task, history=0)
+        if spec.task != task:
+            raise ValueError(f"the policy {path} was trained on task {spec.task!r}, not {task!r}")
+        super().__init__(env)
+        self.deterministic = deterministic           # the actor's mean action (the only mode of a safe policy)
+        self.front = PolicyFrontEnd(env, spec)
+        if self.policy.actor.input_size != self.front.size:
+            raise ValueError(f"the policy {path} expects observations of size {self.policy.actor.input_size}, its "
+                             f"front end on this env gives {self.front.size}")
+        self._action = np.zeros(2)
+
+    def _reset(self):
+        self.front.reset()
+        self._action = np.zeros(2)
 
     def _act(self, obs, info):
-        from wrist_gym.rl import OBSERVATION_SCALE
-        action, _ = self.model.predict((obs * OBSERVATION_SCALE).astype(np.float32), deterministic=self.deterministic)
-        return np.clip(np.asarray(action, float), -1.0, 1.0) * self._scale
-
-
-class _nullcontext:
-    def __init__(self, value):
-        self.value = value
-
-    def __enter__(self):
-        return self.value
-
-    def __exit__(self, *exc):
-        return False
+        self.front.sense(obs, info)
+        if self.step_index % self.front.spec.action_repeat == 0:
+            self._action = self.policy.actor(self.front.observation(obs))
+        return self.front.torque(self._action)

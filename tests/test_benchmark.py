@@ -97,8 +97,10 @@ def test_every_shipped_policy_runs_a_short_episode():
         pytest.skip("no policy shipped in wrist_gym/policies")
     for name in shipped:
         meta = json.loads(folder.joinpath(name).read_text())
-        env = gymnasium.make(meta["config"]["env_id"], episode_seconds=0.5)
-        ctrl = controllers.make(meta["config"]["algo"], env)
+        if meta.get("task", "assist") != "assist":
+            continue                      # suppress policies: tests/test_learning.py
+        env = gymnasium.make(meta["env_id"], episode_seconds=0.5)
+        ctrl = controllers.make(meta["algo"], env)
         obs, info = env.reset(seed=0)
         ctrl.reset(seed=0)
         done = False

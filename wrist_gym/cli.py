@@ -7,8 +7,16 @@ import sys
 
 
 def _train(args):
+    if args.config:
+        from .learning import train_config
+        path = train_config(args.config, args.out, steps=args.steps, wall_s=args.wall_s, seed=args.seed,
+                            resume=args.resume, n_envs=args.n_envs, progress_bar=not args.no_progress)
+        print(f"wrote {path}, {path.with_suffix('.json')} and the learning curve {path.parent / 'curve.png'}")
+        return
+    if args.algo is None:
+        raise SystemExit("wrist-gym train: give --config NAME (see --help) or --algo {sac,ppo}")
     from .rl import train
-    path = train(args.algo, args.env, args.steps, args.out, seed=args.seed, n_envs=args.n_envs,
+    path = train(args.algo, args.env, args.steps or 60000, args.out, seed=args.seed, n_envs=args.n_envs or 2,
                  progress_bar=not args.no_progress)
     print(f"wrote {path} and {path.with_suffix('.json')}")
 
@@ -116,8 +124,8 @@ def build_parser():
                        help="controller names, each once (default: the suite's): built-in, registered, an entry point "
                             "of group wrist_gym.controllers, or package.module:Class")
     bench.add_argument("--policy", action="append", default=[], metavar="PATH",
-                       help="a saved stable-baselines3 policy (.zip) to run as controller policy:<file stem>; "
-                            "repeatable")
+                       help="a saved policy (.pt + .json from wrist-gym train --config, or a stable-baselines3 "
+                            ".zip; read without unpickling) to run as controller policy:<file stem>; repeatable")
     bench.add_argument("--seeds", type=_integer(1), default=None, help="seeds per scenario, >= 1 (default: the suite's)")
     bench.add_argument("--jobs", type=_integer(1), default=1, help="parallel worker processes, >= 1")
     bench.add_argument("--out", default="out/bench", help="output folder (results.jsonl, summary.md, PNGs)")
@@ -134,12 +142,19 @@ def build_parser():
     report = sub.add_parser("report", help="rebuild summary, tables and figures of a bench folder from its results")
     report.add_argument("out", help="a wrist-gym bench output folder (with results.jsonl)")
     report.set_defaults(func=_report)
-    train = sub.add_parser("train", help="train a stable-baselines3 policy")
-    train.add_argument("--algo", choices=("sac", "ppo"), required=True)
+    train = sub.add_parser("train", help="train a policy: a named config (--config) or a plain SB3 run (--algo)")
+    from .learning import CONFIGS
+    train.add_argument("--config", default=None,
+                       help=f"a named training config ({', '.join(CONFIGS)}) or a .json of one: algorithm, wrapper, "
+                            "budget; writes <out>/<name>/: checkpoint, curve.png, <name>.pt + .json")
+    train.add_argument("--resume", action="store_true", help="with --config: continue from <out>/<name>/checkpoint.zip")
+    train.add_argument("--wall-s", type=float, default=None, help="with --config: wall-time budget in s")
+    train.add_argument("--algo", choices=("sac", "ppo"), default=None)
     train.add_argument("--env", default="WristGym/Wrist-v0")
-    train.add_argument("--steps", type=_integer(1), default=60000, help="training steps, >= 1")
+    train.add_argument("--steps", type=_integer(1), default=None,
+                       help="training steps, >= 1 (default: the config's, or 60000 with --algo)")
     train.add_argument("--seed", type=_integer(0), default=0, help="seed, >= 0")
-    train.add_argument("--n-envs", type=_integer(1), default=2, help="parallel training envs, >= 1")
+    train.add_argument("--n-envs", type=_integer(1), default=None, help="parallel training envs (SubprocVecEnv), >= 1")
     train.add_argument("--out", default="out/train")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)

@@ -225,7 +225,8 @@ def equivalent_kwargs(env, settings: dict) -> dict:
             kwargs[key] = settings[key]
     if settings.get("hand_scale", 1.0) != 1.0:
         s = settings["hand_scale"]
-        params = base.wrist.params
+        editor = getattr(env, "editor", None)
+        params = editor.params0 if editor is not None else base.wrist.params       # the nominal hand
         kwargs["m"] = s * params.mass
         kwargs["inertia"] = tuple(map(tuple, s * params.inertia_matrix))
     return kwargs

@@ -162,15 +162,22 @@ def train(algo: str, env_id: str, steps: int, out: str | pathlib.Path, seed: int
 
 def has_shipped_policy(algo: str, env_id: str) -> bool:
     name = f"{algo}_{env_id.split('/')[-1]}"
-    return importlib.resources.files("wrist_gym.policies").joinpath(f"{name}.zip").is_file()
+    return importlib.resources.files("wrist_gym.policies").joinpath(f"{name}.pt").is_file()
+
+
+def shipped_policies() -> dict:
+    """name -> metadata of every policy shipped in ``wrist_gym/policies`` (``<algo>_<env>.pt`` + ``.json``)."""
+    folder = importlib.resources.files("wrist_gym.policies")
+    return {p.name[:-3]: json.loads(folder.joinpath(p.name[:-3] + ".json").read_text())
+            for p in folder.iterdir() if p.name.endswith(".pt")}
 
 
 def shipped_policy(algo: str, env_id: str):
-    """(zip Traversable, metadata) of the policy shipped for (algo, env), or a ValueError listing what ships."""
+    """(.pt Traversable, metadata) of the policy shipped for (algo, env), or a ValueError listing what ships."""
     name = f"{algo}_{env_id.split('/')[-1]}"
     folder = importlib.resources.files("wrist_gym.policies")
-    path = folder.joinpath(f"{name}.zip")
+    path = folder.joinpath(f"{name}.pt")
     if not path.is_file():
-        available = sorted(p.name[:-4] for p in folder.iterdir() if p.name.endswith(".zip"))
+        available = sorted(shipped_policies())
         raise ValueError(f"no shipped {algo} policy for {env_id}; shipped: {', '.join(available) or 'none'}")
     return path, json.loads(folder.joinpath(f"{name}.json").read_text())

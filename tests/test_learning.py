@@ -1,0 +1,199 @@
+"""Policies with memory, residual learning, randomisation without recompilation, safe policy files, training."""
+import json
+import os
+import pathlib
+import pickle
+
+import gymnasium
+import numpy as np
+import pytest
+
+import wrist_gym  # noqa: F401
+from wrist_gym.learning import FrontEndSpec, HistoryWindow, PolicyEnv, load_policy, load_weights
+from wrist_gym.randomization import DEFAULT_RANGES, Randomized, equivalent_kwargs
+
+
+# --- history window ------------------------------------------------------------------------------------
+def test_history_window_holds_exactly_the_past_samples_newest_first_and_reset_clears_it():
+    window = HistoryWindow(samples=5, every=3, channels=2)
+    assert np.array_equal(window.window(), np.zeros((5, 2)))
+    pushed = []
+    for k in range(20):
+        value = np.array([k, -k], float)
+        window.push(value)
+        pushed.append(value)
+        expected = np.array([pushed[k - 3 * i] if k - 3 * i >= 0 else np.zeros(2) for i in range(5)])
+        assert np.array_equal(window.window(), expected), k          # shifted by one push, right order
+    window.reset()
+    assert np.array_equal(window.window(), np.zeros((5, 2)))
+    window.push(np.ones(2))
+    assert np.array_equal(window.window()[0], np.ones(2)) and not window.window()[1:].any()
+
+
+def test_policy_observation_carries_the_sensed_window():
+    env = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.2)
+    spec = FrontEndSpec(task="suppress", history=4, history_every=2)
+    wrapped = PolicyEnv(env, spec)
+    assert wrapped.observation_space.shape == (4 + 16,)
+    obs, _ = wrapped.reset(seed=0)
+    sensed = [env.unwrapped._observe()]               # the raw observation the policy's window saw
+    raw = []
+    for _ in range(7):
+        obs, *_ = wrapped.step(np.zeros(2))
+        raw.append(wrapped._obs.copy())
+    history = obs[4:].reshape(4, 4) / np.array([10.0, 10.0, 1.0, 1.0])
+    expected = [raw[-1], raw[-3], raw[-5], raw[-7]]
+    assert np.allclose(history, expected, atol=1e-6)
+    wrapped.reset(seed=1)
+    assert not wrapped.front.window.window()[1:].any()     # only the reset's own sample
+    assert sensed
+
+
+def test_residual_with_zero_action_is_the_base_controller():
+    from wrist_gym import controllers
+    from wrist_gym.tasks import device_info
+    env = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.3)
+    wrapped = PolicyEnv(env, FrontEndSpec(task="suppress", history=0, residual="bmflc", residual_limit=0.5))
+    wrapped.reset(seed=3)
+    with_policy = [wrapped.step(np.zeros(2))[4]["angles"] for _ in range(100)]
+    env2 = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.3)
+    ctrl = controllers.make("bmflc", env2)
+    obs, info = env2.reset(seed=3)
+    ctrl.reset(seed=3)
+    alone = []
+    for _ in range(100):
+        obs, _, _, _, info = env2.step(ctrl.act(obs, device_info(info)))
+        alone.append(info["angles"])
+    assert np.array_equal(np.array(with_policy), np.array(alone))
+    obs, *_ = wrapped.step(np.ones(2))                 # a full correction adds residual_limit N·m
+    assert np.allclose(wrapped.front.torque(np.ones(2)) - wrapped.front._base_action, 0.5)
+
+
+# --- randomisation without recompilation ---------------------------------------------------------------
+SETTINGS = {"tremor": "narrowband-essential", "tremor_kwargs": {"rms": 0.3}, "reference": "quasiperiodic",
+            "hand_scale": 1.15, "stiffness": (1.3, 2.0), "damping": (0.05, 0.1), "obs_noise": 1e-3}
+
+
+@pytest.mark.parametrize("env_id", ["WristGym/WristSuppress-v0", "WristGym/TAWE-v0"])
+def test_randomisation_by_options_gives_the_trajectory_of_the_equivalent_kwargs(env_id):
+    env = Randomized(gymnasium.make(env_id, episode_seconds=0.4))
+    model = env.unwrapped.wrist.model
+    env.reset(seed=1, options={"hand_scale": 0.8, "tremor": "parkinsonian"})      # another draw first
+    reference = gymnasium.make(env_id, episode_seconds=0.4, **equivalent_kwargs(env, SETTINGS))
+    obs, _ = env.reset(seed=5, options=SETTINGS)
+    obs_ref, _ = reference.reset(seed=5)
+    assert env.unwrapped.wrist.model is model                                      # not recompiled
+    assert np.allclose(obs, obs_ref, atol=1e-12, rtol=0)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        action = rng.uniform(-1.0, 1.0, 2)
+        obs, reward, *_, info = env.step(action)
+        obs_ref, reward_ref, *_, info_ref = reference.step(action)
+        assert np.allclose(info["angles"], info_ref["angles"], atol=1e-9, rtol=0)
+        assert np.allclose(obs, obs_ref, atol=1e-7, rtol=0)         # velocities: round-off of the inertia
+    assert env.unwrapped.plant_kwargs["m"] == pytest.approx(reference.unwrapped.wrist.params.mass)
+    # back to the nominal hand: the compiled model's nominal values again
+    env.reset(seed=5, options={"hand_scale": 1.0})
+    nominal = gymnasium.make(env_id, episode_seconds=0.4)
+    assert np.allclose(env.unwrapped.wrist.model.body_mass, nominal.unwrapped.wrist.model.body_mass, rtol=1e-12)
+
+
+def test_randomized_draws_from_ranges_and_reports_them():
+    env = Randomized(gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.1), DEFAULT_RANGES["assist"])
+    seen = set()
+    for seed in range(8):
+        _, info = env.reset(seed=seed)
+        drawn = info["randomization"]
+        assert 0.8 <= drawn["hand_scale"] <= 1.2
+        seen.add(drawn["tremor"])
+    assert len(seen) > 1
+    _, info = env.reset(seed=0)
+    _, again = env.reset(seed=0)
+    assert info["randomization"] == again["randomization"]
+
+
+# --- safe loading ----------------------------------------------------------------------------------------
+class _Payload:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+def test_a_crafted_pickle_payload_is_refused_and_runs_nothing(tmp_path):
+    import io
+    import zipfile
+    marker = tmp_path / "pwned"
+    evil = tmp_path / "evil.pt"
+    import torch
+    torch.save({"latent_pi.0.weight": _Payload(marker)}, evil)           # a pickle that would run a command
+    (tmp_path / "evil.json").write_text(json.dumps({"format": "wrist-gym-policy/1", "algo": "sac"}))
+    with pytest.raises(ValueError, match="refused"):
+        load_weights(evil)
+    with pytest.raises(ValueError, match="refused"):
+        load_policy(evil)
+    raw = tmp_path / "raw.pt"
+    raw.write_bytes(pickle.dumps(_Payload(marker)))                     # a bare pickle stream
+    with pytest.raises(ValueError, match="refused"):
+        load_weights(raw)
+    buffer = io.BytesIO()
+    torch.save({"actor.latent_pi.0.weight": _Payload(marker)}, buffer)
+    archive = tmp_path / "sac_evil.zip"                                 # an SB3 archive with a poisoned policy.pth
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("data", json.dumps({"policy_kwargs": {}}))
+        z.writestr("policy.pth", buffer.getvalue())
+    from wrist_gym import controllers
+    with pytest.raises(ValueError, match="refused"):
+        controllers.register_policy(archive)
+    assert not marker.exists()
+
+
+def test_every_shipped_policy_loads_safely_and_completes_its_scenarios():
+    from wrist_gym import controllers
+    from wrist_gym.parameters import PASSIVE_IMPEDANCE
+    from wrist_gym.rl import shipped_policies
+    from wrist_gym.tasks import device_info
+    shipped = shipped_policies()
+    assert shipped, "no policy shipped"
+    for name, meta in shipped.items():
+        assert meta["format"] == "wrist-gym-policy/1" and meta["model_card"]
+        for reference in ("hold", "quasiperiodic"):
+            kwargs = dict(meta.get("env_kwargs", {}), episode_seconds=1.5, reference=reference)
+            if meta["task"] == "assist":
+                kwargs.update(PASSIVE_IMPEDANCE)
+            env = gymnasium.make(meta["env_id"], **kwargs)
+            ctrl = controllers.make(meta["algo"], env, **meta.get("controller_kwargs", {}))
+            obs, info = env.reset(seed=0)
+            ctrl.reset(seed=0)
+            done = terminated = False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(
+                    ctrl.act(obs, device_info(info) if meta["task"] == "suppress" else info))
+                done = terminated or truncated
+            assert not terminated and not info["unstable"], (name, reference)
+
+
+# --- training --------------------------------------------------------------------------------------------
+def test_train_config_writes_a_safe_policy_curve_and_resumes(tmp_path):
+    from wrist_gym import controllers
+    from wrist_gym.learning import train_config
+    path = train_config("smoke", out=tmp_path, steps=120)
+    folder = path.parent
+    assert path.suffix == ".pt" and (folder / "curve.png").is_file() and (folder / "checkpoint.zip").is_file()
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["training"]["steps"] >= 120 and meta["model_card"]["evaluation"] and meta["curve"]
+    resumed = train_config("smoke", out=tmp_path, steps=200, resume=True)
+    meta2 = json.loads(resumed.with_suffix(".json").read_text())
+    assert meta2["training"]["steps"] >= 200 and len(meta2["curve"]) > len(meta["curve"])
+    name = controllers.register_policy(resumed)
+    try:
+        assert controllers.controller_tasks(name) == ("suppress",)
+        env = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.2)
+        ctrl = controllers.make(name, env)
+        obs, info = env.reset(seed=0)
+        ctrl.reset(seed=0)
+        for _ in range(50):
+            obs, *_, info = env.step(ctrl.act(obs, {"time": info["time"]}))
+    finally:
+        controllers.unregister(name)
