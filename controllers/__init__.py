@@ -17,7 +17,8 @@ Your own controllers (each then works everywhere a name does, ``wrist-gym bench 
       mine = "my_pkg.module:MyController"        # a Controller subclass or a factory(env, **kwargs)
 
 * ``"my_pkg.module:MyController"`` as the name itself (imported on use);
-* ``register_policy(path)`` (``--policy path`` on the CLI): a saved stable-baselines3 policy (.zip).
+* ``register_policy(path)`` (``--policy path`` on the CLI): a saved policy (``.pt`` + ``.json`` from
+  ``wrist-gym train --config``, or a stable-baselines3 ``.zip``), read without unpickling.
 
 A factory's tasks are its ``tasks`` attribute (``Controller.tasks``, default ``("assist",)``) unless given.
 A minimal controller is ``examples/my_controller.py``.

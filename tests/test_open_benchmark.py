@@ -74,7 +74,7 @@ def test_user_controllers_run_through_wrist_gym_bench(user_bench):
     assert set(records) == {"none", "brake-ep", "examples.my_controller:ViscousBrake", f"policy:{stem}"}
     for name in ("brake-ep", "examples.my_controller:ViscousBrake"):     # dampers reduce the tremor
         assert records[name]["tremor_band_power"] < 0.5 * records["none"]["tremor_band_power"]
-        assert f"| Wrist-v0:hold+parkinsonian | {name} |" in stdout
+        assert f"| {records[name]['scenario']} | {name} |" in stdout
     assert records[f"policy:{stem}"]["steps"] > 0
 
 

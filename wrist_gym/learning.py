@@ -364,7 +364,7 @@ CONFIGS = {
         "front_end": {"task": "suppress", "history": 20, "history_every": 10, "residual": "bmflc",
                       "residual_limit": 0.5, "action_repeat": 5},
         "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
-        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 6000, "checkpoint_every": 6000,
+        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000,
         "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
@@ -375,7 +375,7 @@ CONFIGS = {
         "front_end": {"task": "assist", "history": 20, "history_every": 10, "residual": "pd-bmflc",
                       "residual_limit": 1.5, "action_repeat": 5},
         "ranges": "assist", "episode_seconds": 3.0, "reward_scale": 0.01,
-        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 6000, "checkpoint_every": 6000,
+        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000,
         "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
@@ -386,7 +386,7 @@ CONFIGS = {
         "front_end": {"task": "suppress", "history": 4, "history_every": 5, "residual": "bmflc",
                       "residual_limit": 0.5, "action_repeat": 5},
         "ranges": "suppress", "episode_seconds": 0.5, "reward_scale": 1.0,
-        "steps": 200, "wall_s": 120, "n_envs": 1, "eval_every": 100, "checkpoint_every": 100,
+        "steps": 200, "wall_s": 120, "n_envs": 1, "eval_every": 100,
         "hyperparameters": {"learning_starts": 50, "batch_size": 32, "buffer_size": 1000, "net_arch": [16], "gamma": 0.97,
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 0.5, "seeds": [900]},
@@ -525,6 +525,8 @@ def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
+    import torch
+    torch.set_num_threads(1)                 # small networks: more threads only contend on a shared machine
     config = get_config(name)
     name = config["name"]
     steps = int(steps or config["steps"])

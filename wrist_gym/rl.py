@@ -12,8 +12,12 @@ evaluation score. Randomisation per episode: the tremor preset (parkinsonian, es
 voluntary reference (hold, quasiperiodic) and the hand mass (± 20 %); the wrist has the Charles-lab passive
 impedance, as in the benchmark scenarios.
 
-Shipped policies live in ``wrist_gym/policies/<algo>_<env>.zip`` (+ ``.json``); ``wrist_gym.controllers.make
-("sac", env)`` loads the one trained on that env.
+Shipped policies live in ``wrist_gym/policies/<algo>_<env>.pt`` (+ ``.json``): the safe format of
+:mod:`wrist_gym.learning` (a plain state dict read with ``torch.load(weights_only=True)``);
+``wrist_gym.controllers.make("sac", env)`` loads the one trained on that env. Named configs with memory,
+residual learning, randomisation without recompilation, checkpoints and curves: ``wrist-gym train --config``
+(:func:`wrist_gym.learning.train_config`). :class:`RandomizedWristEnv` (a ``gymnasium.make`` per reset) is
+kept for this plain path; :class:`wrist_gym.randomization.Randomized` writes into one compiled model.
 """
 from __future__ import annotations
 
