@@ -275,8 +275,8 @@ def test_report_rebuilds_summary_and_figures_from_the_results_alone(user_bench, 
     result = _cli("report", str(copy))
     assert result.returncode == 0, result.stderr[-3000:]
     assert (copy / "summary.md").read_text() == (out / "summary.md").read_text()
-    figures = {"bars.png", "tradeoff.png", "traces.png", "psd_Wrist-v0-hold_parkinsonian.png",
-               "traces_Wrist-v0-hold_parkinsonian.png"}
+    figures = {"bars.png", "tradeoff.png", "traces.png", "psd_Wrist-v0-hold_narrowband-parkinsonian.png",
+               "traces_Wrist-v0-hold_narrowband-parkinsonian.png"}
     assert figures <= {p.name for p in copy.iterdir()}
     assert all((copy / f).stat().st_size > 10_000 for f in figures)
     assert pathlib.Path(copy / "results.parquet").exists()
