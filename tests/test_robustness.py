@@ -36,7 +36,7 @@ def fake_record(task):
                             "control_total_variation", "input_violations", "state_violation_fraction",
                             "compute_mean_s", "compute_p99_s", "realtime_factor", "wall_s"], 1.0)
     return {"key": runner.episode_key(suite, scenario, name, seed), "suite": suite.name,
-            "suite_version": suite.version, "scenario": scenario.name, "env_id": scenario.env_id,
+            "suite_version": suite.version, "suite_hash": suite.content_hash, "scenario": scenario.name, "env_id": scenario.env_id,
             "tremor": scenario.tremor, "reference": scenario.reference, "controller": name, "seed": seed,
             "steps": 10, "terminated": False, "unstable": False, **fields}
 '''
