@@ -12,8 +12,12 @@ evaluation score. Randomisation per episode: the tremor preset (parkinsonian, es
 voluntary reference (hold, quasiperiodic) and the hand mass (± 20 %); the wrist has the Charles-lab passive
 impedance, as in the benchmark scenarios.
 
-Shipped policies live in ``wrist_gym/policies/<algo>_<env>.zip`` (+ ``.json``); ``wrist_gym.controllers.make
-("sac", env)`` loads the one trained on that env.
+Shipped policies live in ``wrist_gym/policies/<algo>_<env>.pt`` (+ ``.json``): the safe format of
+:mod:`wrist_gym.learning` (a plain state dict read with ``torch.load(weights_only=True)``);
+``wrist_gym.controllers.make("sac", env)`` loads the one trained on that env. Named configs with memory,
+residual learning, randomisation without recompilation, checkpoints and curves: ``wrist-gym train --config``
+(:func:`wrist_gym.learning.train_config`). :class:`RandomizedWristEnv` (a ``gymnasium.make`` per reset) is
+kept for this plain path; :class:`wrist_gym.randomization.Randomized` writes into one compiled model.
 """
 from __future__ import annotations
 
@@ -162,15 +166,22 @@ def train(algo: str, env_id: str, steps: int, out: str | pathlib.Path, seed: int
 
 def has_shipped_policy(algo: str, env_id: str) -> bool:
     name = f"{algo}_{env_id.split('/')[-1]}"
-    return importlib.resources.files("wrist_gym.policies").joinpath(f"{name}.zip").is_file()
+    return importlib.resources.files("wrist_gym.policies").joinpath(f"{name}.pt").is_file()
+
+
+def shipped_policies() -> dict:
+    """name -> metadata of every policy shipped in ``wrist_gym/policies`` (``<algo>_<env>.pt`` + ``.json``)."""
+    folder = importlib.resources.files("wrist_gym.policies")
+    return {p.name[:-3]: json.loads(folder.joinpath(p.name[:-3] + ".json").read_text())
+            for p in folder.iterdir() if p.name.endswith(".pt")}
 
 
 def shipped_policy(algo: str, env_id: str):
-    """(zip Traversable, metadata) of the policy shipped for (algo, env), or a ValueError listing what ships."""
+    """(.pt Traversable, metadata) of the policy shipped for (algo, env), or a ValueError listing what ships."""
     name = f"{algo}_{env_id.split('/')[-1]}"
     folder = importlib.resources.files("wrist_gym.policies")
-    path = folder.joinpath(f"{name}.zip")
+    path = folder.joinpath(f"{name}.pt")
     if not path.is_file():
-        available = sorted(p.name[:-4] for p in folder.iterdir() if p.name.endswith(".zip"))
+        available = sorted(shipped_policies())
         raise ValueError(f"no shipped {algo} policy for {env_id}; shipped: {', '.join(available) or 'none'}")
     return path, json.loads(folder.joinpath(f"{name}.json").read_text())
