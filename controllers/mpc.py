@@ -260,18 +260,7 @@ class MPCController(Controller):
             self._w += self.estimator.predict(self.time + self._future) @ plant.B_d.T
         rho, drho, _ = self.env.reference.evaluate(self.time + self.dt * (1 + self._future / self.dt))
         self._reference[:, :2], self._reference[:, 2:] = rho, drho
-        first, iterations, ok = self.qp.solve(state, self._w, self._reference)
-        self.iterations.append(iterations)
-        if ok and np.all(np.isfinite(first)):
-            action = first.copy()
-        else:
-            self.failures += 1
-            action = self._last_action
-        if self.estimator is not None:
-            self.estimator.remember(state, action)
-        self._last_action = action
-        self._steps += 1
-        return action
+        return self._solve(state)
 
     def _act_suppress(self, obs, info):
         state = obs[:4]
@@ -285,6 +274,10 @@ class MPCController(Controller):
         ahead = (self._future + self.dt)[:, None]
         self._reference[:, :2] = voluntary[:2] + voluntary[2:] * ahead
         self._reference[:, 2:] = voluntary[2:]
+        return self._solve(state)
+
+    def _solve(self, state):
+        """Solve the QP for the prepared disturbance and reference; on failure hold the last action."""
         first, iterations, ok = self.qp.solve(state, self._w, self._reference)
         self.iterations.append(iterations)
         if ok and np.all(np.isfinite(first)):
@@ -292,7 +285,8 @@ class MPCController(Controller):
         else:
             self.failures += 1
             action = self._last_action
-        self.estimator.remember(state, action)
+        if self.estimator is not None:
+            self.estimator.remember(state, action)
         self._last_action = action
         self._steps += 1
         return action

@@ -48,8 +48,12 @@ def _info(args):
     policies = sorted(p.name for p in folder.iterdir() if p.name.endswith(".json"))
     for name in policies:
         meta = json.loads(folder.joinpath(name).read_text())
-        print(f"policy            {meta['name']}: {meta['config']['steps']} steps, "
-              f"{meta['wall_time_s'] / 60:.1f} min, evaluation return {meta['evaluation']['mean_return']:.1f}")
+        training = meta.get("training", {})              # the safe format (issue 14); else the old SB3 metadata
+        steps = training.get("steps", meta.get("config", {}).get("steps", "?"))
+        wall = training.get("wall_s", meta.get("wall_time_s"))
+        task = meta.get("task", "assist")
+        minutes = f"{wall / 60:.1f} min" if isinstance(wall, (int, float)) else "? min"
+        print(f"policy            {meta['name']} ({task}, {meta.get('format', 'sb3-zip')}): {steps} steps, {minutes}")
     if not policies:
         print("policy             none shipped")
 
