@@ -197,3 +197,49 @@ def test_train_config_writes_a_safe_policy_curve_and_resumes(tmp_path):
             obs, *_, info = env.step(ctrl.act(obs, {"time": info["time"]}))
     finally:
         controllers.unregister(name)
+
+
+@pytest.mark.parametrize("name, episode_seconds, repeat, push", [("smoke", 0.5, 3, False),
+                                                                  ("assist-residual-sac", 0.2, 3, False),
+                                                                  ("assist-residual-sac", 0.4, 3, True)])
+def test_batched_training_env_equals_the_per_env_path(name, episode_seconds, repeat, push):
+    """BatchedTrainingEnv (one WristVectorEnv) gives DummyVecEnv(PolicyEnv)'s observations, rewards, dones,
+    terminal observations and truncation flags, across autoresets (the suppress smoke config: the per-env
+    path of the vector env; assist: its vectorised path). ``push``: no residual, env 0 pushed out of the ROM at
+    full torque, so that it terminates inside an action repeat while env 1 goes on (the ended env is held)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from wrist_gym.learning import get_config, make_batched_training_env, make_training_env
+    config = get_config(name)
+    config["episode_seconds"], config["front_end"]["action_repeat"] = episode_seconds, repeat
+    if push:
+        config["front_end"]["residual"], config["env_kwargs"] = None, {"termination_margin": 0.0}
+    n = 2
+    batched = make_batched_training_env(config, n, threads=2)
+    single = DummyVecEnv([lambda: make_training_env(config)] * n)
+    for vec in (batched, single):
+        vec.seed(5)
+    np.testing.assert_array_equal(batched.reset(), single.reset())
+    rng = np.random.default_rng(0)
+    steps = int(round(episode_seconds * 500 / repeat)) * 2 + 5           # two episodes per env and a bit
+    ended = held = 0
+    for _ in range(steps):
+        actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        if push:
+            actions[0] = 1.0
+        batched.step_async(actions)
+        single.step_async(actions)
+        (obs_b, rew_b, done_b, info_b), (obs_s, rew_s, done_s, info_s) = batched.step_wait(), single.step_wait()
+        np.testing.assert_array_equal(obs_b, obs_s)
+        np.testing.assert_array_equal(rew_b, rew_s)
+        np.testing.assert_array_equal(done_b, done_s)
+        for b, s in zip(info_b, info_s):
+            assert b["TimeLimit.truncated"] == s["TimeLimit.truncated"]
+            assert ("terminal_observation" in b) == ("terminal_observation" in s)
+            if "terminal_observation" in s:
+                np.testing.assert_array_equal(b["terminal_observation"], s["terminal_observation"])
+            np.testing.assert_array_equal(b["angles"], s["angles"])
+        ended += int(done_s.sum())
+        held += int(done_s.any() and not done_s.all())
+    assert ended >= 2 * n and (held > 0) == push
+    batched.close()
+    single.close()

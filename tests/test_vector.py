@@ -24,7 +24,7 @@ def _single_runs(env_id, n, seed, actions, **kwargs):
             else:
                 o, r, te, tr, info = env.step(step_actions[i])
             done[i] = te or tr
-            rows.append((o, r, te, tr, info["angles"] if "angles" in info else None))
+            rows.append((o, r, te, tr, info))
         log.append(rows)
     return log
 
@@ -45,11 +45,14 @@ def test_vector_env_equals_single_envs_bitwise(env_id, threads):
     ended = 0
     for k in range(steps):
         obs, reward, terminated, truncated, info = vec.step(actions[k])
-        for i, (o, r, te, tr, angles) in enumerate(single[k + 1]):
+        for i, (o, r, te, tr, single_info) in enumerate(single[k + 1]):
             assert obs[i].tobytes() == np.asarray(o).tobytes()
-            assert reward[i] == r and terminated[i] == te and truncated[i] == tr
-            if angles is not None:
-                assert info["angles"][i].tobytes() == angles.tobytes()
+            assert np.float64(reward[i]).tobytes() == np.float64(r).tobytes()
+            assert terminated[i] == te and truncated[i] == tr
+            assert set(single_info) == {key for key in info if not key.startswith("_")}
+            for key, value in single_info.items():         # every info value, bitwise, for every env
+                assert info["_" + key][i], key
+                assert np.asarray(info[key][i]).tobytes() == np.asarray(value, dtype=info[key].dtype).tobytes(), key
         ended += int((terminated | truncated).sum())
     assert ended >= n          # episodes of 50 steps: every env was autoreset at least once
     vec.close()

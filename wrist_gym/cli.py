@@ -12,7 +12,7 @@ def _train(args):
     if args.config:
         from .learning import train_config
         path = train_config(args.config, args.out, steps=args.steps, wall_s=args.wall_s, seed=args.seed,
-                            resume=args.resume, n_envs=args.n_envs, progress_bar=not args.no_progress)
+                            resume=args.resume, n_envs=args.n_envs, progress_bar=not args.no_progress, vec=args.vec)
         print(f"wrote {path}, {path.with_suffix('.json')} and the learning curve {path.parent / 'curve.png'}")
         return
     if args.algo is None:
@@ -206,7 +206,10 @@ def build_parser():
     train.add_argument("--steps", type=_integer(1), default=None,
                        help="training steps, >= 1 (default: the config's, or 60000 with --algo)")
     train.add_argument("--seed", type=_integer(0), default=0, help="seed, >= 0")
-    train.add_argument("--n-envs", type=_integer(1), default=None, help="parallel training envs (SubprocVecEnv), >= 1")
+    train.add_argument("--n-envs", type=_integer(1), default=None, help="parallel training envs, >= 1")
+    train.add_argument("--vec", choices=("batched", "subproc"), default=None,
+                       help="with --config: how the envs are stepped: one batched vector env in this process "
+                            "(wrist_gym.vector, the default) or one process per env (SB3 SubprocVecEnv)")
     train.add_argument("--out", default="out/train", help="output folder")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)

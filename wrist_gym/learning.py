@@ -403,8 +403,8 @@ def get_config(name_or_path) -> dict:
     raise ValueError(f"unknown training config {name_or_path!r}; valid: {', '.join(CONFIGS)} (or a .json file)")
 
 
-def make_training_env(config: dict, seed: int = 0):
-    """Randomized(one compiled env) -> PolicyEnv: what one training worker steps."""
+def _randomized_env(config: dict):
+    """Randomized(one compiled env of the config): the env under the policy front end."""
     import wrist_gym  # noqa: F401
     from .parameters import PASSIVE_IMPEDANCE
     from .randomization import DEFAULT_RANGES, Randomized
@@ -413,9 +413,148 @@ def make_training_env(config: dict, seed: int = 0):
         kwargs = dict(PASSIVE_IMPEDANCE, **kwargs)
     ranges = config["ranges"]
     ranges = DEFAULT_RANGES[ranges] if isinstance(ranges, str) else ranges
-    env = Randomized(gymnasium.make(config["env_id"], **kwargs), ranges)
-    return PolicyEnv(env, FrontEndSpec.from_json(config["front_end"]), config["reward_scale"],
+    return Randomized(gymnasium.make(config["env_id"], **kwargs), ranges)
+
+
+def make_training_env(config: dict, seed: int = 0):
+    """Randomized(one compiled env) -> PolicyEnv: what one training worker steps (``vec="subproc"``)."""
+    return PolicyEnv(_randomized_env(config), FrontEndSpec.from_json(config["front_end"]), config["reward_scale"],
                      config.get("controller_kwargs"))
+
+
+#: how ``train_config`` steps its envs (``--vec``): one batched vector env in-process, or SB3 subprocesses
+VEC_MODES = ("batched", "subproc")
+
+
+def _vec_env_base():
+    from stable_baselines3.common.vec_env import VecEnv
+    return VecEnv
+
+
+class BatchedTrainingEnv:
+    """SB3 ``VecEnv`` over one batched :class:`wrist_gym.vector.WristVectorEnv` of the config's envs
+    (each ``Randomized``), with a :class:`PolicyFrontEnd` per env: the same observations, rewards, dones and
+    infos as ``DummyVecEnv([make_training_env(config)] * n)`` (tested), without a process per env.
+
+    SB3 resets an env in the step where it ended (``terminal_observation`` in its info; the returned
+    observation is the new episode's); the vector env's ``NEXT_STEP`` autoreset is not used: an env that ends
+    within an ``action_repeat`` is held (not stepped) for the rest of it and reset at its end through
+    ``reset_mask``, as ``PolicyEnv`` + ``DummyVecEnv`` do. Built by :func:`make_batched_training_env`
+    (a subclass of SB3's ``VecEnv`` created on first use, so that importing this module needs no SB3)."""
+
+    def __init__(self, config: dict, n_envs: int, threads=None):
+        from .tasks import DEVICE_INFO_KEYS
+        from .vector import WristVectorEnv
+        envs = [_randomized_env(config) for _ in range(int(n_envs))]
+        self.vector = WristVectorEnv.from_envs(envs, threads=threads)
+        self.spec = FrontEndSpec.from_json(config["front_end"])
+        self.fronts = [PolicyFrontEnd(env, self.spec, config.get("controller_kwargs")) for env in envs]
+        self.reward_scale = float(config["reward_scale"])
+        self._gym_envs = envs
+        self._info_keys = DEVICE_INFO_KEYS if envs[0].unwrapped.task.name == "suppress" else None
+        self._actions = None
+        size = self.fronts[0].size
+        observation_space = gymnasium.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
+        action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        _vec_env_base().__init__(self, len(envs), observation_space, action_space)
+
+    @staticmethod
+    def _row(infos, i, keys=None):
+        """Env i's info dict from the vector env's info arrays (only ``keys`` if given)."""
+        keys = [k for k in infos if not k.startswith("_")] if keys is None else [k for k in keys if k in infos]
+        return {k: infos[k][i] for k in keys if infos["_" + k][i]}
+
+    def _sense(self, i, obs, infos):
+        self.fronts[i].sense(obs, self._row(infos, i, self._info_keys))
+
+    def reset(self):
+        seeds = list(self._seeds)
+        options = [dict(o) for o in self._options]
+        if any(options):
+            raise ValueError("BatchedTrainingEnv.reset: per-env reset options are not supported (set_options)")
+        obs, infos = self.vector.reset(seed=seeds)
+        out = np.empty((self.num_envs, self.fronts[0].size), np.float32)
+        for i, front in enumerate(self.fronts):
+            front.reset(seed=seeds[i])
+            self._sense(i, obs[i], infos)
+            out[i] = front.observation(obs[i])
+            self.reset_infos[i] = self._row(infos, i)
+        self._reset_seeds()
+        self._reset_options()
+        return out
+
+    def step_async(self, actions):
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        n, actions = self.num_envs, self._actions
+        total = np.zeros(n)
+        terminated, truncated = np.zeros(n, bool), np.zeros(n, bool)
+        active = np.ones(n, bool)
+        last = [None] * n                                # (observation row, info arrays) of the last step
+        torques = np.zeros((n, 2))
+        for _ in range(self.spec.action_repeat):
+            indices = np.flatnonzero(active).tolist()
+            for i in indices:
+                torques[i] = self.fronts[i].torque(actions[i])
+            obs, rewards, term, trunc, infos = self.vector._step(torques, active)
+            for i in indices:
+                total[i] += rewards[i]
+                last[i] = (obs[i], infos)
+                if term[i] or trunc[i]:
+                    terminated[i], truncated[i], active[i] = term[i], trunc[i], False
+                else:
+                    self._sense(i, obs[i], infos)
+            if not active.any():
+                break
+        out = np.empty((n, self.fronts[0].size), np.float32)
+        step_infos = []
+        for i in range(n):
+            out[i] = self.fronts[i].observation(last[i][0])
+            info = self._row(last[i][1], i)
+            info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            step_infos.append(info)
+        dones = terminated | truncated
+        if dones.any():
+            obs, infos = self.vector.reset(options={"reset_mask": dones})
+            for i in np.flatnonzero(dones).tolist():
+                step_infos[i]["terminal_observation"] = out[i].copy()
+                self.fronts[i].reset(seed=None)
+                self._sense(i, obs[i], infos)
+                out[i] = self.fronts[i].observation(obs[i])
+                self.reset_infos[i] = self._row(infos, i)
+        rewards = (self.reward_scale * total).astype(np.float32)
+        return out, rewards, dones, step_infos
+
+    def close(self):
+        self.vector.close()
+
+    def _targets(self, indices):
+        return [self._gym_envs[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name, indices=None):
+        return [env.get_wrapper_attr(attr_name) for env in self._targets(indices)]
+
+    def set_attr(self, attr_name, value, indices=None):
+        for env in self._targets(indices):
+            setattr(env, attr_name, value)
+
+    def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        return [env.get_wrapper_attr(method_name)(*method_args, **method_kwargs) for env in self._targets(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        from stable_baselines3.common import env_util
+        return [env_util.is_wrapped(env, wrapper_class) for env in self._targets(indices)]
+
+
+_BATCHED_CLASS = []
+
+
+def make_batched_training_env(config: dict, n_envs: int, threads=None):
+    """The SB3 ``VecEnv`` of ``train_config(vec="batched")`` (see :class:`BatchedTrainingEnv`)."""
+    if not _BATCHED_CLASS:
+        _BATCHED_CLASS.append(type("BatchedTrainingVecEnv", (BatchedTrainingEnv, _vec_env_base()), {}))
+    return _BATCHED_CLASS[0](config, n_envs, threads)
 
 
 def _eval_env(config):
@@ -513,11 +652,15 @@ def plot_curve(curve, path, title=""):
 
 
 def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=False, n_envs=None,
-                 progress_bar=False) -> pathlib.Path:
+                 progress_bar=False, vec=None) -> pathlib.Path:
     """Train a named config (:data:`CONFIGS` or a .json): ``<out>/<name>/`` gets ``checkpoint.zip`` (+ its
     replay buffer, for ``resume``), ``curve.json``, ``curve.png``, and the safe policy ``<name>.pt`` +
     ``<name>.json`` (config, versions, budget, curve, evaluation, model card). Stops at ``steps`` policy steps
-    or ``wall_s`` seconds of training, whichever comes first. Returns the .pt path."""
+    or ``wall_s`` seconds of training, whichever comes first. Returns the .pt path.
+
+    ``vec`` (else the config's ``"vec"``, else ``"batched"``): ``"batched"`` steps the ``n_envs`` envs in one
+    :class:`wrist_gym.vector.WristVectorEnv` through :class:`BatchedTrainingEnv`; ``"subproc"`` one process
+    per env (SB3 ``SubprocVecEnv``; ``DummyVecEnv`` for one env). Both give the same transitions."""
     import functools
     import time
 
@@ -534,8 +677,14 @@ def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=
     n_envs = int(n_envs or config["n_envs"])
     folder = pathlib.Path(out) / name
     folder.mkdir(parents=True, exist_ok=True)
-    factories = [functools.partial(make_training_env, config, seed + i) for i in range(n_envs)]
-    vec = SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
+    vec_mode = vec or config.get("vec", "batched")
+    if vec_mode not in VEC_MODES:
+        raise ValueError(f"unknown vec {vec_mode!r}; valid: {', '.join(VEC_MODES)}")
+    if vec_mode == "batched":
+        vec = make_batched_training_env(config, n_envs)
+    else:
+        factories = [functools.partial(make_training_env, config, seed + i) for i in range(n_envs)]
+        vec = SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
     vec.seed(seed)
     hp = dict(config["hyperparameters"])
     net = hp.pop("net_arch")
@@ -601,7 +750,7 @@ def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=
             "activation": "relu" if config["algo"] == "sac" else "tanh", "net_arch": net,
             "training": {"config": config, "seed": seed, "steps": int(model.num_timesteps),
                          "control_steps": int(model.num_timesteps) * config["front_end"]["action_repeat"],
-                         "wall_s": final["wall_s"], "n_envs": n_envs, "budget": {"steps": steps, "wall_s": wall_s},
+                         "wall_s": final["wall_s"], "n_envs": n_envs, "vec": vec_mode, "budget": {"steps": steps, "wall_s": wall_s},
                          "command": f"wrist-gym train --config {name} --seed {seed}"},
             "versions": _versions(), "curve": state["curve"]}
     card = {"trained_on": f"{config['env_id']} ({config['front_end']['task']}), {config['description']}; "

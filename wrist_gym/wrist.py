@@ -335,9 +335,7 @@ class Wrist:
         if self.exo is None:
             return np.eye(2)
         mujoco.mj_fwdPosition(self.model, self.data)        # constraint Jacobian at the current positions
-        tangent = self.tangent_map()
-        dofs = self.model.jnt_dofadr[[self.model.joint(n).id for n in EXO_JOINTS[:2]]]
-        return tangent[dofs]
+        return self.tangent_map()[self._exo_dofs[:2]]       # the rows of J1, J2 (EXO_JOINTS[:2])
 
     def apply_exo_torque(self, u1: float, u2: float) -> None:
         """Motor torques at TAWE joints J1 and J2 (N·m); held until changed."""
