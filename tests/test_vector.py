@@ -71,3 +71,33 @@ def test_vector_env_reset_mask_and_spaces():
     with pytest.raises(ValueError, match="finite"):
         vec.step(np.full((4, 2), np.nan))
     vec.close()
+
+
+def test_vector_env_mixes_the_vectorised_and_the_per_env_path_bitwise():
+    """from_envs with one env outside the vectorised path (an oscillator tremor reacts to the limb): both paths
+    in one step, the same trajectories and infos as the single envs."""
+    tremors = ("parkinsonian", "oscillator", "essential")
+    kwargs = dict(episode_seconds=0.06, obs_noise=0.01, reference="quasiperiodic")
+    vec = WristVectorEnv.from_envs([gymnasium.make("WristGym/Wrist-v0", tremor=t, **kwargs) for t in tremors],
+                                   threads=2)
+    singles = [gymnasium.make("WristGym/Wrist-v0", tremor=t, **kwargs) for t in tremors]
+    obs, _ = vec.reset(seed=3)
+    assert vec._fast.tolist() == [True, False, True]
+    expected = [env.reset(seed=3 + i)[0] for i, env in enumerate(singles)]
+    np.testing.assert_array_equal(obs, expected)
+    rng = np.random.default_rng(2)
+    done = [False] * 3
+    for _ in range(70):
+        actions = rng.uniform(-3, 3, (3, 2))
+        obs, reward, terminated, truncated, info = vec.step(actions)
+        for i, env in enumerate(singles):
+            if done[i]:
+                o, single_info = env.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, single_info = env.step(actions[i])
+            done[i] = te or tr
+            assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
+            for key, value in single_info.items():
+                assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key
+    vec.close()

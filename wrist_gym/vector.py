@@ -146,7 +146,14 @@ class WristVectorEnv(VectorEnv):
         self._steps = np.zeros(n, dtype=np.int64)
         self._noise_std = np.zeros((n, 4))
         self._tremor = np.zeros((n, 2))
-        self._rho, self._drho = np.zeros((n, 2)), np.zeros((n, 2))
+        self._reference = np.zeros((n, 4))            # ρ, ρ̇ at the step's end
+        margin = first.termination_margin
+        low, high = _wrist_v0.ROM_LOW.tolist(), _wrist_v0.ROM_HIGH.tolist()
+        self._rom_low, self._rom_high = np.array(low), np.array(high)
+        self._end_low = np.array([low[0] - margin, low[1] - margin])     # as the single env: float - float
+        self._end_high = np.array([high[0] + margin, high[1] + margin])
+        self._tracking_w = np.array(getattr(first.task, "_tracking_w", np.zeros(4)), float)
+        self._effort_w = np.array(getattr(first.task, "_effort_w", np.zeros(2)), float)
         self._fast = np.zeros(n, dtype=bool)
         if self._tawe:
             self._eq_jacobian = np.zeros((n, wrist._n_equality_rows, nv))
@@ -230,7 +237,7 @@ class WristVectorEnv(VectorEnv):
         # 1. before the physics
         applied = np.minimum(np.maximum(actions, self._low), self._high)
         if fast:
-            tremor, rho, drho = [], [], []
+            tremor, reference = [], []
             block_steps = _wrist_v0.BLOCK_STEPS
             for i in fast:
                 env = envs[i]
@@ -239,13 +246,15 @@ class WristVectorEnv(VectorEnv):
                     env._load_block(env._step_index, min(block_steps, 2 * env._block_length))
                     j = 0
                 tremor.append(env._tremor_list[j])
-                rho.append(env._rho_list[j + 1])
-                drho.append(env._drho_list[j + 1])
-            self._tremor[fast], self._rho[fast], self._drho[fast] = tremor, rho, drho
-            control = self._control
-            control[np.ix_(fast, self._motor_cols)] = applied[fast]
-            control[np.ix_(fast, self._muscle_cols)] = self._tremor[fast]
-            previous = self._state[fast].copy()
+                reference.append(env._rho_list[j + 1] + env._drho_list[j + 1])     # (ρ1, ρ2, ρ̇1, ρ̇2)
+            sel = slice(None) if len(fast) == n else np.array(fast)     # rows of the vectorised envs
+            self._tremor[sel], self._reference[sel] = tremor, reference
+            control, (m0, m1), (t0, t1) = self._control, self._motor_cols, self._muscle_cols
+            control[sel, m0], control[sel, m1] = applied[sel, 0], applied[sel, 1]
+            control[sel, t0], control[sel, t1] = self._tremor[sel, 0], self._tremor[sel, 1]
+            previous = self._state[sel]                                   # a copy (fancy) or replaced below
+            if isinstance(sel, slice):
+                previous = previous.copy()
         previous_slow = {i: envs[i]._begin_step(actions[i]) for i in slow}
         # 2. the physics
         jobs = [(i, True) for i in fast] + [(i, False) for i in slow]
@@ -258,7 +267,7 @@ class WristVectorEnv(VectorEnv):
                 future.result()
         # 3. after the physics
         if fast:
-            fast_info = self._finish_fast(fast, applied, previous, rewards, terminated, truncated)
+            fast_info = self._finish_fast(fast, sel, applied, previous, rewards, terminated, truncated)
         else:
             fast_info = None
         for i in slow:
@@ -266,7 +275,8 @@ class WristVectorEnv(VectorEnv):
                 envs[i]._finish_step(previous_slow[i])
             self._state[i] = envs[i]._state
         self._autoreset = np.where(active, terminated | truncated, self._autoreset)
-        return self._observations.copy(), rewards, terminated, truncated, _merge_infos(n, fast, fast_info, row_infos)
+        return (self._observations.copy(), rewards, terminated, truncated,
+                _merge_infos(n, sel if fast else None, fast_info, row_infos))
 
     def _physics(self, jobs):
         """Thread body: the physics of some envs (the GIL is held only for the copies)."""
@@ -295,10 +305,10 @@ class WristVectorEnv(VectorEnv):
             else:
                 step(model, data, nstep=substeps)
 
-    def _finish_fast(self, fast, applied, previous, rewards, terminated, truncated):
+    def _finish_fast(self, fast, sel, applied, previous, rewards, terminated, truncated):
         """State, divergence, reward, end, observation and info of the vectorised envs (as the single env)."""
         first = self.envs[0]
-        qpos, qvel = self._qpos[fast], self._qvel[fast]
+        qpos, qvel = self._qpos[sel], self._qvel[sel]
         state = np.empty((len(fast), 4))
         for row, terms in enumerate(self._angle_terms):       # Wrist.read_state: sum(c * qpos[i]) from 0
             angle = velocity = 0.0
@@ -307,44 +317,42 @@ class WristVectorEnv(VectorEnv):
                 velocity = velocity + c * qvel[:, index]
             state[:, row], state[:, row + 2] = angle, velocity
         bad_warnings = _wrist_v0._BAD_WARNINGS
-        count = self._warn_numbers[np.ix_(fast, bad_warnings)].sum(axis=1)
-        unstable = count != self._warnings[fast]
-        self._warnings[fast] = count
+        count = self._warn_numbers[sel][:, bad_warnings].sum(axis=1)
+        unstable = count != self._warnings[sel]
+        self._warnings[sel] = count
         unstable |= ~np.isfinite(state.sum(axis=1))
         if self._eq_rows:
-            unstable |= np.abs(self._efc[fast]).max(axis=1) > _wrist_v0.CONSTRAINT_DIVERGENCE
+            unstable |= np.abs(self._efc[sel]).max(axis=1) > _wrist_v0.CONSTRAINT_DIVERGENCE
         if unstable.any():
             state[unstable] = previous[unstable]             # the last finite state, never the reset one
-        self._state[fast] = state
-        steps = self._steps[fast] + 1
-        self._steps[fast] = steps
-        rho, drho, u = self._rho[fast], self._drho[fast], applied[fast]
-        # AssistTask.reward, term by term in its order
-        w, r = self.envs[0].task._tracking_w, self.envs[0].task._effort_w
-        e = _pow2(state - np.concatenate([rho, drho], axis=1))
-        tracking = -(w[0] * e[:, 0] + w[1] * e[:, 1] + w[2] * e[:, 2] + w[3] * e[:, 3])
-        effort = -(r[0] * u[:, 0] * u[:, 0] + r[1] * u[:, 1] * u[:, 1])
-        rewards[fast] = tracking + effort
-        q1, q2 = state[:, 0], state[:, 1]
-        low, high, margin = _wrist_v0.ROM_LOW.tolist(), _wrist_v0.ROM_HIGH.tolist(), first.termination_margin
-        inside = ((low[0] - margin <= q1) & (q1 <= high[0] + margin) & (low[1] - margin <= q2)
-                  & (q2 <= high[1] + margin))
-        terminated[fast] = ~unstable & ~inside
-        truncated[fast] = unstable | (steps >= first.episode_steps)
+        self._state[sel] = state
+        steps = self._steps[sel] + 1
+        self._steps[sel] = steps
+        reference = self._reference[sel]
+        rho, drho, u = reference[:, :2].copy(), reference[:, 2:].copy(), applied[sel]    # (info keeps them)
+        # AssistTask.reward, term by term in its order: w_i (e_i ** 2) summed left to right, r_i u_i u_i
+        e = _pow2(state - reference) * self._tracking_w
+        tracking = -(e[:, 0] + e[:, 1] + e[:, 2] + e[:, 3])
+        uu = self._effort_w * u * u
+        effort = -(uu[:, 0] + uu[:, 1])
+        rewards[sel] = tracking + effort
+        q = state[:, :2]
+        inside = ((self._end_low <= q) & (q <= self._end_high)).all(axis=1)
+        terminated[sel] = ~unstable & ~inside
+        truncated[sel] = unstable | (steps >= first.episode_steps)
         observations = np.empty((len(fast), 8))
         observations[:, :4] = state
-        noise = self._noise_std[fast]
+        noise = self._noise_std[sel]
         noisy = noise.any(axis=1)
         if noisy.any():
             draws = np.zeros((len(fast), 4))
             for row in np.flatnonzero(noisy).tolist():
                 draws[row] = self.envs[fast[row]].np_random.standard_normal(4)
             observations[noisy, :4] += noise[noisy] * draws[noisy]
-        observations[:, 4:6], observations[:, 6:8] = rho, drho
-        self._observations[fast] = observations
-        violation = ~((low[0] <= q1) & (q1 <= high[0]) & (low[1] <= q2) & (q2 <= high[1])
-                      & (np.abs(state[:, 2]) <= _wrist_v0.VELOCITY_LIMIT)
-                      & (np.abs(state[:, 3]) <= _wrist_v0.VELOCITY_LIMIT))
+        observations[:, 4:] = reference
+        self._observations[sel] = observations
+        violation = ~(((self._rom_low <= q) & (q <= self._rom_high)).all(axis=1)
+                      & (np.abs(state[:, 2:]) <= _wrist_v0.VELOCITY_LIMIT).all(axis=1))
         # keep the sub-envs' own state current (their methods and a later per-env path read it)
         for row, i in enumerate(fast):
             env = self.envs[i]
@@ -353,10 +361,10 @@ class WristVectorEnv(VectorEnv):
             env._applied[:] = u[row]
             env._delivered[:] = u[row]
             env.wrist._kinematics_current = False
-        info = {"reward_tracking": tracking, "reward_effort": effort, "tremor_torque": self._tremor[fast],
+        info = {"reward_tracking": tracking, "reward_effort": effort, "tremor_torque": self._tremor[sel].copy(),
                 "reference": rho, "reference_velocity": drho, "applied_torque": u, "delivered_torque": u.copy()}
         if self._tawe:
-            torque = self._wrist_torque_equivalent(fast, u)
+            torque = self._wrist_torque_equivalent(fast, sel, u)
             info["device_torque"] = torque
         else:
             info["device_torque"] = u.copy()
@@ -366,10 +374,10 @@ class WristVectorEnv(VectorEnv):
             info["wrist_torque_equivalent"] = torque.copy()
         return info
 
-    def _wrist_torque_equivalent(self, fast, u):
+    def _wrist_torque_equivalent(self, fast, sel, u):
         """J_uᵀ u with J_u from Wrist.input_jacobian's system, solved for all envs at once."""
         wrist = self.envs[0].wrist
-        jacobian = self._eq_jacobian[fast]
+        jacobian = self._eq_jacobian[sel]
         systems = np.concatenate([jacobian[:, wrist._independent_rows],
                                   np.broadcast_to(wrist.angle_map, (len(fast),) + wrist.angle_map.shape)], axis=1)
         try:
@@ -436,11 +444,17 @@ def _empty_like_value(n, sample):
     return np.empty(n, dtype=object)
 
 
-def _merge_infos(n, fast, fast_info, row_infos):
-    """The vectorised envs' info arrays (rows ``fast``) and per-env info dicts in Gymnasium's vector layout."""
+def _merge_infos(n, sel, fast_info, row_infos):
+    """The vectorised envs' info arrays (rows ``sel``) and per-env info dicts in Gymnasium's vector layout."""
     if fast_info is None:
         return _stack_infos([row_infos.get(i) for i in range(n)])
     out = {}
+    if isinstance(sel, slice):                      # every env on the vectorised path: its arrays as they are
+        mask = np.ones(n, dtype=bool)
+        for key, values in fast_info.items():
+            out[key], out["_" + key] = values, mask.copy()
+        return out
+    fast = sel
     for key, values in fast_info.items():
         array = _empty_like_value(n, values[0])
         array[fast] = values
