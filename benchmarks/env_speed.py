@@ -16,6 +16,7 @@ Prints the best of ``--repeats`` runs for each.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import gymnasium
@@ -75,21 +76,36 @@ def gymnasium_rate(env_id, steps, repeats):
 
 
 def vector_rates(env_id, num_envs, steps, repeats, threads=None, **kwargs):
-    """Total env steps/s of the batched vector env and of SyncVectorEnv, same env, kwargs and zero actions."""
+    """Total env steps/s of the batched vector env and of SyncVectorEnv, same env, kwargs and zero actions
+    (best of ``repeats``; the two alternate, so that a change of machine load hits both)."""
     kwargs = dict(kwargs, episode_seconds=2.0)
-    batched = gymnasium.make_vec(env_id, num_envs, vectorization_mode="vector_entry_point", threads=threads, **kwargs)
-    sync = gymnasium.make_vec(env_id, num_envs, vectorization_mode="sync", **kwargs)
+    vecs = {"vector": gymnasium.make_vec(env_id, num_envs, vectorization_mode="vector_entry_point", threads=threads,
+                                         **kwargs),
+            "sync": gymnasium.make_vec(env_id, num_envs, vectorization_mode="sync", **kwargs)}
     actions = np.zeros((num_envs, 2))
-    rates = {}
-    for name, vec in (("vector", batched), ("sync", sync)):
+    n = max(20, steps // num_envs)
+    rates = {name: 0.0 for name in vecs}
+    for vec in vecs.values():
         vec.reset(seed=0)
-
-        def loop(n, vec=vec):
+        for _ in range(5):                       # warm up (first blocks, thread pool)
+            vec.step(actions)
+    for _ in range(repeats):
+        for name, vec in vecs.items():
+            start = time.perf_counter()
             for _ in range(n):
                 vec.step(actions)
-        rates[name] = num_envs * _best_rate(loop, max(20, steps // num_envs), repeats)
+            rates[name] = max(rates[name], num_envs * n / (time.perf_counter() - start))
+    for vec in vecs.values():
         vec.close()
     return rates
+
+
+VECTOR_IDS = ("WristGym/Wrist-v0", "WristGym/TAWE-v0", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0")
+
+
+def _load():
+    one, five, _ = os.getloadavg()
+    return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} CPUs"
 
 
 def main(argv=None):
@@ -98,7 +114,17 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--vector-envs", type=int, nargs="*", default=[1, 2, 8, 64])
     parser.add_argument("--threads", type=int, default=None, help="vector env threads (default: CPUs usable)")
+    parser.add_argument("--vector-ids", nargs="*", default=list(VECTOR_IDS), choices=VECTOR_IDS,
+                        help="env ids of the vector env table (default: all four)")
+    parser.add_argument("--skip-single", action="store_true", help="only the vector env table")
     args = parser.parse_args(argv)
+    print(f"wrist-gym env speed; {_load()}")
+    if not args.skip_single:
+        single_env_rates(args)
+    vector_table(args)
+
+
+def single_env_rates(args):
     # tremor on, zero action, gravity off and the passive wrist impedance: the wrist stays in the ROM
     results = [measure(env_id, steps=args.steps, repeats=args.repeats, gravity=False, **wrist_gym.PASSIVE_IMPEDANCE)
                for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0")]
@@ -111,14 +137,22 @@ def main(argv=None):
         rate = gymnasium_rate(other, args.steps, args.repeats)
         print(f"{other} (gymnasium.make) {rate:.0f} steps/s; gymnasium.make of Wrist-v0 / it: "
               f"{results[0]['made_env_steps_per_s'] / rate:.2f}, TAWE-v0 / it: {results[1]['made_env_steps_per_s'] / rate:.2f}")
+
+
+def vector_table(args):
+    from wrist_gym.vector import _default_threads
+    threads = args.threads or _default_threads()
+    print(f"\nbatched vector env (wrist_gym.vector, {threads} threads) vs SyncVectorEnv, total env steps/s, "
+          f"(at most one per env), zero actions, best of {args.repeats}; {_load()}")
     print("| env | envs | vector env steps/s | SyncVectorEnv steps/s | ratio |")
     print("|---|---|---|---|---|")
-    for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0"):
+    for env_id in args.vector_ids:
         for n in args.vector_envs:
             rates = vector_rates(env_id, n, args.steps, args.repeats, args.threads, gravity=False,
                                  **wrist_gym.PASSIVE_IMPEDANCE)
             print(f"| {env_id.split('/')[1]} | {n} | {rates['vector']:.0f} | {rates['sync']:.0f} | "
-                  f"{rates['vector'] / rates['sync']:.2f} |")
+                  f"{rates['vector'] / rates['sync']:.2f} |", flush=True)
+    print(f"(after: {_load()})")
 
 
 if __name__ == "__main__":

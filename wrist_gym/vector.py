@@ -475,24 +475,22 @@ def _stack_infos(infos):
     n = len(infos)
     out = {}
     present = [i for i, info in enumerate(infos) if info is not None]
-    keys = []
+    if len(present) == n and n and all(info.keys() == infos[0].keys() for info in infos):
+        for key, sample in infos[0].items():               # every env has every key: one array per key
+            values = [info[key] for info in infos]
+            if isinstance(sample, np.ndarray):
+                array = np.stack(values).astype(sample.dtype, copy=False)
+            else:
+                array = _empty_like_value(n, sample)
+                array[:] = values
+            out[key], out["_" + key] = array, np.ones(n, dtype=bool)
+        return out
     for i in present:
-        for key in infos[i]:
+        for key, value in infos[i].items():
             if key not in out:
-                keys.append(key)
-                out[key] = None
-    for key in keys:
-        mask = np.zeros(n, dtype=bool)
-        values = [None] * n
-        for i in present:
-            if key in infos[i]:
-                mask[i] = True
-                values[i] = infos[i][key]
-        array = _empty_like_value(n, values[int(np.flatnonzero(mask)[0])])
-        for i in np.flatnonzero(mask):
-            array[i] = values[i]
-        out[key] = array
-        out["_" + key] = mask
+                out[key], out["_" + key] = _empty_like_value(n, value), np.zeros(n, dtype=bool)
+            out[key][i] = value
+            out["_" + key][i] = True
     return out
 
 
