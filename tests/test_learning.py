@@ -183,6 +183,7 @@ def test_train_config_writes_a_safe_policy_curve_and_resumes(tmp_path):
     assert path.suffix == ".pt" and (folder / "curve.png").is_file() and (folder / "checkpoint.zip").is_file()
     meta = json.loads(path.with_suffix(".json").read_text())
     assert meta["training"]["steps"] >= 120 and meta["model_card"]["evaluation"] and meta["curve"]
+    assert meta["training"]["vec"] == "batched"                  # the default: one batched vector env
     resumed = train_config("smoke", out=tmp_path, steps=200, resume=True)
     meta2 = json.loads(resumed.with_suffix(".json").read_text())
     assert meta2["training"]["steps"] >= 200 and len(meta2["curve"]) > len(meta["curve"])
@@ -243,3 +244,12 @@ def test_batched_training_env_equals_the_per_env_path(name, episode_seconds, rep
     assert ended >= 2 * n and (held > 0) == push
     batched.close()
     single.close()
+
+
+def test_train_config_with_subprocesses_and_a_bad_vec_is_refused(tmp_path):
+    from wrist_gym.learning import train_config
+    path = train_config("smoke", out=tmp_path, steps=60, vec="subproc")
+    assert json.loads(path.with_suffix(".json").read_text())["training"]["vec"] == "subproc"
+    with pytest.raises(ValueError, match="unknown vec 'threads'; valid: batched, subproc"):
+        train_config("smoke", out=tmp_path / "x", steps=60, vec="threads")
+    assert not (tmp_path / "x").exists()

@@ -365,6 +365,9 @@ CONFIGS = {
                       "residual_limit": 0.5, "action_repeat": 5},
         "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
         "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000,
+        # the person model, realistic devices and the front end are Python per env: two processes beat one
+        # batched env on 2 cores here (README, issue 13: training policy steps/s both ways)
+        "vec": "subproc",
         "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
@@ -375,7 +378,7 @@ CONFIGS = {
         "front_end": {"task": "assist", "history": 20, "history_every": 10, "residual": "pd-bmflc",
                       "residual_limit": 1.5, "action_repeat": 5},
         "ranges": "assist", "episode_seconds": 3.0, "reward_scale": 0.01,
-        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000,
+        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000, "vec": "batched",
         "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
@@ -465,7 +468,10 @@ class BatchedTrainingEnv:
         return {k: infos[k][i] for k in keys if infos["_" + k][i]}
 
     def _sense(self, i, obs, infos):
-        self.fronts[i].sense(obs, self._row(infos, i, self._info_keys))
+        if isinstance(infos, dict):
+            self.fronts[i].sense(obs, self._row(infos, i, self._info_keys))
+        else:
+            self.fronts[i].sense(obs, infos.row(i, self._info_keys))
 
     def reset(self):
         seeds = list(self._seeds)
@@ -497,7 +503,7 @@ class BatchedTrainingEnv:
             indices = np.flatnonzero(active).tolist()
             for i in indices:
                 torques[i] = self.fronts[i].torque(actions[i])
-            obs, rewards, term, trunc, infos = self.vector._step(torques, active)
+            obs, rewards, term, trunc, infos = self.vector._step(torques, active, rows=True)
             for i in indices:
                 total[i] += rewards[i]
                 last[i] = (obs[i], infos)
@@ -511,7 +517,7 @@ class BatchedTrainingEnv:
         step_infos = []
         for i in range(n):
             out[i] = self.fronts[i].observation(last[i][0])
-            info = self._row(last[i][1], i)
+            info = last[i][1].row(i)
             info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             step_infos.append(info)
         dones = terminated | truncated
@@ -675,11 +681,11 @@ def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=
     steps = int(steps or config["steps"])
     wall_s = float(wall_s or config["wall_s"])
     n_envs = int(n_envs or config["n_envs"])
-    folder = pathlib.Path(out) / name
-    folder.mkdir(parents=True, exist_ok=True)
     vec_mode = vec or config.get("vec", "batched")
     if vec_mode not in VEC_MODES:
         raise ValueError(f"unknown vec {vec_mode!r}; valid: {', '.join(VEC_MODES)}")
+    folder = pathlib.Path(out) / name
+    folder.mkdir(parents=True, exist_ok=True)
     if vec_mode == "batched":
         vec = make_batched_training_env(config, n_envs)
     else:

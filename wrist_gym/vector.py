@@ -208,10 +208,11 @@ class WristVectorEnv(VectorEnv):
     def step(self, actions):
         return self._step(actions, None)
 
-    def _step(self, actions, active):
+    def _step(self, actions, active, rows=False):
         """step() of the envs in the bool mask ``active`` (all if None); the others are left as they are (their
         observation row is their last one, reward 0, not ended, absent from the infos): the SB3 adapter holds
-        an env that ended within an ``action_repeat`` this way."""
+        an env that ended within an ``action_repeat`` this way. ``rows=True``: the infos as :class:`RowInfos`
+        (per-env dicts on demand) instead of Gymnasium's arrays."""
         actions = np.asarray(actions, dtype=float)
         n = self.num_envs
         if actions.shape != (n, 2):
@@ -275,8 +276,11 @@ class WristVectorEnv(VectorEnv):
                 envs[i]._finish_step(previous_slow[i])
             self._state[i] = envs[i]._state
         self._autoreset = np.where(active, terminated | truncated, self._autoreset)
-        return (self._observations.copy(), rewards, terminated, truncated,
-                _merge_infos(n, sel if fast else None, fast_info, row_infos))
+        if rows:
+            infos = RowInfos(fast, fast_info, row_infos)
+        else:
+            infos = _merge_infos(n, sel if fast else None, fast_info, row_infos)
+        return self._observations.copy(), rewards, terminated, truncated, infos
 
     def _physics(self, jobs):
         """Thread body: the physics of some envs (the GIL is held only for the copies)."""
@@ -432,6 +436,23 @@ class WristVectorEnv(VectorEnv):
     @property
     def np_random(self):
         return self.get_attr("np_random")
+
+
+class RowInfos:
+    """One step's infos by env: ``row(i)`` is env i's info dict (as the single env's), or None if it has none."""
+
+    def __init__(self, fast, fast_info, row_infos):
+        self._position = {i: p for p, i in enumerate(fast)}
+        self._fast_info, self._row_infos = fast_info, row_infos
+
+    def row(self, i, keys=None):
+        info = self._row_infos.get(i)
+        if info is not None:
+            return dict(info) if keys is None else {k: info[k] for k in keys if k in info}
+        if i not in self._position:
+            return None
+        p, arrays = self._position[i], self._fast_info
+        return {k: arrays[k][p] for k in (arrays if keys is None else keys) if k in arrays}
 
 
 def _empty_like_value(n, sample):
