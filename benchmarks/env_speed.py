@@ -139,9 +139,40 @@ def single_env_rates(args):
               f"{results[0]['made_env_steps_per_s'] / rate:.2f}, TAWE-v0 / it: {results[1]['made_env_steps_per_s'] / rate:.2f}")
 
 
+def physics_scaling(threads, num_envs=64, steps=100, repeats=3):
+    """Raw ``mj_step`` of ``num_envs`` Wrist-v0 envs on ``threads`` threads against one thread (each thread loops
+    over its share): ~``threads`` when that many cores are free, ~1 when other jobs hold them; the ceiling of
+    the vector env's own gain from threads on this machine now."""
+    from concurrent.futures import ThreadPoolExecutor
+    from wrist_gym.envs.wrist_v0 import WristEnv
+    envs = [WristEnv(gravity=False, **wrist_gym.PASSIVE_IMPEDANCE) for _ in range(num_envs)]
+    for env in envs:
+        env.reset(seed=0)
+    bounds = np.linspace(0, num_envs, threads + 1).round().astype(int)
+    chunks = [envs[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+    def run(chunk):
+        for _ in range(steps):
+            for env in chunk:
+                mujoco.mj_step(env._model, env._data, nstep=env.substeps)
+    with ThreadPoolExecutor(threads) as pool:
+        best = {1: 0.0, threads: 0.0}
+        for _ in range(repeats):
+            start = time.perf_counter()
+            run(envs)
+            best[1] = max(best[1], 1.0 / (time.perf_counter() - start))
+            start = time.perf_counter()
+            list(pool.map(run, chunks))
+            best[threads] = max(best[threads], 1.0 / (time.perf_counter() - start))
+    return best[threads] / best[1]
+
+
 def vector_table(args):
     from wrist_gym.vector import _default_threads
     threads = args.threads or _default_threads()
+    if threads > 1:
+        print(f"\nraw mj_step of 64 envs on {threads} threads / 1 thread: {physics_scaling(threads):.2f} "
+              f"(the most the vector env's threads can give now; {_load()})")
     print(f"\nbatched vector env (wrist_gym.vector, {threads} threads) vs SyncVectorEnv, total env steps/s, "
           f"(at most one per env), zero actions, best of {args.repeats}; {_load()}")
     print("| env | envs | vector env steps/s | SyncVectorEnv steps/s | ratio |")

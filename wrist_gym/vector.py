@@ -138,7 +138,15 @@ class WristVectorEnv(VectorEnv):
                     (w._square_tangent, w._n_equality_rows, w._independent_rows.tobytes()) if self._tawe else None)
         self._uniform = all(signature(env) == signature(first) for env in self.envs[1:])
         self._control = np.zeros((n, nu))
-        self._qpos, self._qvel = np.zeros((n, nq)), np.zeros((n, nv))
+        self._positions = np.zeros((n, nq + nv))
+        # Wrist.read_state's terms as (qpos/qvel column, coefficient) arrays over the 4 state entries, term by term
+        counts = {len(terms) for terms in self._angle_terms}
+        if len(counts) != 1:
+            raise ValueError("the wrist's angle map must have as many terms for q1 as for q2")
+        self._state_terms = [(np.array([terms[t][0] for terms in self._angle_terms]
+                                       + [nq + terms[t][0] for terms in self._angle_terms]),
+                              np.array([terms[t][1] for terms in self._angle_terms] * 2))
+                             for t in range(counts.pop())]
         self._warn_numbers = np.zeros((n, len(first._warning_numbers)), dtype=np.int64)
         self._efc = np.zeros((n, self._eq_rows))
         self._state = np.zeros((n, 4))
@@ -253,9 +261,6 @@ class WristVectorEnv(VectorEnv):
             control, (m0, m1), (t0, t1) = self._control, self._motor_cols, self._muscle_cols
             control[sel, m0], control[sel, m1] = applied[sel, 0], applied[sel, 1]
             control[sel, t0], control[sel, t1] = self._tremor[sel, 0], self._tremor[sel, 1]
-            previous = self._state[sel]                                   # a copy (fancy) or replaced below
-            if isinstance(sel, slice):
-                previous = previous.copy()
         previous_slow = {i: envs[i]._begin_step(actions[i]) for i in slow}
         # 2. the physics
         jobs = [(i, True) for i in fast] + [(i, False) for i in slow]
@@ -268,7 +273,7 @@ class WristVectorEnv(VectorEnv):
                 future.result()
         # 3. after the physics
         if fast:
-            fast_info = self._finish_fast(fast, sel, applied, previous, rewards, terminated, truncated)
+            fast_info = self._finish_fast(fast, sel, applied, rewards, terminated, truncated)
         else:
             fast_info = None
         for i in slow:
@@ -285,7 +290,8 @@ class WristVectorEnv(VectorEnv):
     def _physics(self, jobs):
         """Thread body: the physics of some envs (the GIL is held only for the copies)."""
         views, control = self._views, self._control
-        qpos_out, qvel_out, warn_out, efc_out = self._qpos, self._qvel, self._warn_numbers, self._efc
+        positions_out, warn_out, efc_out = self._positions, self._warn_numbers, self._efc
+        nq = positions_out.shape[1] - self.envs[0]._model.nv
         rows = self._eq_rows
         tawe = self._tawe
         if tawe:
@@ -301,25 +307,22 @@ class WristVectorEnv(VectorEnv):
                     fwd_position(model, data)
                     jac_out[i] = data.efc_J[:jac_size]
                 step(model, data, nstep=substeps)
-                qpos_out[i] = qpos
-                qvel_out[i] = qvel
+                out = positions_out[i]
+                out[:nq] = qpos
+                out[nq:] = qvel
                 warn_out[i] = warnings
                 if rows:
                     efc_out[i] = efc_pos[:rows]
             else:
                 step(model, data, nstep=substeps)
 
-    def _finish_fast(self, fast, sel, applied, previous, rewards, terminated, truncated):
+    def _finish_fast(self, fast, sel, applied, rewards, terminated, truncated):
         """State, divergence, reward, end, observation and info of the vectorised envs (as the single env)."""
         first = self.envs[0]
-        qpos, qvel = self._qpos[sel], self._qvel[sel]
-        state = np.empty((len(fast), 4))
-        for row, terms in enumerate(self._angle_terms):       # Wrist.read_state: sum(c * qpos[i]) from 0
-            angle = velocity = 0.0
-            for index, c in terms:
-                angle = angle + c * qpos[:, index]
-                velocity = velocity + c * qvel[:, index]
-            state[:, row], state[:, row + 2] = angle, velocity
+        positions = self._positions[sel]                       # (qpos, qvel) of each env
+        state = 0.0                                            # Wrist.read_state: sum(c * qpos[i]), from 0
+        for index, coefficient in self._state_terms:
+            state = state + coefficient * positions[:, index]
         bad_warnings = _wrist_v0._BAD_WARNINGS
         count = self._warn_numbers[sel][:, bad_warnings].sum(axis=1)
         unstable = count != self._warnings[sel]
@@ -327,8 +330,8 @@ class WristVectorEnv(VectorEnv):
         unstable |= ~np.isfinite(state.sum(axis=1))
         if self._eq_rows:
             unstable |= np.abs(self._efc[sel]).max(axis=1) > _wrist_v0.CONSTRAINT_DIVERGENCE
-        if unstable.any():
-            state[unstable] = previous[unstable]             # the last finite state, never the reset one
+        if unstable.any():                                    # the last finite state, never the reset one
+            state[unstable] = self._state[sel][unstable]
         self._state[sel] = state
         steps = self._steps[sel] + 1
         self._steps[sel] = steps
@@ -358,12 +361,11 @@ class WristVectorEnv(VectorEnv):
         violation = ~(((self._rom_low <= q) & (q <= self._rom_high)).all(axis=1)
                       & (np.abs(state[:, 2:]) <= _wrist_v0.VELOCITY_LIMIT).all(axis=1))
         # keep the sub-envs' own state current (their methods and a later per-env path read it)
-        for row, i in enumerate(fast):
+        for row, i in enumerate(fast):          # (a reset's info shows the last torques: keep them too)
             env = self.envs[i]
             env._step_index = int(steps[row])
             env._state[:] = state[row]
-            env._applied[:] = u[row]
-            env._delivered[:] = u[row]
+            env._applied[:] = env._delivered[:] = u[row]
             env.wrist._kinematics_current = False
         info = {"reward_tracking": tracking, "reward_effort": effort, "tremor_torque": self._tremor[sel].copy(),
                 "reference": rho, "reference_velocity": drho, "applied_torque": u, "delivered_torque": u.copy()}
