@@ -140,9 +140,10 @@ def single_env_rates(args):
 
 
 def physics_scaling(threads, num_envs=64, steps=100, repeats=3):
-    """Raw ``mj_step`` of ``num_envs`` Wrist-v0 envs on ``threads`` threads against one thread (each thread loops
-    over its share): ~``threads`` when that many cores are free, ~1 when other jobs hold them; the ceiling of
-    the vector env's own gain from threads on this machine now."""
+    """Control steps/s of raw ``mj_step`` cycling over ``num_envs`` Wrist-v0 envs on one thread and on ``threads``
+    threads (each looping over its share). Their ratio is ~``threads`` when that many cores are free, ~1 when
+    other jobs hold them: the ceiling of the vector env's gain from threads on this machine now; the one-thread
+    rate is the physics' own one-core ceiling for that many envs (colder caches than one env's)."""
     from concurrent.futures import ThreadPoolExecutor
     from wrist_gym.envs.wrist_v0 import WristEnv
     envs = [WristEnv(gravity=False, **wrist_gym.PASSIVE_IMPEDANCE) for _ in range(num_envs)]
@@ -160,19 +161,20 @@ def physics_scaling(threads, num_envs=64, steps=100, repeats=3):
         for _ in range(repeats):
             start = time.perf_counter()
             run(envs)
-            best[1] = max(best[1], 1.0 / (time.perf_counter() - start))
+            best[1] = max(best[1], steps / (time.perf_counter() - start))
             start = time.perf_counter()
             list(pool.map(run, chunks))
-            best[threads] = max(best[threads], 1.0 / (time.perf_counter() - start))
-    return best[threads] / best[1]
+            best[threads] = max(best[threads], steps / (time.perf_counter() - start))
+    return best[1] * num_envs, best[threads] * num_envs
 
 
 def vector_table(args):
     from wrist_gym.vector import _default_threads
     threads = args.threads or _default_threads()
     if threads > 1:
-        print(f"\nraw mj_step of 64 envs on {threads} threads / 1 thread: {physics_scaling(threads):.2f} "
-              f"(the most the vector env's threads can give now; {_load()})")
+        one, many = physics_scaling(threads)
+        print(f"\nraw mj_step cycling over 64 Wrist-v0 envs: {one:.0f} control steps/s on 1 thread, {many:.0f} on "
+              f"{threads} threads, ratio {many / one:.2f} (the most the vector env's threads can give now; {_load()})")
     print(f"\nbatched vector env (wrist_gym.vector, {threads} threads) vs SyncVectorEnv, total env steps/s, "
           f"(at most one per env), zero actions, best of {args.repeats}; {_load()}")
     print("| env | envs | vector env steps/s | SyncVectorEnv steps/s | ratio |")
