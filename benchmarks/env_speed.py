@@ -1,6 +1,7 @@
 """Env steps/s of WristGym/Wrist-v0 and TAWE-v0 as ratios measured in one run.
 
     python -m wrist_gym.benchmarks.env_speed [--steps 5000] [--repeats 3] [--vector-envs 1 2 8 64] [--threads 2]
+                                             [--vector-ids ...] [--skip-single]
 
 1. against raw mj_step of the same model and substeps (same MjModel/MjData): env/raw is the share of time
    left to physics (target >= 0.5: Python adds at most the physics' own cost), for the unwrapped env and
@@ -9,9 +10,13 @@
    zero action) on the same machine;
 3. the batched vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``,
    :mod:`wrist_gym.vector`) against ``SyncVectorEnv`` of the same env at each ``--vector-envs`` count:
-   total env steps/s and their ratio (target at 64 envs on 2 cores: >= 1.8).
+   total env steps/s and their ratio (target at 64 envs on 2 cores: >= 1.8), as a table over ``--vector-ids``
+   (default: all four ids; the suppress ids take the vector env's per-env path) and ``--vector-envs``; the
+   vector env and ``SyncVectorEnv`` alternate in each repeat. Before it, raw ``mj_step`` cycling over 64 envs
+   on one thread and on ``--threads``: their ratio says whether the cores were free (~2 on a quiet 2-core
+   machine, ~1 when other jobs hold the second core, and then no thread pool can help).
 
-Prints the best of ``--repeats`` runs for each.
+Prints the best of ``--repeats`` runs for each, and the machine's load average before and after.
 """
 from __future__ import annotations
 
