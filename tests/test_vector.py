@@ -32,7 +32,7 @@ def _single_runs(env_id, n, seed, actions, **kwargs):
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("threads", [1, 2])
 def test_vector_env_equals_single_envs_bitwise(env_id, threads):
-    n, steps = 3, 120
+    n, steps = 4, 120          # 4 envs: with threads=2 the pool steps half of them
     kwargs = dict(episode_seconds=0.1, obs_noise=0.01, tremor="parkinsonian", reference="quasiperiodic")
     rng = np.random.default_rng(7)
     vec = gymnasium.make_vec(env_id, n, vectorization_mode="vector_entry_point", threads=threads, **kwargs)

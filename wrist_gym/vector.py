@@ -102,7 +102,7 @@ class WristVectorEnv(VectorEnv):
         self.render_mode = first.render_mode
         self.metadata = dict(first.metadata, autoreset_mode=AutoresetMode.NEXT_STEP)
         self.threads = max(1, min(int(threads or _default_threads()), self.num_envs))
-        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         n = self.num_envs
         self._autoreset = np.zeros(n, dtype=bool)
         self._observations = np.zeros((n,) + self.single_observation_space.shape)
@@ -264,13 +264,16 @@ class WristVectorEnv(VectorEnv):
         previous_slow = {i: envs[i]._begin_step(actions[i]) for i in slow}
         # 2. the physics
         jobs = [(i, True) for i in fast] + [(i, False) for i in slow]
-        if self._pool is None or len(jobs) < 2:
+        if self._pool is None or len(jobs) < 2 * self.threads:     # too few envs to pay for the hand-over
             self._physics(jobs)
-        else:
-            bounds = np.linspace(0, len(jobs), self.threads + 1).round().astype(int)
-            futures = [self._pool.submit(self._physics, jobs[a:b]) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-            for future in futures:
-                future.result()
+        else:                           # the calling thread steps the first share, the pool the others
+            bounds = np.linspace(0, len(jobs), self.threads + 1).round().astype(int).tolist()
+            futures = [self._pool.submit(self._physics, jobs[a:b]) for a, b in zip(bounds[1:-1], bounds[2:])]
+            try:
+                self._physics(jobs[:bounds[1]])
+            finally:
+                for future in futures:
+                    future.result()     # re-raises a thread's exception
         # 3. after the physics
         if fast:
             fast_info = self._finish_fast(fast, sel, applied, rewards, terminated, truncated)
