@@ -210,7 +210,7 @@ def build_parser():
     train.add_argument("--vec", choices=("batched", "subproc"), default=None,
                        help="with --config: how the envs are stepped: one batched vector env in this process "
                             "(wrist_gym.vector) or one process per env (SB3 SubprocVecEnv); default: the config's "
-                            "\"vec\" (the faster one measured for it), else batched")
+                            "\"vec\" key, else batched")
     train.add_argument("--out", default="out/train", help="output folder")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)

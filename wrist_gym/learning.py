@@ -365,9 +365,6 @@ CONFIGS = {
                       "residual_limit": 0.5, "action_repeat": 5},
         "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
         "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000,
-        # the person model, realistic devices and the front end are Python per env: two processes beat one
-        # batched env on 2 cores here (README, issue 13: training policy steps/s both ways)
-        "vec": "subproc",
         "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
@@ -378,7 +375,7 @@ CONFIGS = {
         "front_end": {"task": "assist", "history": 20, "history_every": 10, "residual": "pd-bmflc",
                       "residual_limit": 1.5, "action_repeat": 5},
         "ranges": "assist", "episode_seconds": 3.0, "reward_scale": 0.01,
-        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000, "vec": "batched",
+        "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000,
         "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
