@@ -73,6 +73,24 @@ def test_vector_env_reset_mask_and_spaces():
     vec.close()
 
 
+@pytest.mark.parametrize("joint", ["double-universal", "rud-fe"])
+def test_vector_env_equals_single_envs_for_other_joints(joint):
+    """The vectorised state read repeats Wrist.read_state for angle maps of two terms per angle (and swapped)."""
+    kwargs = dict(joint=joint, episode_seconds=0.04, obs_noise=0.01, reference="quasiperiodic")
+    vec = gymnasium.make_vec("WristGym/Wrist-v0", 4, vectorization_mode="vector_entry_point", threads=2, **kwargs)
+    actions = np.random.default_rng(4).uniform(-2, 2, (30, 4, 2))
+    single = _single_runs("WristGym/Wrist-v0", 4, 1, actions, **kwargs)
+    obs, _ = vec.reset(seed=1)
+    assert vec._fast.all()
+    np.testing.assert_array_equal(obs, single[0])
+    for k in range(30):
+        obs, reward, terminated, truncated, info = vec.step(actions[k])
+        for i, (o, r, te, tr, single_info) in enumerate(single[k + 1]):
+            assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
+            assert info["velocities"][i].tobytes() == single_info["velocities"].tobytes()
+    vec.close()
+
+
 def test_vector_env_mixes_the_vectorised_and_the_per_env_path_bitwise():
     """from_envs with one env outside the vectorised path (an oscillator tremor reacts to the limb): both paths
     in one step, the same trajectories and infos as the single envs."""

@@ -106,7 +106,6 @@ class WristVectorEnv(VectorEnv):
         n = self.num_envs
         self._autoreset = np.zeros(n, dtype=bool)
         self._observations = np.zeros((n,) + self.single_observation_space.shape)
-        self._results = [None] * n
         self._init_batch()
 
     @classmethod
@@ -141,8 +140,8 @@ class WristVectorEnv(VectorEnv):
         self._positions = np.zeros((n, nq + nv))
         # Wrist.read_state's terms as (qpos/qvel column, coefficient) arrays over the 4 state entries, term by term
         counts = {len(terms) for terms in self._angle_terms}
-        if len(counts) != 1:
-            raise ValueError("the wrist's angle map must have as many terms for q1 as for q2")
+        if len(counts) != 1:                 # (no joint variant has this; the per-env path would serve it)
+            self._uniform, counts = False, {0}
         self._state_terms = [(np.array([terms[t][0] for terms in self._angle_terms]
                                        + [nq + terms[t][0] for terms in self._angle_terms]),
                               np.array([terms[t][1] for terms in self._angle_terms] * 2))
