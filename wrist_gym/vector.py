@@ -400,11 +400,11 @@ class WristVectorEnv(VectorEnv):
                     rhs = np.concatenate([np.zeros((jacobian.shape[1], 2)), np.eye(2)])
                     tangents[row] = np.linalg.lstsq(system, rhs, rcond=None)[0]
         input_jacobians = tangents[:, self._exo_dofs]
-        torque = np.empty((len(fast), 2))
+        # J_uᵀ u as the single env's ``jacobian.T @ applied``: one stacked matmul runs the same product per env
+        # (the same bits, tested; an elementwise a*b + c*d would not be: BLAS fuses the multiply-adds)
+        torque = np.matmul(np.swapaxes(input_jacobians, 1, 2), u[:, :, None])[:, :, 0]
         for row, i in enumerate(fast):
-            ju = input_jacobians[row]
-            torque[row] = ju.T @ u[row]
-            self.envs[i]._input_jacobian = ju
+            self.envs[i]._input_jacobian = input_jacobians[row]
         return torque
 
     def render(self):
