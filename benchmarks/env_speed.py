@@ -191,6 +191,10 @@ def vector_table(args):
             print(f"| {env_id.split('/')[1]} | {n} | {rates['vector']:.0f} | {rates['sync']:.0f} | "
                   f"{rates['vector'] / rates['sync']:.2f} |", flush=True)
     print(f"(after: {_load()})")
+    if threads > 1:
+        one, many = physics_scaling(threads)
+        print(f"raw mj_step cycling over 64 Wrist-v0 envs after the table: {one:.0f} control steps/s on 1 thread, "
+              f"{many:.0f} on {threads} threads, ratio {many / one:.2f}")
 
 
 if __name__ == "__main__":
