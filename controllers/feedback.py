@@ -5,7 +5,6 @@ import numpy as np
 
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc
-from .computed_torque import computed_torque
 from .plant import NominalPlant, Refresh
 
 
@@ -114,5 +113,7 @@ class ComputedTorqueController(PDController):
     def _feedforward(self, obs, info):
         q, dq = obs[:2], obs[2:4]
         rho, drho, ddrho = self.env.reference(self.time)
-        law = computed_torque(self.plant.dynamics, q, dq, rho, drho, ddrho, kp=0.0, kd=0.0, gravity_compensation=False)
-        return law + self.plant.gravity
+        # Eq. 31's u_c: computed_torque(dynamics, ..., kp=0, kd=0, gravity_compensation=False) (J_u = I here:
+        # the plant's to_action applies J_u⁻ᵀ), written out without its generic gain/solve set-up (hot path)
+        dynamics = self.plant.dynamics
+        return dynamics.mass_matrix(q) @ ddrho - dynamics.coriolis_matrix(q, dq) @ drho + self.plant.gravity

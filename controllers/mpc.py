@@ -20,8 +20,11 @@ Backends (``backend=``):
 * ``"osqp"`` (default): sparse formulation z = (u_0..u_{N−1}, x_1..x_N, s_1..s_N) with slack s ≥ 0 on the
   state limits (exact penalty ρ₁ = 1e4, ρ₂ = 1e3: every QP is feasible). Set up once; afterwards only the
   A/B values in the constraint matrix (at relinearisation), the bounds and the linear cost change, written
-  into preallocated arrays. eps 1e-3 with polishing: the polished first move matched a 1e-10 solve to 6e-8 N·m
-  here, where eps 1e-4 without polishing was off by 4e-3 N·m.
+  into preallocated arrays. eps 1e-3 without polishing (the real-time default, issue 13): polishing is one
+  more factorisation per solve (median solve 0.13 → 0.10 ms without it, OSQP's own solve_time); closed loop
+  (``controller_timing``'s episodes, seed 1) it moved the tremor reduction by 0.1-0.17 dB and the Eq. 33 max
+  error by < 1e-4 rad. ``polishing=True`` gives the first move of a 1e-10 solve to 6e-8 N·m (eps 1e-4
+  without polishing was off by 4e-3 N·m).
 * ``"daqp"`` (optional extra ``pip install daqp``): the condensed form in u alone (Γ, H rebuilt at
   relinearisation only), state limits as DAQP soft constraints, warm-started from the shifted last plan.
 """
@@ -177,7 +180,7 @@ class MPCController(Controller):
     tasks = ("assist", "suppress")
 
     def __init__(self, env, horizon=20, Q=PAPER_Q, R=PAPER_R, relinearize_hz=100.0, backend="osqp", eps=1e-3,
-                 polishing=True, max_iter=4000, slack_linear=1e4, slack_quadratic=1e3, hold_input=True,
+                 polishing=False, max_iter=4000, slack_linear=1e4, slack_quadratic=1e3, hold_input=True,
                  velocity_limit=VELOCITY_LIMIT, bmflc=None, bmflc_kwargs=None, model_params=None,
                  linearization="tangent", cutoff_hz=1.5, q_scale=1.0, spread=True):
         super().__init__(env)

@@ -56,6 +56,7 @@ class NominalPlant:
         self.c = np.zeros(4)
         self.B_d_pinv = np.zeros((2, 4))
         self.input_jacobian = np.eye(2)
+        self._input_inverse_t = np.eye(2)   # J_u⁻ᵀ of the committed refresh (to_action)
         self.gravity = np.zeros(2)          # wrist generalized torque that holds the linearisation posture
         self._state = np.zeros(4)
         self._stage = None
@@ -100,25 +101,24 @@ class NominalPlant:
         if self.exo is not None:
             yield
             w._close_loop(state[:2].copy())
-        mujoco.mj_forward(m, d)
-        if state[2] != 0.0 or state[3] != 0.0:
-            d.qvel[:] = w.tangent_map() @ state[2:]
-            mujoco.mj_forward(m, d)
-        w._kinematics_current = True
+        # one forward at zero velocity gives the tangent map (positions only) and the holding torque; one more
+        # with the measured velocity and the action gives the state the finite differences start from
         d.ctrl[:] = 0.0
+        mujoco.mj_forward(m, d)
         tangent = w.tangent_map()
         # generalized gravity (and passive) torque at zero velocity: what the wrist needs to hold still
-        qvel = d.qvel.copy()
-        d.qvel[:] = 0.0
-        mujoco.mj_forward(m, d)
         stage = {"gravity": tangent.T @ (d.qfrc_bias - d.qfrc_passive), "state": state, "extra": None}
         if self.exo is not None:
             stage["input_jacobian"] = tangent[self._exo_input_dofs]
         if level == "dynamics":
+            yield
             stage["mass"], stage["mass_derivatives"] = self._mass_and_derivatives(tangent)
-        d.qvel[:] = qvel
+        if state[2] != 0.0 or state[3] != 0.0:
+            d.qvel[:] = tangent @ state[2:]
+        w._kinematics_current = True
         d.ctrl[self.control_actuators] = action
-        mujoco.mj_forward(m, d)
+        if level == "linear":
+            mujoco.mj_forward(m, d)
         self._stage = stage
         yield
         if extra is not None:
@@ -143,6 +143,8 @@ class NominalPlant:
         for key in ("A", "B", "B_d", "B_d_pinv", "c", "gravity", "input_jacobian"):
             if key in stage:
                 setattr(self, key, stage[key])
+        if "input_jacobian" in stage:            # J_u⁻ᵀ once per refresh, not a solve per control step
+            self._input_inverse_t = np.linalg.inv(self.input_jacobian.T)
         if "mass" in stage:
             self.dynamics = ReducedDynamics(stage["state"][:2], stage["mass"], stage["mass_derivatives"])
         return stage["extra"]
@@ -241,7 +243,7 @@ class NominalPlant:
         """Env action that produces the wrist generalized torque τ: τ itself, or J_u⁻ᵀ τ for the exoskeleton."""
         if self.exo is None:
             return np.asarray(wrist_torque, float)
-        return np.linalg.solve(self.input_jacobian.T, wrist_torque)
+        return self._input_inverse_t @ wrist_torque
 
 
 def mujoco_difference(model, base, other):

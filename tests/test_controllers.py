@@ -128,10 +128,15 @@ def worst_first_move_difference(first, second, seed, steps=300):
 
 
 def test_osqp_first_move_matches_a_tight_solve():
+    """The real-time default (eps 1e-3, no polishing) within 1e-2 N·m of a 1e-10 solve (7.4e-3 measured, 1 %
+    of the holding torque); with polishing within 1e-6 N·m (6e-8 measured)."""
     env = gymnasium.make(ENVS[0], tremor="parkinsonian", episode_seconds=1.0)
-    worst = worst_first_move_difference(MPCController(env, eps=1e-10, max_iter=100000), MPCController(env), seed=2)
-    print(f"first move vs tight solve: {worst:.1e} N·m")
-    assert worst < 1e-3
+    tight = dict(eps=1e-10, max_iter=100000)
+    worst = worst_first_move_difference(MPCController(env, **tight), MPCController(env), seed=2)
+    polished = worst_first_move_difference(MPCController(env, **tight), MPCController(env, polishing=True), seed=2)
+    print(f"first move vs tight solve: {worst:.1e} N·m (default), {polished:.1e} N·m (polished)")
+    assert worst < 1e-2
+    assert polished < 1e-6
 
 
 def test_linearisations_agree():
@@ -162,6 +167,8 @@ def test_linearisations_agree():
 def test_daqp_backend_matches_osqp():
     pytest.importorskip("daqp")
     env = gymnasium.make(ENVS[0], tremor="parkinsonian", episode_seconds=1.0)
-    assert worst_first_move_difference(MPCController(env, backend="daqp"), MPCController(env), seed=4) < 1e-4
+    # against the polished OSQP solve (the default stops at eps 1e-3 without polishing: ~1e-2 N·m)
+    polished = MPCController(env, polishing=True)
+    assert worst_first_move_difference(MPCController(env, backend="daqp"), polished, seed=4) < 1e-4
     with pytest.raises(ValueError, match="valid: osqp, daqp"):
         MPCController(env, backend="qpoases")
