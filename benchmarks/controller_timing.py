@@ -53,8 +53,9 @@ def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
         errors.append(info["angles"] - info["reference"])
         if terminated or truncated:
             break
-    times = np.asarray(ctrl._times) if CLOCK == "wall" else np.asarray(cpu)
-    return np.array(angles), np.array(errors), times, terminated
+    wall, cpu = np.asarray(ctrl._times), np.asarray(cpu)
+    times, other = (wall, cpu) if CLOCK == "wall" else (cpu, wall)
+    return np.array(angles), np.array(errors), times, other, terminated
 
 
 def timing(times):
@@ -69,27 +70,31 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--controllers", nargs="*", default=None, help="labels of CASES (default: all)")
     parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                        help="wall: perf_counter; cpu: thread CPU time (excludes preemption by other processes)")
+                        help="the main columns' clock (the other clock's tail is printed too): wall: perf_counter; "
+                             "cpu: thread CPU time (excludes preemption by other processes)")
     args = parser.parse_args(argv)
     global CLOCK
     CLOCK = args.clock
     cases = [c for c in CASES if args.controllers is None or c[0] in args.controllers or c[0] == "none+gravity"]
-    print("| env | controller | median ms | p99 ms | p99.9 ms | max ms | tremor-band power (rad²) | reduction dB "
-          "| Eq. 33 max err (rad) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    other = "wall" if CLOCK == "cpu" else "CPU"
+    print(f"| env | controller | median ms | p99 ms | p99.9 ms | max ms | {other} p99 / p99.9 / max ms "
+          "| tremor-band power (rad²) | reduction dB | Eq. 33 max err (rad) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     skip = int(FS_DEFAULT)
     for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0"):
         baseline = None
         for label, name, kwargs in cases:
-            angles, _, times, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor=TREMOR,
+            angles, _, times, other_times, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor=TREMOR,
                                           **wrist_gym.PASSIVE_IMPEDANCE)
+            _, other_p99, other_p999, other_max = timing(other_times)
             power = band_power(angles[skip:], FS_DEFAULT, tremor_band(TREMOR))
             baseline = power if baseline is None else baseline
-            _, track, track_times, terminated = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="none",
+            _, track, _, _, terminated = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="none",
                                                         reference="eq33", **wrist_gym.PASSIVE_IMPEDANCE)
             tracking = np.abs(track[skip:]).max() if not terminated else float("nan")
             median, p99, p999, worst = timing(times)
             print(f"| {env_id.split('/')[1]} | {label} | {median:.3f} | {p99:.3f} | {p999:.3f} | {worst:.3f} | "
+                  f"{other_p99:.3f} / {other_p999:.3f} / {other_max:.3f} | "
                   f"{power:.2e} | {10 * np.log10(baseline / power):.1f} | {tracking:.3f} |", flush=True)
 
 
