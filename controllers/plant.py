@@ -63,7 +63,7 @@ class NominalPlant:
         self.dynamics = None                # ReducedDynamics after a "dynamics" refresh
         self._full_mass = np.zeros((m.nv, m.nv))
         if env.exo:
-            self._exo_input_dofs = [m.joint(n).dofadr[0] for n in ("tawe_j1", "tawe_j2")]
+            self._exo_input_dofs = self.wrist.loop.dofs[:2]   # J1, J2 of the closed chain
 
     LEVELS = ("kinematics", "dynamics", "linear")
 
@@ -100,7 +100,7 @@ class NominalPlant:
         d.qvel[:] = 0.0
         if self.exo is not None:
             yield
-            w._close_loop(state[:2].copy())
+            w.loop.close(state[:2].copy())
         # one forward at zero velocity gives the tangent map (positions only) and the holding torque; one more
         # with the measured velocity and the action gives the state the finite differences start from
         d.ctrl[:] = 0.0

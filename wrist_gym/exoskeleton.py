@@ -16,9 +16,14 @@ then. A weld equality between the exo end site ``tawe_cuff`` and the hand site `
 from __future__ import annotations
 
 import importlib.resources
+import math
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    from .wrist import Wrist
 
 EXOSKELETONS = ("tawe",)
 EXO_JOINTS = ("tawe_j1", "tawe_j2", "tawe_j3", "tawe_j4", "tawe_j5", "tawe_j6")
@@ -65,3 +70,113 @@ def attach_tawe(spec: mujoco.MjSpec, c0: float, solref, solimp) -> mujoco.MjSpec
     weld.solref = list(solref)
     weld.solimp = list(solimp)
     return spec
+
+
+class TaweLoop:
+    """The TAWE's closed chain inside a composed :class:`~wrist_gym.wrist.Wrist`: its joint indices, the
+    loop-closing solve, the input Jacobian J_u and the cuff error. The wrist owns the MuJoCo model and its
+    state; this object holds what only the exoskeleton needs (``Wrist.loop``; ``None`` for the bare wrist),
+    so that the wrist's own code holds the forearm-hand alone.
+
+    The last solved posture and its exo angles are kept (``solution``): closing the loop again starts from
+    them (see :meth:`close`)."""
+
+    def __init__(self, wrist: Wrist):
+        m = wrist.model
+        self.wrist = wrist
+        self.index = np.array([int(m.jnt_qposadr[m.joint(n).id]) for n in EXO_JOINTS])   # qpos of J1..J6
+        self.dofs = m.jnt_dofadr[[m.joint(n).id for n in EXO_JOINTS]]                     # qvel of J1..J6
+        self.motors = (m.actuator("tawe_j1_motor").id, m.actuator("tawe_j2_motor").id)
+        self.weld = m.equality("tawe_cuff_to_hand").id
+        self.cuff_sites = (m.site("tawe_cuff").id, m.site("hand_cuff").id)
+        self.solution = (np.zeros(2), NEUTRAL_ANGLES.copy())     # (posture, exo angles) last solved
+        self.predict = True          # False while the model is built: continuation only (the same bits as before)
+
+    def close(self, q: np.ndarray, tolerance: float = 1e-12, max_iterations: int = 30) -> None:
+        """Newton on the exo joint angles until the cuff weld holds at wrist posture q (the wrist's qpos is
+        already at its configuration), starting from the last solution.
+
+        Within 0.1 rad of the last solved posture, Newton starts from its exo angles (bit-identical to the
+        continuation below for one step). Farther away it starts from the first-order prediction
+        angles + (∂angles/∂q) Δq, the derivative being the tangent map's exo rows at the last solution (one
+        Newton solve, about 0.2 ms, where continuation in 0.1 rad steps took up to 30 ms); should that not
+        converge, continuation in 0.1 rad steps as before (also while the model is built, so that a new
+        Wrist's state is bit-identical to what it was before the prediction existed)."""
+        d = self.wrist.data
+        wrist_qpos = d.qpos.copy()
+        last_q, angles = self.solution
+        distance = np.abs(q - last_q).max()
+        if distance > 0.1 and self.predict:
+            predicted = angles + self.rate(last_q, angles) @ (q - last_q)
+            d.qpos[:] = wrist_qpos
+            d.qpos[self.index] = predicted
+            residual = self._newton(tolerance, 12)
+            if np.abs(residual).max() <= tolerance:
+                self.solution = (q.copy(), d.qpos[self.index].copy())
+                return
+        steps = max(1, int(np.ceil(distance / 0.1)))
+        for i in range(1, steps + 1):
+            fraction = i / steps
+            d.qpos[:] = self.wrist.configuration(*(last_q + fraction * (q - last_q))) if i < steps else wrist_qpos
+            d.qpos[self.index] = angles
+            residual = self._newton(tolerance, max_iterations)
+            angles = d.qpos[self.index].copy()
+        if np.abs(residual).max() > 1e-9:
+            raise RuntimeError(f"the exoskeleton loop did not close at q = {q} (residual {np.abs(residual).max():.1e})")
+        self.solution = (q.copy(), angles)
+
+    def _newton(self, tolerance, max_iterations):
+        """Newton (least-squares steps) on the exo angles in qpos until the weld residual is below tolerance;
+        returns the last residual (the data is then at mj_fwdPosition of the final angles)."""
+        w = self.wrist
+        m, d, dofs, index = w.model, w.data, self.dofs, self.index
+        for _ in range(max_iterations):
+            mujoco.mj_fwdPosition(m, d)
+            residual, jacobian = w._equality_jacobian(self.weld)
+            if np.abs(residual).max() < tolerance:
+                break
+            d.qpos[index] -= np.linalg.lstsq(jacobian[:, dofs], residual, rcond=None)[0]
+        return residual
+
+    def rate(self, q: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """∂(exo angles)/∂(q1, q2) (6, 2) on the closed loop at posture q with the given exo angles (the
+        wrist's qpos is restored)."""
+        w = self.wrist
+        d = w.data
+        saved = d.qpos.copy()
+        d.qpos[:] = w.configuration(*q)
+        d.qpos[self.index] = angles
+        mujoco.mj_fwdPosition(w.model, d)
+        rate = w.tangent_map()[self.dofs]
+        d.qpos[:] = saved
+        return rate
+
+    def closure_error(self) -> tuple:
+        """(metres, radians): distance and rotation angle between the exo cuff and the hand cuff frames."""
+        w = self.wrist
+        w._update_kinematics()
+        a, b = self.cuff_sites
+        d = w.data
+        distance = float(np.linalg.norm(d.site_xpos[a] - d.site_xpos[b]))
+        relative = d.site_xmat[a].reshape(3, 3).T @ d.site_xmat[b].reshape(3, 3)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, relative.ravel())
+        angle = float(2.0 * np.arctan2(np.linalg.norm(quat[1:]), abs(quat[0])))
+        return distance, angle
+
+    def angles(self) -> np.ndarray:
+        """The six TAWE joint angles J1..J6 (rad)."""
+        return self.wrist.data.qpos[self.index].copy()
+
+    def input_jacobian(self) -> np.ndarray:
+        """J_u (2, 2) = ∂(θ_J1, θ_J2)/∂(q1, q2) at the wrist's current posture (the tangent map's J1, J2 rows)."""
+        w = self.wrist
+        mujoco.mj_fwdPosition(w.model, w.data)        # constraint Jacobian at the current positions
+        return w.tangent_map()[self.dofs[:2]]
+
+    def apply_torque(self, u1: float, u2: float) -> None:
+        """Motor torques at TAWE joints J1 and J2 (N·m); held until changed."""
+        if not (math.isfinite(u1) and math.isfinite(u2)):
+            raise ValueError(f"torques must be finite, got ({u1}, {u2})")
+        ctrl = self.wrist.data.ctrl
+        ctrl[self.motors[0]], ctrl[self.motors[1]] = u1, u2

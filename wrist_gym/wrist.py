@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 
 from . import kinematics
-from .exoskeleton import EXO_JOINTS, NEUTRAL_ANGLES, attach_tawe, check_exo
+from .exoskeleton import TaweLoop, attach_tawe, check_exo
 from .model import SimulationOptions, build_spec
 from .parameters import WristParameters, make_parameters
 from .reference import ReducedWristModel
@@ -78,10 +78,12 @@ class Wrist:
                              f"(hand={hand!r}, exo={exo!r}): {error}. Check these parameters.") from None
         self.data = mujoco.MjData(self.model)
         self._init_indices()
-        self._predict_closure = False        # construction keeps continuation: the same bits as before
+        if self.loop is not None:            # construction keeps continuation: the same bits as before
+            self.loop.predict = False
         self._init_tangent_system()
         self.set_angles(0.0, 0.0)
-        self._predict_closure = True
+        if self.loop is not None:
+            self.loop.predict = True
 
     # --- set-up -------------------------------------------------------------------------------------
     def build_spec(self) -> mujoco.MjSpec:
@@ -130,14 +132,8 @@ class Wrist:
         self._angle_terms = [[(int(i), float(row[i])) for i in np.flatnonzero(row)] for row in self.angle_map]
         self._bind_views()
         self._kinematics_current = True
-        self._exo_index = None
-        if self.exo is not None:
-            self._exo_index = np.array([self._qpos_index(n) for n in EXO_JOINTS])
-            self._exo_motor = (m.actuator("tawe_j1_motor").id, m.actuator("tawe_j2_motor").id)
-            self._weld = m.equality("tawe_cuff_to_hand").id
-            self._cuff_sites = (m.site("tawe_cuff").id, m.site("hand_cuff").id)
-            self._exo_solution = (np.zeros(2), NEUTRAL_ANGLES.copy())   # (posture, exo angles) last solved
-            self._exo_dofs = m.jnt_dofadr[[m.joint(n).id for n in EXO_JOINTS]]
+        # the exoskeleton's closed chain (indices, loop closure, J_u) lives in its own module
+        self.loop = TaweLoop(self) if self.exo is not None else None
 
     _VIEWS = ("_ctrl", "_qpos", "_qvel")
 
@@ -202,8 +198,8 @@ class Wrist:
         m, d = self.model, self.data
         d.qpos[:] = self.configuration(q1, q2)
         d.qvel[:] = 0.0
-        if self.exo is not None:
-            self._close_loop(np.array([q1, q2]))
+        if self.loop is not None:
+            self.loop.close(np.array([q1, q2]))
         mujoco.mj_forward(m, d)
         if dq1 != 0.0 or dq2 != 0.0:
             d.qvel[:] = self.tangent_map() @ np.array([dq1, dq2])
@@ -254,98 +250,29 @@ class Wrist:
         rhs = np.concatenate([np.zeros((j_eq.shape[0], 2)), np.eye(2)])
         return np.linalg.lstsq(system, rhs, rcond=None)[0]
 
-    def _close_loop(self, q, tolerance=1e-12, max_iterations=30):
-        """Newton on the exo joint angles until the cuff weld holds, starting from the last solution.
-
-        Within 0.1 rad of the last solved posture, Newton starts from its exo angles (bit-identical to the
-        continuation below for one step). Farther away it starts from the first-order prediction
-        angles + (∂angles/∂q) Δq, the derivative being the tangent map's exo rows at the last solution (one
-        Newton solve, about 0.2 ms, where continuation in 0.1 rad steps took up to 30 ms); should that not
-        converge, continuation in 0.1 rad steps as before (also while the model is built, so that a new
-        Wrist's state is bit-identical to what it was before the prediction existed)."""
-        m, d = self.model, self.data
-        wrist_qpos = d.qpos.copy()
-        last_q, angles = self._exo_solution
-        distance = np.abs(q - last_q).max()
-        if distance > 0.1 and self._predict_closure:
-            predicted = angles + self._exo_rate(last_q, angles) @ (q - last_q)
-            d.qpos[:] = wrist_qpos
-            d.qpos[self._exo_index] = predicted
-            residual = self._newton(tolerance, 12)
-            if np.abs(residual).max() <= tolerance:
-                self._exo_solution = (q.copy(), d.qpos[self._exo_index].copy())
-                return
-        steps = max(1, int(np.ceil(distance / 0.1)))
-        for i in range(1, steps + 1):
-            fraction = i / steps
-            d.qpos[:] = self.configuration(*(last_q + fraction * (q - last_q))) if i < steps else wrist_qpos
-            d.qpos[self._exo_index] = angles
-            residual = self._newton(tolerance, max_iterations)
-            angles = d.qpos[self._exo_index].copy()
-        if np.abs(residual).max() > 1e-9:
-            raise RuntimeError(f"the exoskeleton loop did not close at q = {q} (residual {np.abs(residual).max():.1e})")
-        self._exo_solution = (q.copy(), angles)
-
-    def _newton(self, tolerance, max_iterations):
-        """Newton (least-squares steps) on the exo angles in d.qpos until the weld residual is below tolerance;
-        returns the last residual (d is then at mj_fwdPosition of the final angles)."""
-        m, d, dofs, index = self.model, self.data, self._exo_dofs, self._exo_index
-        for _ in range(max_iterations):
-            mujoco.mj_fwdPosition(m, d)
-            residual, jacobian = self._equality_jacobian(self._weld)
-            if np.abs(residual).max() < tolerance:
-                break
-            d.qpos[index] -= np.linalg.lstsq(jacobian[:, dofs], residual, rcond=None)[0]
-        return residual
-
-    def _exo_rate(self, q, angles):
-        """∂(exo angles)/∂(q1, q2) (6, 2) on the closed loop at posture q with the given exo angles."""
-        d = self.data
-        saved = d.qpos.copy()
-        d.qpos[:] = self.configuration(*q)
-        d.qpos[self._exo_index] = angles
-        mujoco.mj_fwdPosition(self.model, d)
-        rate = self.tangent_map()[self._exo_dofs]
-        d.qpos[:] = saved
-        return rate
-
     def loop_closure_error(self) -> tuple:
         """(metres, radians): distance and rotation angle between the exo cuff and the hand cuff frames."""
-        if self.exo is None:
-            raise ValueError("loop_closure_error() needs an exoskeleton: Wrist(..., exo='tawe')")
-        self._update_kinematics()
-        a, b = self._cuff_sites
-        d = self.data
-        distance = float(np.linalg.norm(d.site_xpos[a] - d.site_xpos[b]))
-        relative = d.site_xmat[a].reshape(3, 3).T @ d.site_xmat[b].reshape(3, 3)
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, relative.ravel())
-        angle = float(2.0 * np.arctan2(np.linalg.norm(quat[1:]), abs(quat[0])))
-        return distance, angle
+        return self._exo("loop_closure_error").closure_error()
 
     def exo_angles(self) -> np.ndarray:
         """The six TAWE joint angles J1..J6 (rad)."""
-        if self.exo is None:
-            raise ValueError("exo_angles() needs an exoskeleton: Wrist(..., exo='tawe')")
-        return self.data.qpos[self._exo_index].copy()
+        return self._exo("exo_angles").angles()
 
     def input_jacobian(self) -> np.ndarray:
         """J_u (2, 2) = ∂(θ_J1, θ_J2)/∂(q1, q2) at the current posture: motor torques u give the wrist the
         generalized torques J_uᵀ u (virtual work). Identity for the bare wrist."""
-        if self.exo is None:
+        if self.loop is None:
             return np.eye(2)
-        mujoco.mj_fwdPosition(self.model, self.data)        # constraint Jacobian at the current positions
-        tangent = self.tangent_map()
-        dofs = self.model.jnt_dofadr[[self.model.joint(n).id for n in EXO_JOINTS[:2]]]
-        return tangent[dofs]
+        return self.loop.input_jacobian()
 
     def apply_exo_torque(self, u1: float, u2: float) -> None:
         """Motor torques at TAWE joints J1 and J2 (N·m); held until changed."""
-        if self.exo is None:
-            raise ValueError("apply_exo_torque() needs an exoskeleton: Wrist(..., exo='tawe')")
-        if not (math.isfinite(u1) and math.isfinite(u2)):
-            raise ValueError(f"torques must be finite, got ({u1}, {u2})")
-        self._ctrl[self._exo_motor[0]], self._ctrl[self._exo_motor[1]] = u1, u2
+        self._exo("apply_exo_torque").apply_torque(u1, u2)
+
+    def _exo(self, method):
+        if self.loop is None:
+            raise ValueError(f"{method}() needs an exoskeleton: Wrist(..., exo='tawe')")
+        return self.loop
 
     def angles(self) -> np.ndarray:
         """(q1, q2) in rad, read back from the simulation."""
