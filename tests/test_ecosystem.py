@@ -166,10 +166,8 @@ def test_missing_extra_names_it(monkeypatch):
         controllers.make("sac", gymnasium.make("WristGym/Wrist-v0"))
 
 
-def test_sdist_is_complete():
-    manifest = (ROOT / "MANIFEST.in").read_text()
-    for needed in ("LICENSE", "Makefile", "constraints.txt", "tests", "mkdocs.yml", "docs", "examples"):
-        assert needed in manifest
+def test_license_and_py_typed():
+    """(The sdist's and the wheel's members: tests/test_packaging.py builds both and lists what is missing.)"""
     assert (ROOT / "LICENSE").read_text().startswith("MIT License")
     assert (ROOT / "wrist_gym" / "py.typed").is_file()
 

@@ -67,3 +67,64 @@ def test_every_subpackage_is_listed_for_the_wheel():
         assert ".".join(relative.parts) in listed, f"{relative} is not in [tool.setuptools] packages"
     for mapped in ("wrist_gym.assets", "wrist_gym.controllers", "wrist_gym.benchmarks", "wrist_gym.policies"):
         assert mapped in listed
+
+
+# --- the sdist and the wheel hold what they need -------------------------------------------------------------
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+def _build(kind, out):
+    """Build the sdist or the wheel of this checkout with setuptools' PEP 517 backend (no isolation, no network:
+    a few seconds); return the archive's member names, relative to the archive's root."""
+    import shutil
+    import tarfile
+    import zipfile
+    # from a clean copy: setuptools adds whatever a stale *.egg-info/SOURCES.txt lists, which would hide a file
+    # that MANIFEST.in misses
+    source = out / "source"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".venv", ".git", "out", "build", "*.egg-info",
+                                                                 "__pycache__", ".pytest_cache", "site"))
+    code = f"from setuptools import build_meta as b; print(b.build_{kind}({str(out)!r}))"
+    result = subprocess.run([sys.executable, "-c", code], cwd=source, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    archive = out / result.stdout.strip().splitlines()[-1]
+    if kind == "sdist":
+        with tarfile.open(archive) as tar:
+            return {name.split("/", 1)[1] for name in tar.getnames() if "/" in name}
+    with zipfile.ZipFile(archive) as whl:
+        return set(whl.namelist())
+
+
+def test_sdist_holds_tests_docs_examples_and_the_readme_images(tmp_path):
+    import re
+    members = _build("sdist", tmp_path)
+    needed = {"LICENSE", "README.md", "Makefile", "constraints.txt", "mkdocs.yml", "pyproject.toml", "MANIFEST.in",
+              "tests/conftest.py", "wrist_gym/py.typed"}
+    needed |= {str(p.relative_to(ROOT)) for pattern in ("tests/*.py", "docs/*.md", "examples/*", "assets/*",
+                                                        "benchmarks/suite_files/*.toml", "wrist_gym/policies/*")
+               for p in ROOT.glob(pattern) if p.is_file() and "__pycache__" not in p.parts}
+    assert any(n.endswith(".toml") for n in needed if n.startswith("examples/"))      # the training configs
+    images = set(re.findall(r"\]\(([^)#\s]+\.(?:png|svg|jpg|gif))\)", (ROOT / "README.md").read_text()))
+    assert len(images) >= 10
+    needed |= images
+    missing = sorted(needed - members)
+    assert not missing, f"not in the sdist (fix MANIFEST.in): {missing}"
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if tracked.returncode == 0 and tracked.stdout:                      # in a git checkout: every tracked file
+        untracked_ok = {".gitignore"}
+        missing = sorted(set(tracked.stdout.split()) - members - untracked_ok)
+        assert not missing, f"tracked files missing from the sdist (fix MANIFEST.in): {missing}"
+
+
+def test_wheel_holds_the_package_data(tmp_path):
+    members = _build("wheel", tmp_path)
+    needed = {"wrist_gym/py.typed", "wrist_gym/assets/README.md", "wrist_gym/controllers/mpc.py",
+              "wrist_gym/benchmarks/runner.py"}
+    needed |= {f"wrist_gym/assets/{p.name}" for p in ROOT.glob("assets/*.xml")}
+    needed |= {f"wrist_gym/benchmarks/suite_files/{p.name}" for p in ROOT.glob("benchmarks/suite_files/*.toml")}
+    needed |= {f"wrist_gym/policies/{p.name}" for p in ROOT.glob("wrist_gym/policies/*") if p.suffix in (".pt", ".json")}
+    assert len([n for n in needed if n.endswith(".pt")]) >= 2
+    missing = sorted(needed - members)
+    assert not missing, f"not in the wheel (fix [tool.setuptools.package-data]): {missing}"
+    top = {name.split("/", 1)[0] for name in members if not name.split("/", 1)[0].endswith(".dist-info")}
+    assert top == {"wrist_gym"}, f"the wheel installs other top-level names: {sorted(top - {'wrist_gym'})}"
