@@ -72,6 +72,8 @@ def run_episode(task):
         env = RerunRecorder(env, path, properties={"suite": suite.name, "scenario": scenario.name,
                                                    "controller": controller_name, "seed": seed})
     ctrl = controllers.make(runs, env, **(scenario.controller_kwargs(runs) if runs != "none" else {}))
+    if record:
+        env.attach_controller(ctrl)                  # its tremor estimate and QP iterations in the recording
     obs, info = env.reset(seed=seed)
     ctrl.reset(seed=seed)
     fields = ("angles", "reference", "action", "applied", "tremor", "limit_violation")

@@ -66,6 +66,15 @@ class Controller:
         return {"calls": int(t.size), "mean_s": float(t.mean()), "median_s": float(np.median(t)),
                 "p99_s": float(np.percentile(t, 99)), "max_s": float(t.max()), **self._extra_stats()}
 
+    def tremor_estimate(self) -> np.ndarray | None:
+        """The tremor torque on (FE, RUD) in N·m that this controller estimated for its last act() (the
+        tremor-band part of its BMFLC estimator's d̂ at that time), or None where it estimates none (no
+        estimator, or no act() yet). Read by :class:`wrist_gym.RerunRecorder` to log it beside the true tremor."""
+        estimator = getattr(self, "estimator", None)
+        if estimator is None or not self._times:
+            return None
+        return estimator.predict([self.time], "tremor")[0]
+
     def _now(self, info) -> float:
         """The env's time (``info["time"]``, s) when it is given, else the controller's own clock."""
         return float(info["time"]) if "time" in info else self.time

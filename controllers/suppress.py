@@ -199,6 +199,11 @@ class BMFLCCanceller(SuppressController):
         self._hp_in = x.copy()
         return self._hp_out
 
+    def tremor_estimate(self) -> np.ndarray | None:
+        """The torque estimate with ``estimate="torque"``; None with ``estimate="motion"`` (whose BMFLC estimates
+        the tremor's velocity, rad/s, not its torque)."""
+        return super().tremor_estimate() if self.estimate == "torque" else None
+
     def _act(self, obs, info):
         state = obs[:4]
         t = self._now(info)

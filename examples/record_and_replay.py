@@ -19,7 +19,8 @@ def main(seconds: float = 0.5, out: str = "out/example.rrd") -> pathlib.Path:
     require("replay", "examples/record_and_replay.py")
     from wrist_gym.replay import summary
     env = wrist_gym.RerunRecorder(gymnasium.make("WristGym/TAWE-v1", episode_seconds=seconds), out)
-    controller = controllers.make("pd", env)
+    controller = controllers.make("mpc-bmflc", env)
+    env.attach_controller(controller)           # its tremor estimate and QP iterations are recorded too
     obs, info = env.reset(seed=0)
     controller.reset(seed=0)
     done = False

@@ -152,7 +152,8 @@ def test_info_lists_every_dependency(capsys):
     from wrist_gym.cli import main
     assert main(["info"]) == 0
     out = capsys.readouterr().out
-    for name in ("mujoco", "gymnasium", "osqp", "daqp", "rerun-sdk", "ray", "torch", "stable-baselines3"):
+    for name in ("mujoco", "gymnasium", "osqp", "daqp", "rerun-sdk", "rerun-loader-mjcf", "ray", "torch",
+                 "stable-baselines3"):
         assert f"\n{name} " in out
 
 

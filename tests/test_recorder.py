@@ -1,4 +1,7 @@
 """Episodes recorded to rerun and read back with rerun.chunk.RrdReader."""
+import pathlib
+import sys
+
 import gymnasium
 import numpy as np
 import pytest
@@ -33,44 +36,91 @@ def read(path):
     return series, properties
 
 
-def record_episode(path, env_id="WristGym/Wrist-v0", seconds=0.3):
+def record_episode(path, env_id="WristGym/Wrist-v0", seconds=0.3, controller="pd"):
+    """Record one episode; returns what the env and the controller said at every step, to compare with the file."""
     env = wrist_gym.RerunRecorder(gymnasium.make(env_id, episode_seconds=seconds, reference="eq33"), path,
-                                  properties={"scenario": "test", "controller": "pd"})
-    ctrl = controllers.make("pd", env)
+                                  properties={"scenario": "test", "controller": controller})
+    ctrl = controllers.make(controller, env)
+    env.attach_controller(ctrl)
     obs, info = env.reset(seed=3)
     ctrl.reset()
-    angles, times = [info["angles"]], [info["time"]]
+    log = {"angles": [info["angles"]], "times": [info["time"]], "rewards": [], "estimates": [], "iterations": []}
     done = False
     while not done:
-        obs, reward, terminated, truncated, info = env.step(ctrl.act(obs, info))
+        action = ctrl.act(obs, info)
+        log["estimates"].append(ctrl.tremor_estimate())
+        log["iterations"].append(ctrl.iterations[-1] if hasattr(ctrl, "iterations") else None)
+        obs, reward, terminated, truncated, info = env.step(action)
         assert not path.exists()                         # written under a temporary name until complete
-        angles.append(info["angles"]), times.append(info["time"])
+        log["angles"].append(info["angles"]), log["times"].append(info["time"]), log["rewards"].append(reward)
         done = terminated or truncated
     env.close()
-    return np.array(angles), np.array(times)
+    log["reward_terms"] = sorted(k for k in info if k.startswith("reward_"))
+    return {k: np.array(v) if k in ("angles", "times", "rewards") else v for k, v in log.items()}
+
+
+def scalars(series, entity):
+    times, values = series[entity]
+    return np.array(times) / 1e9, np.array([v[0] for v in values["Scalars:scalars"]])
 
 
 @pytest.mark.parametrize("env_id", ["WristGym/Wrist-v0", "WristGym/TAWE-v0"])
 def test_recording_round_trip(tmp_path, env_id):
     path = tmp_path / "episode.rrd"
-    angles, times = record_episode(path, env_id)
+    log = record_episode(path, env_id)
+    angles, times = log["angles"], log["times"]
     assert path.exists() and not path.with_name(path.name + ".partial").exists()
     series, properties = read(path)
     assert properties["controller"] == "pd" and properties["scenario"] == "test"
     assert properties["seed"] == "3" and properties["status"] == "complete" and properties["env_id"] == env_id
-    bodies = ["/world/hand", "/world/focal_rod_pos", "/world/focal_rod_neg"]
+    bodies = ["/world/bodies/hand", "/world/bodies/focal_rod_pos", "/world/bodies/focal_rod_neg"]
     if env_id.endswith("TAWE-v0"):
-        bodies += [f"/world/tawe_link{i}" for i in range(1, 5)]
-    for entity in bodies + ["/plots/angles/q1", "/plots/angles/rho2", "/plots/tremor/fe", "/plots/control/rud"]:
+        bodies += [f"/world/bodies/tawe_link{i}" for i in range(1, 5)]
+    for entity in bodies + ["/plots/angles/q1", "/plots/angles/rho2", "/plots/tremor/fe", "/plots/control/rud",
+                            "/plots/reward/total", "/plots/reward/tracking", "/plots/reward/effort"]:
         assert entity in series, entity
-    for entity in bodies:                                  # one pose per control step (and the reset)
-        assert len(series[entity][0]) == len(times)
-    assert "/world/hand/carpal_ellipsoid#static" in series
+    for entity in bodies:         # the loader's qpos0 pose at t0, then one pose per control step (and the reset)
+        assert len(series[entity][0]) == len(times) + 1
+    geoms = {e for e in series if e.startswith("/world/visual_geometries/") and e.endswith("#static")}
+    assert "/world/visual_geometries/hand/carpal_ellipsoid#static" in geoms
+    assert len(geoms) == gymnasium.make(env_id).unwrapped.model.ngeom          # every geom drawn, TAWE's too
     for axis, name in enumerate(("q1", "q2")):
-        t, values = series[f"/plots/angles/{name}"]
-        np.testing.assert_allclose(np.array(t) / 1e9, times, atol=1e-9)
-        logged = np.array([v[0] for v in values["Scalars:scalars"]])
+        t, logged = scalars(series, f"/plots/angles/{name}")
+        np.testing.assert_allclose(t, times, atol=1e-9)
         np.testing.assert_array_equal(logged, angles[:, axis])
+    t, reward = scalars(series, "/plots/reward/total")      # one per step, none at the reset
+    np.testing.assert_allclose(t, times[1:], atol=1e-9)
+    np.testing.assert_allclose(reward, log["rewards"], rtol=1e-12)
+    assert not any(e.startswith("/plots/qp") or e.endswith("_estimate") for e in series)   # pd has neither
+
+
+def test_recording_logs_the_tremor_estimate_and_qp_iterations(tmp_path):
+    """mpc-bmflc on the composed TAWE model: the estimate beside the true tremor, the QP iterations, the
+    reward terms; rerun's own checker accepts the file."""
+    import shutil
+    import subprocess
+    path = tmp_path / "mpc.rrd"
+    log = record_episode(path, "WristGym/TAWE-v1", seconds=0.1, controller="mpc-bmflc")
+    series, properties = read(path)
+    n = len(log["rewards"])
+    assert n == 50 and properties["controller"] == "mpc-bmflc"
+    estimates = np.array(log["estimates"])
+    assert estimates.shape == (n, 2) and np.abs(estimates).max() > 0
+    for j, axis in enumerate(("fe", "rud")):
+        t, estimate = scalars(series, f"/plots/tremor/{axis}_estimate")
+        np.testing.assert_allclose(t, log["times"][1:], atol=1e-9)
+        np.testing.assert_allclose(estimate, estimates[:, j], rtol=1e-12)
+        assert len(series[f"/plots/tremor/{axis}"][0]) == n + 1          # the true tremor, beside it
+    t, iterations = scalars(series, "/plots/qp/iterations")
+    assert len(t) == n and np.all(iterations >= 1)
+    np.testing.assert_array_equal(iterations, log["iterations"])
+    for term in log["reward_terms"]:
+        assert len(series[f"/plots/reward/{term[len('reward_'):]}"][0]) == n
+    assert len(series["/world/bodies/tawe_link4"][0]) == n + 2
+    rerun_cli = shutil.which("rerun") or str(pathlib.Path(sys.executable).with_name("rerun"))
+    if pathlib.Path(rerun_cli).exists():
+        result = subprocess.run([rerun_cli, "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60)
+        assert result.returncode == 0, result.stderr
 
 
 def test_recording_closes_cleanly_on_an_exception(tmp_path):
@@ -84,7 +134,7 @@ def test_recording_closes_cleanly_on_an_exception(tmp_path):
     assert path.exists() and not path.with_name(path.name + ".partial").exists()
     series, properties = read(path)
     assert properties["status"] == "aborted" and properties["steps"] == "11"
-    assert len(series["/world/hand"][0]) == 11
+    assert len(series["/world/bodies/hand"][0]) == 12    # + the loader's qpos0 pose
     assert "aborted" in summary(path)
 
 

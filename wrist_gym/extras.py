@@ -13,15 +13,15 @@ import importlib.util
 #: extra -> (the import names it brings, what it is for)
 EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
     "rl": (("torch", "stable_baselines3"), "stable-baselines3 policies (sac, ppo) and wrist-gym train"),
-    "replay": (("rerun",), "rerun recordings (RerunRecorder, --record, wrist-gym replay)"),
+    "replay": (("rerun", "rerun_loader_mjcf"), "rerun recordings (RerunRecorder, --record, wrist-gym replay)"),
     "ray": (("ray",), "the Ray executor of wrist-gym bench (--executor ray)"),
     "daqp": (("daqp",), "the DAQP solver of the MPC controllers"),
 }
 
 #: distributions whose versions ``wrist-gym info`` prints (the core first, then the extras)
 DISTRIBUTIONS = ("wrist-gym", "mujoco", "gymnasium", "numpy", "scipy", "osqp", "matplotlib", "tqdm", "pyarrow",
-                 "imageio", "torch", "stable-baselines3", "rerun-sdk", "ray", "daqp", "pytest", "mkdocs",
-                 "mkdocs-material", "mkdocstrings-python")
+                 "imageio", "torch", "stable-baselines3", "rerun-sdk", "rerun-loader-mjcf", "ray", "daqp", "pytest",
+                 "mkdocs", "mkdocs-material", "mkdocstrings-python")
 
 
 class MissingExtraError(ImportError):
