@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import gc
 import time
+from typing import TYPE_CHECKING
 
 import gymnasium
 import numpy as np
@@ -26,6 +27,12 @@ import wrist_gym  # noqa: F401
 from wrist_gym import controllers
 
 from .metrics import FS_DEFAULT, band_power, tremor_band
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    import numpy.typing as npt
 
 CASES = [("none+gravity", "pd", {"kp": 0.0, "kd": 0.0}), ("pd", "pd", {}), ("pd-bmflc", "pd-bmflc", {}),
          ("computed-torque", "computed-torque", {}), ("smc", "smc", {}), ("mpc", "mpc", {}),
@@ -37,7 +44,8 @@ TREMOR = "parkinsonian"
 CLOCK = "wall"
 
 
-def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
+def episode(env_id: str, name: str, kwargs: Mapping[str, Any], seconds: float, seed: int,
+            **env_kwargs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     env = gymnasium.make(env_id, episode_seconds=seconds, **env_kwargs)
     ctrl = controllers.make(name, env, **kwargs)
     obs, info = env.reset(seed=seed)
@@ -57,13 +65,13 @@ def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
     return np.array(angles), np.array(errors), times, terminated
 
 
-def timing(times):
+def timing(times: npt.ArrayLike) -> tuple[float, float, float, float]:
     """(median, p99, p99.9, max) in ms."""
     t = 1e3 * np.asarray(times)
     return float(np.median(t)), float(np.percentile(t, 99)), float(np.percentile(t, 99.9)), float(t.max())
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=1)

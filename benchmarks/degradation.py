@@ -18,8 +18,14 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Mapping, Sequence
+    from typing import Any
 
 CONDITIONS = ("ideal", "tremor", "sensors", "actuator", "cuff", "model", "all")
 ASSIST = ("pd", "pd-bmflc", "computed-torque", "mpc", "mpc-bmflc", "smc")
@@ -28,7 +34,7 @@ ENVS = {("assist", "Wrist-v0"): "WristGym/Wrist-v0", ("assist", "TAWE-v0"): "Wri
         ("suppress", "Wrist-v0"): "WristGym/WristSuppress-v0", ("suppress", "TAWE-v0"): "WristGym/TAWESuppress-v0"}
 
 
-def condition_kwargs(condition):
+def condition_kwargs(condition: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """(env kwargs, controller kwargs) of a condition."""
     realistic = {"tremor", "sensors", "actuator", "cuff", "model"} if condition == "all" else {condition}
     env = {"tremor": "narrowband-parkinsonian"} if "tremor" in realistic else \
@@ -39,7 +45,7 @@ def condition_kwargs(condition):
     return env, ({"model": "nominal"} if "model" in realistic else {})
 
 
-def episode(task):
+def episode(task: tuple[Any, ...]) -> tuple[tuple[Any, ...], float, bool]:
     import gymnasium
 
     import wrist_gym
@@ -69,7 +75,7 @@ def episode(task):
     return task, power, ended
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=4.0, help="episode length (s)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds")
@@ -107,7 +113,7 @@ def main(argv=None):
     plot(rows, pathlib.Path(args.out))
 
 
-def plot(rows, out):
+def plot(rows: Mapping[tuple[str, str, str], Sequence[float]], out: str | os.PathLike[str]) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

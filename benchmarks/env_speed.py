@@ -17,12 +17,17 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import TYPE_CHECKING
 
 import gymnasium
 import mujoco
 import numpy as np
 
 import wrist_gym  # noqa: F401  (registers the environments)
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
 
 
 def _best_rate(loop, steps, repeats):
@@ -34,7 +39,7 @@ def _best_rate(loop, steps, repeats):
     return best
 
 
-def measure(env_id="WristGym/Wrist-v0", steps=5000, repeats=3, **kwargs):
+def measure(env_id: str = "WristGym/Wrist-v0", steps: int = 5000, repeats: int = 3, **kwargs: Any) -> dict[str, Any]:
     wrapped = gymnasium.make(env_id, episode_seconds=steps / 500.0 + 1.0, **kwargs)
     env = wrapped.unwrapped
     action = np.zeros(env.action_space.shape)
@@ -60,7 +65,7 @@ def measure(env_id="WristGym/Wrist-v0", steps=5000, repeats=3, **kwargs):
             "ratio": unwrapped / raw, "made_ratio": made / raw}
 
 
-def gymnasium_rate(env_id, steps, repeats):
+def gymnasium_rate(env_id: str, steps: int, repeats: int) -> float:
     """Steps/s of one of Gymnasium's MuJoCo envs (gymnasium.make, zero action, reset when it ends)."""
     env = gymnasium.make(env_id)
     action = np.zeros(env.action_space.shape)
@@ -74,7 +79,8 @@ def gymnasium_rate(env_id, steps, repeats):
     return _best_rate(loop, steps, repeats)
 
 
-def vector_rates(env_id, num_envs, steps, repeats, threads=None, **kwargs):
+def vector_rates(env_id: str, num_envs: int, steps: int, repeats: int, threads: int | None = None,
+                 **kwargs: Any) -> dict[str, float]:
     """Total env steps/s of the batched vector env and of SyncVectorEnv, same env, kwargs and zero actions."""
     kwargs = dict(kwargs, episode_seconds=2.0)
     batched = gymnasium.make_vec(env_id, num_envs, vectorization_mode="vector_entry_point", threads=threads, **kwargs)
@@ -92,7 +98,7 @@ def vector_rates(env_id, num_envs, steps, repeats, threads=None, **kwargs):
     return rates
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--repeats", type=int, default=3)

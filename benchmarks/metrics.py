@@ -14,16 +14,21 @@
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy.signal import butter, filtfilt, welch
 
 from wrist_gym.tremor import make_tremor
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
 FS_DEFAULT = 500.0
 VOLUNTARY_HZ = 2.0
 
 
-def tremor_band(tremor: str, band=None):
+def tremor_band(tremor: str, band: Sequence[float] | None = None) -> tuple[float, float]:
     """The band (Hz) the tremor-band power integrates: ``band`` if given (a scenario's own tremor band), else
     the preset's (3-12 Hz without tremor)."""
     if band is not None and tremor != "none":
@@ -33,31 +38,31 @@ def tremor_band(tremor: str, band=None):
     return make_tremor(tremor).band
 
 
-def tremor_signal(angles, fs):
+def tremor_signal(angles: np.ndarray, fs: float) -> np.ndarray:
     """Exactly the signal the tremor-band power is measured on: the angles after the first second (half of an
     episode shorter than 2 s), high-passed above 2 Hz. Its Welch PSD (:func:`psd`) is what the figures show."""
     skip = min(int(fs), len(angles) // 2)
     return high_pass(np.asarray(angles)[skip:], fs)
 
 
-def high_pass(signal, fs, cutoff=VOLUNTARY_HZ):
+def high_pass(signal: np.ndarray, fs: float, cutoff: float = VOLUNTARY_HZ) -> np.ndarray:
     b, a = butter(4, cutoff / (fs / 2), btype="high")
     return filtfilt(b, a, signal, axis=0) if len(signal) > 30 else signal - signal.mean(axis=0)
 
 
-def psd(signal, fs):
+def psd(signal: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     """Welch PSD (Hann, 2 s segments) of each column."""
     return welch(signal, fs=fs, nperseg=min(len(signal), int(2 * fs)), axis=0)
 
 
-def band_power(signal, fs, band):
+def band_power(signal: np.ndarray, fs: float, band: Sequence[float]) -> float:
     """Power of the high-passed signal inside the band, summed over columns (signal units²)."""
     f, p = psd(high_pass(signal, fs), fs)
     inside = (f >= band[0]) & (f <= band[1])
     return float(p[inside].sum() * (f[1] - f[0]))           # rectangle rule: also right for one bin
 
 
-def episode_metrics(log: dict, fs: float, tremor: str, band=None) -> dict:
+def episode_metrics(log: dict, fs: float, tremor: str, band: Sequence[float] | None = None) -> dict:
     """Metrics of one episode; an episode that ended early is measured on what it has (after half of it if
     it is shorter than 2 s)."""
     skip = min(int(fs), len(log["angles"]) // 2)
@@ -83,13 +88,14 @@ LAG_WINDOW_S = 0.3          # lags searched in ±0.3 s
 MIN_VOLUNTARY_DEG = 0.5     # below this much intended motion (std, deg) a lag is undefined (hold)
 
 
-def low_pass(signal, fs, cutoff=VOLUNTARY_HZ):
+def low_pass(signal: np.ndarray, fs: float, cutoff: float = VOLUNTARY_HZ) -> np.ndarray:
     """4th-order Butterworth low-pass, zero phase (the voluntary band)."""
     b, a = butter(4, cutoff / (fs / 2))
     return filtfilt(b, a, signal, axis=0) if len(signal) > 30 else signal
 
 
-def voluntary_lag_ms(motion, intended, fs, window_s=LAG_WINDOW_S):
+def voluntary_lag_ms(motion: np.ndarray, intended: np.ndarray, fs: float,
+                     window_s: float = LAG_WINDOW_S) -> float | None:
     """Lag (ms, > 0: the motion is late) maximising the cross-correlation of two low-passed motions, summed
     over axes; None when the intended motion is too small to define one (a hold)."""
     x = motion - motion.mean(axis=0)
@@ -109,7 +115,7 @@ def voluntary_lag_ms(motion, intended, fs, window_s=LAG_WINDOW_S):
 
 
 def suppress_metrics(log: dict, fs: float, tremor: str, no_device: dict | None = None,
-                     intent: dict | None = None, band=None) -> dict:
+                     intent: dict | None = None, band: Sequence[float] | None = None) -> dict:
     """The cost to the person of one suppress-task episode (definitions in the README).
 
     ``log`` holds angles, velocities, the device's wrist-equivalent torque (``wrist_torque``) and the person's

@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from wrist_gym import JOINT_TYPES, Wrist
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 
 def physics_rate(joint: str, steps: int) -> dict:
@@ -35,7 +39,7 @@ def physics_rate(joint: str, steps: int) -> dict:
             "loop_overhead": total / physics - 1.0}
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     args = parser.parse_args(argv)

@@ -20,6 +20,11 @@ from __future__ import annotations
 
 import os
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterator, Sequence
+    from typing import Any
 
 MAX_RETRIES = 3
 
@@ -42,7 +47,7 @@ def _run(function, task, user):
 class RayExecutor:
     """``with RayExecutor(jobs, address) as pool: for record in pool.map(function, tasks, keys): ...``"""
 
-    def __init__(self, jobs: int, address: str | None = None, options: dict | None = None):
+    def __init__(self, jobs: int, address: str | None = None, options: dict | None = None) -> None:
         self.ray = _import_ray()
         self.jobs = int(jobs)
         self.address = address
@@ -72,7 +77,8 @@ class RayExecutor:
             self.ray.shutdown()
         return False
 
-    def map(self, function, tasks, keys, user=None):
+    def map(self, function: Callable[[Any], Any], tasks: Sequence[Any], keys: Sequence[str],
+            user: Any = None) -> Iterator[Any]:
         """Yield ``function(task)`` for every task, at most ``jobs`` in flight, in completion order; a task whose
         worker died more than ``MAX_RETRIES`` times yields ``{"key", "error"}``."""
         ray = self.ray

@@ -22,10 +22,15 @@ import math
 import os
 import pathlib
 import zlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .suites import INTENT, NO_DEVICE
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable, Sequence
+    from typing import Any
 
 # --- controllers: order and colours ----------------------------------------------------------------------
 CANONICAL = ("no-device", "intent", "none", "damping", "bmflc", "pd-lowpass", "pd", "computed-torque", "mpc",
@@ -51,7 +56,7 @@ def linestyle(name: str) -> str:
     return STYLES.get(name, "-" if name in COLOURS else ("--", "-.", ":")[zlib.crc32(name.encode()) % 3])
 
 
-def controller_order(names) -> list:
+def controller_order(names: Iterable[str]) -> list:
     """Reference runs first, then the shipped controllers in their usual order, then the others by name."""
     names = list(dict.fromkeys(names))
     known = [n for n in CANONICAL if n in names]
@@ -70,7 +75,7 @@ PARAM_WORDS = {"hand_mass": ("hand mass", "kg"), "hand_inertia": ("hand inertia"
                "stiffness_scale": ("stiffness ×", ""), "damping_scale": ("damping ×", "")}
 
 
-def describe(record, population=False) -> str:
+def describe(record: dict[str, Any], population: bool = False) -> str:
     """A scenario in words: 'Wrist, ideal actuator: holding still, Parkinsonian tremor (hand mass 0.8 kg)'."""
     env = record.get("scenario_group", record["scenario"]).split(":")[0]
     text = (f"{ENV_WORDS.get(env, env)}: {REFERENCE_WORDS.get(record.get('reference'), record.get('reference'))}, "
@@ -121,7 +126,7 @@ def _reduction_ratio(r, base, task):
     return r["tremor_band_power"] / b
 
 
-def with_reduction(records) -> list:
+def with_reduction(records: list[dict[str, Any]]) -> list:
     """The records with ``reduction_db`` and ``reduction_pct`` (against the reference run of the same scenario
     and seed: no device in suppress, no control in assist); None where undefined."""
     out = []
@@ -193,7 +198,7 @@ def _cells(rows, task):
             f"{np.mean([r['realtime_factor'] for r in rows]):.1f}"]
 
 
-def summary_markdown(records, scenario_order=None) -> str:
+def summary_markdown(records: list[dict[str, Any]], scenario_order: Sequence[Any] | None = None) -> str:
     """The summary tables of these records, one per suite (name, version, content hash); mean ± sample sd.
 
     The reduction is n/a without tremor (nothing to reduce) and for episodes that ended early (terminated out
@@ -242,7 +247,7 @@ def _cell(value):
     return json.dumps(value) if isinstance(value, (list, dict)) else value
 
 
-def flat_rows(records) -> list:
+def flat_rows(records: list[dict[str, Any]]) -> list:
     """One flat row per record: its fields, ``param.<name>`` per grid parameter, lists/dicts as JSON text;
     every row has every column (None where a record lacks it)."""
     rows = []
@@ -261,7 +266,7 @@ def _replace(path, write):
     os.replace(tmp, path)
 
 
-def write_tables(out, records):
+def write_tables(out: str | os.PathLike[str], records: list[dict[str, Any]]) -> None:
     """``results.parquet`` (pyarrow) and ``results.csv`` of the records (written whole, then renamed in place)."""
     out = pathlib.Path(out)
     rows = flat_rows(records)
@@ -284,7 +289,7 @@ def write_tables(out, records):
     _replace(out / "results.parquet", lambda path: pq.write_table(pa.Table.from_pylist(rows), path))
 
 
-def read_csv(path) -> list:
+def read_csv(path: str | os.PathLike[str]) -> list:
     """The rows of a results.csv with their types back (numbers, booleans, None for empty cells)."""
     def parse(text):
         if text == "":
@@ -313,7 +318,7 @@ ASSIST_METRICS = (("reduction_db", "Tremor power reduction (dB)"), ("tracking_rm
 MAX_FIGURE_SCENARIOS = 12           # PSD and trace figures: at most this many scenarios (2 patients of a population)
 
 
-def ci95(values):
+def ci95(values: np.ndarray) -> tuple[float, float]:
     """(mean, half-width of the 95 % confidence interval: Student's t with the sample sd; 0 for one value)."""
     from scipy.stats import t
     values = np.asarray([v for v in values if v is not None and np.isfinite(v)], float)
@@ -342,7 +347,8 @@ def _plt():
     return plt
 
 
-def make_figures(out, records, prefix=None):
+def make_figures(out: str | os.PathLike[str], records: list[dict[str, Any]],
+                 prefix: str | None = None) -> list[pathlib.Path]:
     """Every figure of the records (see the module docstring), into ``out``; returns the paths written."""
     out = pathlib.Path(out)
     written = []
@@ -412,7 +418,7 @@ def _bars(out, group, head):
     return [path]
 
 
-def pareto_front(points):
+def pareto_front(points: np.ndarray) -> list[int]:
     """Indices of the non-dominated points (x: cost, lower is better; y: benefit, higher is better), by x."""
     order = sorted(range(len(points)), key=lambda i: (points[i][0], -points[i][1]))
     front, best = [], -np.inf
@@ -596,7 +602,7 @@ def _spectra_and_traces(out, group, head):
 
 
 # --- the command ------------------------------------------------------------------------------------------
-def report(out) -> str:
+def report(out: str | os.PathLike[str]) -> str:
     """Rebuild ``summary.md``, ``results.parquet``/``.csv`` and the figures of ``out`` from its results alone."""
     from . import store
     out = pathlib.Path(out)

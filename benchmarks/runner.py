@@ -21,6 +21,7 @@ import functools
 import pathlib
 import pickle
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,10 +30,18 @@ from . import store as results_store
 from .metrics import episode_metrics, suppress_metrics
 from .suites import INTENT, NO_DEVICE, get_suite
 
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    from wrist_gym.benchmarks.store import ResultsStore
+    from wrist_gym.benchmarks.suites import Scenario, Suite
+
 TIMING_FIELDS = ("compute_mean_s", "compute_median_s", "compute_p99_s", "realtime_factor", "wall_s")
 
 
-def episode_key(suite, scenario, controller, seed):
+def episode_key(suite: Suite, scenario: Scenario, controller: str, seed: int) -> str:
     return f"{suite.name}@v{suite.version}|{scenario.name}|{controller}|{seed}"
 
 
@@ -44,7 +53,7 @@ def _recording_path(out, key):
     return pathlib.Path(out) / "recordings" / f"{_safe_name(key)}.rrd"
 
 
-def run_episode_safely(task):
+def run_episode_safely(task: tuple[Any, ...]) -> dict[str, Any]:
     """run_episode, or {"key", "error"} if it raised: one broken episode does not stop the others."""
     try:
         return run_episode(task)
@@ -53,7 +62,7 @@ def run_episode_safely(task):
         return {"key": episode_key(suite, scenario, name, seed), "error": f"{type(error).__name__}: {error}"}
 
 
-def run_episode(task):
+def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
     """Run one (scenario, controller, seed); returns its JSON record. Runs in a worker process."""
     import gymnasium
 
@@ -125,7 +134,7 @@ def run_episode(task):
             "realtime_factor": len(log["angles"]) / fs / wall, "wall_s": wall}
 
 
-def read_results(path):
+def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     """The valid records of a results.jsonl, one per key (the first), in file order. Torn, corrupted or
     foreign lines are skipped here; a bench run also copies them to the quarantine file and reports them."""
     return results_store.read_records(path)
@@ -134,9 +143,11 @@ def read_results(path):
 EXECUTORS = ("process", "ray")
 
 
-def run_suite(suite_name="default", controllers=None, seeds=None, jobs=1, out="out/bench", record=False,
-              progress=True, executor="process", address=None, record_filter=None, policies=(),
-              ray_options=None):
+def run_suite(suite_name: str = "default", controllers: Sequence[str] | None = None,
+              seeds: Sequence[int] | int | None = None, jobs: int = 1, out: str | os.PathLike[str] = "out/bench",
+              record: dict[str, Any] = False, progress: bool = True, executor: str = "process",
+              address: str | None = None, record_filter: str | Sequence[str] | None = None,
+              policies: Sequence[str | os.PathLike[str]] = (), ray_options: Mapping[str, Any] | None = None) -> str:
     """Run (or resume) a suite; returns the summary markdown. Holds the lock on ``out`` while it runs.
 
     ``suite_name``: a shipped suite, a path to a suite file (``.toml``) or a :class:`Suite`. ``executor``:
@@ -185,7 +196,7 @@ def _picklable(entries: dict) -> dict:
     return out
 
 
-def check_hashes(store, suite):
+def check_hashes(store: ResultsStore, suite: Suite) -> None:
     """Refuse an --out that holds results of this suite's name and version from another file content."""
     foreign = [r for r in store.records if r.get("suite") == suite.name and r.get("suite_version") == suite.version
                and not suite.accepts(r)]
@@ -311,18 +322,18 @@ def _mine(records, suite, names, seeds):
     return [r for r in records if suite.accepts(r) and r["controller"] in names and r["seed"] < seeds]
 
 
-def summarize_suppress(records, suite, names, seeds) -> str:
+def summarize_suppress(records: list[dict[str, Any]], suite: Suite, names: Sequence[str], seeds: Sequence[int]) -> str:
     """The suppress table: reduction against the same person without the device, and the cost to the person."""
     return results_report.summary_markdown(_mine(records, suite, names, seeds), scenario_order=suite.scenarios)
 
 
-def summarize(records, suite, names, seeds) -> str:
+def summarize(records: list[dict[str, Any]], suite: Suite, names: Sequence[str], seeds: Sequence[int]) -> str:
     """Markdown table: mean ± sample sd over seeds per scenario and controller (:mod:`.report`), from the
     records of this suite (its content hash), these controllers and seeds."""
     return results_report.summary_markdown(_mine(records, suite, names, seeds), scenario_order=suite.scenarios)
 
 
-def plot(out, suite, names):
+def plot(out: str | os.PathLike[str], suite: Suite, names: Sequence[str]) -> None:
     """The figures (:func:`.report.make_figures`) of this suite's stored results, in ``out/figures``."""
     records = [r for r in read_results(pathlib.Path(out) / results_store.RESULTS) if suite.accepts(r)
                and r["controller"] in names]

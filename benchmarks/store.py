@@ -28,6 +28,11 @@ import pathlib
 import signal
 import tempfile
 import threading
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterator, Sequence
+    from typing import Any
 
 RESULTS = "results.jsonl"
 QUARANTINE = "results.quarantine.jsonl"
@@ -49,7 +54,7 @@ class StoreLocked(RuntimeError):
     """Another process holds the output folder."""
 
 
-def record_problem(record) -> str | None:
+def record_problem(record: dict[str, Any]) -> str | None:
     """Why ``record`` is not a valid result record, or None if it is."""
     if not isinstance(record, dict):
         return f"not a JSON object ({type(record).__name__})"
@@ -83,7 +88,7 @@ class LoadReport:
     rejected: list = dataclasses.field(default_factory=list)       # (line number, offset, reason, text)
     torn_tail: bool = False                              # the file does not end with a newline
 
-    def messages(self, path, quarantine_path=None) -> list:
+    def messages(self, path: str | os.PathLike[str], quarantine_path: str | os.PathLike[str] | None = None) -> list:
         lines = []
         if self.rejected:
             where = ", ".join(str(n) for n, *_ in self.rejected[:10]) + (" ..." if len(self.rejected) > 10 else "")
@@ -121,7 +126,7 @@ def parse(data: bytes) -> LoadReport:
     return report
 
 
-def read_records(path) -> list:
+def read_records(path: str | os.PathLike[str]) -> list:
     """The valid records of a results file, one per key (first wins), in file order; no side effects."""
     path = pathlib.Path(path)
     return list(parse(path.read_bytes()).records.values()) if path.exists() else []
@@ -135,7 +140,7 @@ class ResultsStore:
             store.append(record)                # one line, fsync'd; duplicates of a key are refused
     """
 
-    def __init__(self, out):
+    def __init__(self, out: str | os.PathLike[str]) -> None:
         self.out = pathlib.Path(out)
         self.path = self.out / RESULTS
         self.quarantine_path = self.out / QUARANTINE
@@ -152,7 +157,7 @@ class ResultsStore:
         self.close()
         return False
 
-    def open(self):
+    def open(self) -> ResultsStore:
         try:
             self.out.mkdir(parents=True, exist_ok=True)
             fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
@@ -183,13 +188,13 @@ class ResultsStore:
             raise
         return self
 
-    def close(self):
+    def close(self) -> None:
         if self._lock_fd is not None:
             fd, self._lock_fd = self._lock_fd, None
             fcntl.flock(fd, fcntl.LOCK_UN)
             os.close(fd)
 
-    def check_writable(self):
+    def check_writable(self) -> None:
         """Fail now, before any episode runs, if results (or trajectories) could not be written."""
         try:
             with tempfile.NamedTemporaryFile(dir=self.out, prefix=".write-test-") as probe:
@@ -233,7 +238,7 @@ class ResultsStore:
         return key in self.report.records
 
     # --- writing -------------------------------------------------------------------------------------
-    def append(self, record) -> bool:
+    def append(self, record: dict[str, Any]) -> bool:
         """Append one validated record (fsync'd); False (nothing written) if its key is already stored."""
         if self._lock_fd is None:
             raise RuntimeError("the results store is not open (use `with ResultsStore(out) as store:`)")
@@ -270,7 +275,7 @@ _WORKER = {}
 PR_SET_PDEATHSIG = 1
 
 
-def die_with_parent(parent_pid=None):
+def die_with_parent(parent_pid: int | None = None) -> None:
     """Make this process die when its parent does: PR_SET_PDEATHSIG(SIGKILL) on Linux, plus a watchdog
     thread that exits when the parent pid changes (covers other systems and the race before prctl)."""
     parent_pid = os.getppid() if parent_pid is None else parent_pid
@@ -320,7 +325,7 @@ DEATH = ("the worker process running this episode died (killed by a signal, e.g.
          "killer); not written, a rerun retries it")
 
 
-def run_parallel(function, tasks, keys, jobs):
+def run_parallel(function: Callable[[Any], Any], tasks: Sequence[Any], keys: Sequence[str], jobs: int) -> Iterator[Any]:
     """Yield ``function(task)`` for every task from ``jobs`` worker processes, in completion order.
 
     A worker that dies takes only its own episode with it: that one yields ``{"key", "error"}`` and the

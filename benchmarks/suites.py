@@ -51,6 +51,12 @@ import importlib.resources
 import itertools
 import json
 import pathlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import os
+    from importlib.abc import Traversable
+    from typing import Any
 
 try:
     import tomllib
@@ -112,7 +118,7 @@ def _set_path(kwargs, path, value):
     target[keys[-1]] = value
 
 
-def apply_param(kwargs: dict, name: str, value, tremor: str):
+def apply_param(kwargs: dict, name: str, value: Any, tremor: str) -> None:
     """Set one grid parameter (a patient parameter or a dotted env kwarg) in an env's kwargs."""
     if name == "hand_mass":
         kwargs["m"] = float(value)
@@ -173,7 +179,7 @@ class Scenario:
         return kwargs
 
     @property
-    def band(self):
+    def band(self) -> tuple[float, ...]:
         """The tremor band (Hz) the metrics integrate: the preset's, or the scenario's tremor_kwargs.band."""
         from .metrics import tremor_band
         band = self.env_kwargs().get("tremor_kwargs", {}).get("band")
@@ -182,7 +188,7 @@ class Scenario:
     def param_dict(self) -> dict:
         return {name: _thaw(value) for name, value in self.params}
 
-    def run_spec(self, controller: str):
+    def run_spec(self, controller: str) -> tuple[str, dict[str, Any], str]:
         """(env id, env kwargs, controller actually run) of one episode; the suppress task's reference runs
         (``no-device``, ``intent``) are the zero-torque person on the bare wrist, with the same patient
         parameters (hand, tremor, impedance, person) as the controllers' runs."""
@@ -217,7 +223,7 @@ class Suite:
         """Reference runs every controller is compared with: ``none`` (assist) or no-device + intent (suppress)."""
         return (NO_DEVICE, INTENT) if self.task == "suppress" else ("none",)
 
-    def accepts(self, record) -> bool:
+    def accepts(self, record: dict[str, Any]) -> bool:
         """Whether a stored record belongs to this suite's content (its hash; legacy records: the shipped one)."""
         if record.get("suite") != self.name or record.get("suite_version") != self.version:
             return False
@@ -341,7 +347,7 @@ def suite_from_dict(data: dict, source: str = "") -> Suite:
     return Suite(name, version, tuple(scenarios), controllers, seeds, task, content_hash(data), source)
 
 
-def load_suite(path) -> Suite:
+def load_suite(path: str | os.PathLike[str]) -> Suite:
     path = pathlib.Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -350,7 +356,7 @@ def load_suite(path) -> Suite:
     return suite_from_dict(data, str(path))
 
 
-def shipped_suite_path(name: str):
+def shipped_suite_path(name: str) -> Traversable:
     return importlib.resources.files("wrist_gym.benchmarks").joinpath("suite_files", f"{name}.toml")
 
 
@@ -384,7 +390,7 @@ class _Suites(dict):
 SUITES = _Suites()
 
 
-def get_suite(name) -> Suite:
+def get_suite(name: str) -> Suite:
     """A shipped suite by name, or a suite file by path (``*.toml``)."""
     if isinstance(name, Suite):
         return name

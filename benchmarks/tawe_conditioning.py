@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+from typing import TYPE_CHECKING
 
 import matplotlib
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -21,7 +25,7 @@ from tqdm import tqdm  # noqa: E402
 from wrist_gym import Wrist  # noqa: E402
 
 
-def conditioning_map(n: int = 31):
+def conditioning_map(n: int = 31) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     wrist = Wrist(exo="tawe")
     fe = np.radians(np.linspace(-75, 75, n))
     rud = np.radians(np.linspace(-45, 25, n))
@@ -38,7 +42,7 @@ def conditioning_map(n: int = 31):
     return fe, rud, eig_ratio, sv_ratio
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/tawe")
     parser.add_argument("--n", type=int, default=31, help="grid points per axis")

@@ -12,8 +12,13 @@ to a mean voluntary distortion of at most 2° on quasiperiodic (and no episode e
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
 
 GRIDS = {  # controller: (kwarg, grid)
     "damping": ("damping", np.geomspace(0.03, 1.0, 6)),
@@ -27,7 +32,8 @@ TREMOR = "narrowband-parkinsonian"
 DEVICE = {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"}
 
 
-def episode(reference, tremor, name, seed, seconds=5.0, **kwargs):
+def episode(reference: str, tremor: str, name: str, seed: int | None, seconds: float = 5.0,
+            **kwargs: Any) -> tuple[dict[str, np.ndarray], bool]:
     import gymnasium
 
     import wrist_gym  # noqa: F401
@@ -47,7 +53,7 @@ def episode(reference, tremor, name, seed, seconds=5.0, **kwargs):
     return {k: np.asarray(v) for k, v in rows.items()}, bool(terminated or info["unstable"])
 
 
-def evaluate(name, seeds, **kwargs):
+def evaluate(name: str, seeds: Sequence[int], **kwargs: Any) -> tuple[float, float, int]:
     from .metrics import suppress_metrics
     reductions, distortions, early = [], [], False
     for seed in seeds:
@@ -65,7 +71,7 @@ def evaluate(name, seeds, **kwargs):
     return float(np.mean(reductions)), float(np.mean(distortions)), early
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[100, 101], help="tuning seeds")
     parser.add_argument("--controllers", nargs="+", default=list(GRIDS), help="controllers to tune")

@@ -26,13 +26,25 @@ A minimal controller is ``examples/my_controller.py``.
 from __future__ import annotations
 
 import functools
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Callable, Mapping, Sequence
+    from typing import Any
+
+    import gymnasium
+
+    from wrist_gym.controllers.base import Controller
+    from wrist_gym.identification import IdentificationResult
 
 ENTRY_POINT_GROUP = "wrist_gym.controllers"
 #: name -> (factory, tasks) registered in this process with register()
 _USER: dict = {}
 
 
-def register(name: str, factory, tasks=None, replace: bool = False):
+def register(name: str, factory: Callable[..., Controller], tasks: Sequence[str] | None = None,
+             replace: bool = False) -> str:
     """Make ``factory(env, **kwargs) -> Controller`` available as ``name`` (tasks: those it supports;
     default: ``factory.tasks``, else ``("assist",)``). A built-in name, or a registered one without
     ``replace=True``, is refused."""
@@ -47,7 +59,7 @@ def register(name: str, factory, tasks=None, replace: bool = False):
     return name
 
 
-def unregister(name: str):
+def unregister(name: str) -> None:
     _USER.pop(name, None)
 
 
@@ -101,7 +113,8 @@ def _plugin(name):
     return None
 
 
-def register_policy(path, name=None, algo=None, tasks=None) -> str:
+def register_policy(path: str | os.PathLike[str], name: str | None = None, algo: str | None = None,
+                    tasks: Sequence[str] | None = None) -> str:
     """Register a saved policy as controller ``policy:<file stem>`` (or ``name``): ``<name>.pt`` + ``<name>.json``
     (``wrist-gym train --config``) or a stable-baselines3 ``.zip``, both read without unpickling
     (:func:`wrist_gym.learning.load_policy`; a file that holds pickled objects is refused). Its algorithm and
@@ -218,7 +231,7 @@ def _policy_tasks(algo) -> tuple:
     return tuple(t for t in ("assist", "suppress") if t in tasks) or ("assist",)
 
 
-def make(name: str, env, **kwargs):
+def make(name: str, env: gymnasium.Env, **kwargs: Any) -> Controller:
     """A controller by name for ``env`` (Wrist-v0 or TAWE-v0); kwargs go to its constructor.
 
     ``"sac"`` and ``"ppo"`` load the policy shipped for that environment (``path=`` loads another one)."""
@@ -251,7 +264,7 @@ class ModelView:
     """The env as a controller built on a model other than the patient's sees it: everything passes through
     except ``plant_kwargs``, the parameters its nominal plant is built from."""
 
-    def __init__(self, env, plant_kwargs):
+    def __init__(self, env: gymnasium.Env, plant_kwargs: Mapping[str, Any]) -> None:
         object.__setattr__(self, "_env", env.unwrapped)
         object.__setattr__(self, "plant_kwargs", dict(plant_kwargs))
 
@@ -259,11 +272,12 @@ class ModelView:
         return getattr(self._env, name)
 
     @property
-    def unwrapped(self):
+    def unwrapped(self) -> ModelView:
         return self
 
 
-def model_plant_kwargs(env, model="true", identified=None) -> dict:
+def model_plant_kwargs(env: gymnasium.Env, model: str = "true",
+                       identified: IdentificationResult | Mapping[str, Any] | None = None) -> dict:
     """The plant kwargs a controller's model is built from: ``"true"`` the patient's own (``env.plant_kwargs``,
     a study of the ideal case), ``"nominal"`` the population average (``wrist_gym.parameters.NOMINAL_PATIENT``),
     ``"identified"`` the nominal patient with the identified kinematics (``identified``: a dict or a result of

@@ -2,8 +2,16 @@
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+    from typing import Any
+
+    import gymnasium
+    import numpy.typing as npt
 
 
 class Controller:
@@ -18,7 +26,7 @@ class Controller:
     #: voluntary reference in the observation, "suppress" controllers only what a worn device senses
     tasks = ("assist",)
 
-    def __init__(self, env):
+    def __init__(self, env: gymnasium.Env) -> None:
         unwrapped = _check_env(env, type(self).__name__)
         task = task_of(unwrapped)
         if task not in self.tasks:
@@ -35,14 +43,14 @@ class Controller:
         self.step_index = 0
         self._ready = False
 
-    def reset(self, seed=None):
+    def reset(self, seed: int | None = None) -> None:
         self._times = []
         self.time = 0.0
         self.step_index = 0
         self._ready = True
         self._reset()
 
-    def act(self, obs, info=None):
+    def act(self, obs: npt.ArrayLike, info: Mapping[str, Any] | None = None) -> np.ndarray:
         """The action for ``obs``. Time is the env's (``info["time"]``, else its step index), never a count of
         calls: a new episode (time going back) without reset() restarts the controller's episode state."""
         if not self._ready:
@@ -89,7 +97,7 @@ class Controller:
         return {}
 
 
-def task_of(env) -> str:
+def task_of(env: gymnasium.Env) -> str:
     return getattr(getattr(env.unwrapped, "task", None), "name", "assist")
 
 
@@ -100,7 +108,7 @@ class DeviceView:
     _ALLOWED = ("plant_kwargs", "exo", "control_dt", "action_space", "observation_space", "spec",
                 "neutral_input_jacobian")
 
-    def __init__(self, env):
+    def __init__(self, env: gymnasium.Env) -> None:
         object.__setattr__(self, "_env", env.unwrapped)
         object.__setattr__(self, "task_name", task_of(env))
 
@@ -111,7 +119,7 @@ class DeviceView:
                              f"{', '.join(DeviceView._ALLOWED)} (ground truth stays out of the controller's reach)")
 
     @property
-    def unwrapped(self):
+    def unwrapped(self) -> DeviceView:
         return self
 
 

@@ -12,7 +12,17 @@ disturbance input matrix). BMFLC filters d̂ into its tremor band and extrapolat
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
+
+    import numpy.typing as npt
+
+    from wrist_gym.controllers.plant import NominalPlant
 
 PRESETS = {
     # band (Hz), Δf (Hz), μ
@@ -24,7 +34,8 @@ PRESETS = {
 class BMFLC:
     """Multichannel BMFLC. ``update(t, s)`` adapts on one sample (channels,) and returns the prior estimate."""
 
-    def __init__(self, band=(3.0, 6.0), df=0.25, mu=0.01, channels=2, voluntary_frequencies=()):
+    def __init__(self, band: Sequence[float] = (3.0, 6.0), df: float = 0.25, mu: float = 0.01, channels: int = 2,
+                 voluntary_frequencies: Sequence[float] = ()) -> None:
         f0, f1 = float(band[0]), float(band[1])
         if not (0 < f0 < f1 < np.inf and 0 < df < np.inf and 0 < mu < np.inf):
             raise ValueError(f"need 0 < f0 < f1, df > 0, mu > 0; got band={band!r}, df={df!r}, mu={mu!r}")
@@ -41,24 +52,24 @@ class BMFLC:
         self.weights = np.zeros((channels, 2 * self.frequencies.size))
         self._basis = np.zeros(2 * self.frequencies.size)
 
-    def reset(self):
+    def reset(self) -> None:
         self.weights[:] = 0.0
 
-    def basis(self, t, out=None):
+    def basis(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
         out = self._basis if out is None else out
         n = self.frequencies.size
         np.sin(self.omega * t, out=out[:n])
         np.cos(self.omega * t, out=out[n:])
         return out
 
-    def update(self, t: float, sample) -> np.ndarray:
+    def update(self, t: float, sample: npt.ArrayLike) -> np.ndarray:
         x = self.basis(t)
         estimate = self.weights @ x
         error = np.asarray(sample, float) - estimate
         self.weights += 2.0 * self.mu * np.outer(error, x)
         return estimate
 
-    def predict(self, times, part="all") -> np.ndarray:
+    def predict(self, times: npt.ArrayLike, part: str = "all") -> np.ndarray:
         """ŝ at the given times (len, channels) with the current weights; ``part`` = "all", "tremor" (the
         tremor-band components only) or "voluntary" (the slow components only)."""
         times = np.asarray(times, float)
@@ -69,7 +80,7 @@ class BMFLC:
         return np.sin(arg) @ w_sin.T + np.cos(arg) @ w_cos.T
 
 
-    def predict_rate(self, times, part="all") -> np.ndarray:
+    def predict_rate(self, times: npt.ArrayLike, part: str = "all") -> np.ndarray:
         """dŝ/dt at the given times (len, channels), analytic from the Fourier model."""
         times = np.asarray(times, float)
         n = self.frequencies.size
@@ -80,7 +91,7 @@ class BMFLC:
         return (np.cos(arg) * omega) @ w_sin.T - (np.sin(arg) * omega) @ w_cos.T
 
 
-def make_bmflc(preset="parkinsonian", **overrides) -> BMFLC:
+def make_bmflc(preset: str = "parkinsonian", **overrides: Any) -> BMFLC:
     if preset not in PRESETS:
         raise ValueError(f"unknown BMFLC preset {preset!r}; valid: {', '.join(PRESETS)}")
     band, df, mu = PRESETS[preset]
@@ -92,16 +103,16 @@ def make_bmflc(preset="parkinsonian", **overrides) -> BMFLC:
 class TremorEstimator:
     """d̂ from the nominal model's one-step residual, filtered and extrapolated by a BMFLC."""
 
-    def __init__(self, plant, bmflc: BMFLC):
+    def __init__(self, plant: NominalPlant, bmflc: BMFLC) -> None:
         self.plant = plant
         self.bmflc = bmflc
         self._previous = None                      # (state, action) of the last step
 
-    def reset(self):
+    def reset(self) -> None:
         self.bmflc.reset()
         self._previous = None
 
-    def observe(self, t: float, state):
+    def observe(self, t: float, state: npt.ArrayLike) -> None:
         """Feed the state measured at time t (after the previous action acted)."""
         if self._previous is not None:
             previous_state, previous_action = self._previous
@@ -109,8 +120,8 @@ class TremorEstimator:
             disturbance = self.plant.B_d_pinv @ residual
             self.bmflc.update(t - self.plant.dt, disturbance)
 
-    def remember(self, state, action):
+    def remember(self, state: npt.ArrayLike, action: npt.ArrayLike) -> None:
         self._previous = (np.array(state, float), np.array(action, float))
 
-    def predict(self, times, part="all"):
+    def predict(self, times: npt.ArrayLike, part: str = "all") -> np.ndarray:
         return self.bmflc.predict(times, part)

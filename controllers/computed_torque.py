@@ -1,10 +1,20 @@
 """Computed-torque tracking law of the ellipsoidal-joint paper (Eqs. 25-31)."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+if TYPE_CHECKING:
+    import numpy.typing as npt
 
-def computed_torque(model, q, dq, rho, drho, ddrho, kp=1.0, kd=1.0, gravity_compensation=True):
+    from wrist_gym.controllers.plant import ReducedDynamics
+    from wrist_gym.reference import ReducedWristModel
+
+
+def computed_torque(model: ReducedWristModel | ReducedDynamics, q: npt.ArrayLike, dq: npt.ArrayLike, rho: npt.ArrayLike,
+                    drho: npt.ArrayLike, ddrho: npt.ArrayLike, kp: npt.ArrayLike = 1.0, kd: npt.ArrayLike = 1.0,
+                    gravity_compensation: bool = True) -> np.ndarray:
     """u = −Kp ε − Kd ε̇ + J_u^{-T}(M ρ̈ − C(q, q̇) ρ̇) [− g(q)], ε = q − ρ (Eq. 25 with u_c of Eq. 31).
 
     ``model`` is a :class:`wrist_gym.reference.ReducedWristModel` (or anything with ``mass_matrix``,

@@ -1,12 +1,20 @@
 """PD with constant gravity feed-forward (the MPC paper's baseline), its BMFLC variant, and computed torque."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc
 from .computed_torque import computed_torque
 from .plant import NominalPlant, Refresh
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    import gymnasium
 
 
 def _gain(value):
@@ -33,8 +41,10 @@ class PDController(Controller):
 
     name = "pd"
 
-    def __init__(self, env, kp=10.0, kd=0.5, gravity_feedforward=True, bmflc=None, bmflc_kwargs=None,
-                 relinearize_hz=100.0, model_params=None, spread=True):
+    def __init__(self, env: gymnasium.Env, kp: float | Sequence[float] = 10.0, kd: float | Sequence[float] = 0.5,
+                 gravity_feedforward: bool = True, bmflc: str | None = None,
+                 bmflc_kwargs: Mapping[str, Any] | None = None, relinearize_hz: float = 100.0,
+                 model_params: dict[str, Any] | None = None, spread: bool = True) -> None:
         super().__init__(env)
         self.kp, self.kd = _gain(kp), _gain(kd)
         self.gravity_feedforward = bool(gravity_feedforward)
@@ -101,7 +111,9 @@ class ComputedTorqueController(PDController):
 
     name = "computed-torque"
 
-    def __init__(self, env, kp=10.0, kd=0.5, model_params=None, relinearize_hz=100.0, spread=True):
+    def __init__(self, env: gymnasium.Env, kp: float | Sequence[float] = 10.0, kd: float | Sequence[float] = 0.5,
+                 model_params: dict[str, Any] | None = None, relinearize_hz: float = 100.0,
+                 spread: bool = True) -> None:
         super().__init__(env, kp=kp, kd=kd, relinearize_hz=relinearize_hz, model_params=model_params, spread=spread)
         self.name = "computed-torque"
 

@@ -27,6 +27,8 @@ Backends (``backend=``):
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -37,6 +39,13 @@ from .bmflc import TremorEstimator, make_bmflc
 from .plant import NominalPlant, Refresh, holding_torque
 from .qp import INFINITY, OSQPBackend
 
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+    from typing import Any
+
+    import gymnasium
+    import numpy.typing as npt
+
 PAPER_Q = (200.0, 1000.0, 0.1, 0.1)
 PAPER_R = (0.4, 0.4)
 BACKENDS = ("osqp", "daqp")
@@ -45,7 +54,9 @@ BACKENDS = ("osqp", "daqp")
 class SparseOSQP:
     """The sparse QP on OSQP."""
 
-    def __init__(self, N, Q, R, low, high, x_min, x_max, eps, polishing, max_iter, slack_linear, slack_quadratic):
+    def __init__(self, N: int, Q: npt.ArrayLike, R: npt.ArrayLike, low: npt.ArrayLike, high: npt.ArrayLike,
+                 x_min: npt.ArrayLike, x_max: npt.ArrayLike, eps: float, polishing: bool, max_iter: int,
+                 slack_linear: float, slack_quadratic: float) -> None:
         nu, nx = 2, 4
         self.N = N
         self.iu = lambda k: k * nu
@@ -101,14 +112,14 @@ class SparseOSQP:
         self.qp = OSQPBackend(P, self.q, A, self.l, self.u, eps_abs=eps, eps_rel=eps, polishing=polishing,
                               warm_starting=True, verbose=False, max_iter=int(max_iter), check_termination=10)
 
-    def set_model(self, A, B, u_hold):
+    def set_model(self, A: np.ndarray, B: np.ndarray, u_hold: np.ndarray) -> None:
         self.Ax[self.a_pos] = -A[self.a_idx[:, 0], self.a_idx[:, 1]]
         self.Ax[self.b_pos] = -B[self.b_idx[:, 0], self.b_idx[:, 1]]
         self.qp.update_matrix(self.Ax)
         self.A = A
         self.q[: self.ix(0)] = np.tile(-2.0 * self.R * u_hold, self.N)
 
-    def solve(self, x0, w, reference):
+    def solve(self, x0: npt.ArrayLike, w: npt.ArrayLike, reference: npt.ArrayLike) -> tuple[np.ndarray, int, bool]:
         """w (N, 4) affine terms, reference (N, 4) targets for x_1..x_N → (first move, iterations, ok)."""
         N = self.N
         rhs = self.l[: N * 4].reshape(N, 4)
@@ -124,7 +135,8 @@ class SparseOSQP:
 class CondensedDAQP:
     """The condensed QP in U = (u_0..u_{N−1}) on DAQP; state limits as soft constraints."""
 
-    def __init__(self, N, Q, R, low, high, x_min, x_max, **_):
+    def __init__(self, N: int, Q: npt.ArrayLike, R: npt.ArrayLike, low: npt.ArrayLike, high: npt.ArrayLike,
+                 x_min: npt.ArrayLike, x_max: npt.ArrayLike, **_: Any) -> None:
         import daqp  # optional extra
 
         self.daqp = daqp
@@ -139,7 +151,7 @@ class CondensedDAQP:
         self._lag = np.clip(k - j, 0, N - 1)
         self._causal = (j <= k)[:, :, None, None].astype(float)
 
-    def set_model(self, A, B, u_hold):
+    def set_model(self, A: np.ndarray, B: np.ndarray, u_hold: np.ndarray) -> None:
         N = self.N
         powers = np.empty((N + 1, 4, 4))
         powers[0] = np.eye(4)
@@ -154,7 +166,7 @@ class CondensedDAQP:
         self.GQ = 2.0 * qg.T                                     # (2N, 4N)
         self.f_hold = -2.0 * self.Rbar * np.tile(u_hold, N)
 
-    def solve(self, x0, w, reference):
+    def solve(self, x0: npt.ArrayLike, w: npt.ArrayLike, reference: npt.ArrayLike) -> tuple[np.ndarray, int, bool]:
         free = self.Phi @ x0 + self.Psi @ w.ravel()
         f = self.GQ @ (free - reference.ravel()) + self.f_hold
         upper = np.concatenate([self.bounds_high, self.x_max - free])
@@ -176,10 +188,13 @@ class MPCController(Controller):
     name = "mpc"
     tasks = ("assist", "suppress")
 
-    def __init__(self, env, horizon=20, Q=PAPER_Q, R=PAPER_R, relinearize_hz=100.0, backend="osqp", eps=1e-3,
-                 polishing=True, max_iter=4000, slack_linear=1e4, slack_quadratic=1e3, hold_input=True,
-                 velocity_limit=VELOCITY_LIMIT, bmflc=None, bmflc_kwargs=None, model_params=None,
-                 linearization="tangent", cutoff_hz=1.5, q_scale=1.0, spread=True):
+    def __init__(self, env: gymnasium.Env, horizon: int = 20, Q: npt.ArrayLike = PAPER_Q, R: npt.ArrayLike = PAPER_R,
+                 relinearize_hz: float = 100.0, backend: str = "osqp", eps: float = 1e-3, polishing: bool = True,
+                 max_iter: int = 4000, slack_linear: float = 1e4, slack_quadratic: float = 1e3, hold_input: bool = True,
+                 velocity_limit: float = VELOCITY_LIMIT, bmflc: str | None = None,
+                 bmflc_kwargs: Mapping[str, Any] | None = None, model_params: dict[str, Any] | None = None,
+                 linearization: str = "tangent", cutoff_hz: float = 1.5, q_scale: float = 1.0,
+                 spread: bool = True) -> None:
         super().__init__(env)
         self.suppress = self.task == "suppress"
         if self.suppress and bmflc is None:

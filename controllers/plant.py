@@ -25,16 +25,28 @@ other and against the analytic reduced model).
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import mujoco
 import numpy as np
 
 from wrist_gym.wrist import Wrist
 
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterator
+    from typing import Any
+
+    import gymnasium
+
+    from wrist_gym.controllers.base import DeviceView
+
+
 
 class NominalPlant:
     METHODS = ("tangent", "mjd")
 
-    def __init__(self, env, model_params: dict | None = None, method: str = "tangent", epsilon: float = 1e-6):
+    def __init__(self, env: gymnasium.Env | DeviceView, model_params: dict | None = None, method: str = "tangent",
+                 epsilon: float = 1e-6) -> None:
         if method not in self.METHODS:
             raise ValueError(f"unknown linearisation method {method!r}; valid: {', '.join(self.METHODS)}")
         self.method, self.epsilon = method, float(epsilon)
@@ -66,14 +78,15 @@ class NominalPlant:
 
     LEVELS = ("kinematics", "dynamics", "linear")
 
-    def linearize(self, state, action):
+    def linearize(self, state: np.ndarray, action: np.ndarray) -> NominalPlant:
         """Relinearise about state (q1, q2, q̇1, q̇2) with the action held; updates A, B, B_d, c, J_u, g."""
         for _ in self.phases(state, action, "linear"):
             pass
         self.commit()
         return self
 
-    def phases(self, state, action, level="linear", extra=None):
+    def phases(self, state: np.ndarray, action: np.ndarray, level: str = "linear",
+               extra: Callable[[np.ndarray], Any] | None = None) -> Iterator[None]:
         """The relinearisation as a generator, one yield per phase, results staged until :meth:`commit`:
 
         0. the MuJoCo configuration of the posture (closed-form kinematics); on TAWE then
@@ -134,7 +147,7 @@ class NominalPlant:
         elif extra is not None:
             yield
 
-    def commit(self):
+    def commit(self) -> Any:
         """Install the staged results of :meth:`phases` (all at once: A, B, c, g, J_u and M stay consistent);
         returns the result of ``extra``."""
         stage, self._stage = self._stage, None
@@ -230,28 +243,29 @@ class NominalPlant:
         self._next = w.read_state(np.empty(4))
         d.qpos[:], d.qvel[:] = qpos, qvel
 
-    def predict(self, state, action, disturbance=None):
+    def predict(self, state: np.ndarray, action: np.ndarray,
+                disturbance: np.ndarray | None = None) -> np.ndarray:
         """One control step ahead with the current linearisation."""
         x = self.A @ state + self.B @ action + self.c
         if disturbance is not None:
             x += self.B_d @ disturbance
         return x
 
-    def to_action(self, wrist_torque):
+    def to_action(self, wrist_torque: np.ndarray) -> np.ndarray:
         """Env action that produces the wrist generalized torque τ: τ itself, or J_u⁻ᵀ τ for the exoskeleton."""
         if self.exo is None:
             return np.asarray(wrist_torque, float)
         return np.linalg.solve(self.input_jacobian.T, wrist_torque)
 
 
-def mujoco_difference(model, base, other):
+def mujoco_difference(model: mujoco.MjModel, base: np.ndarray, other: np.ndarray) -> np.ndarray:
     """qpos difference in the tangent space (nv,), as mjd_transitionFD's state convention."""
     out = np.zeros(model.nv)
     mujoco.mj_differentiatePos(model, out, 1.0, base, other)
     return out
 
 
-def holding_torque(wrist, q) -> np.ndarray:
+def holding_torque(wrist: Wrist, q: np.ndarray) -> np.ndarray:
     """The generalized torque on (q1, q2) that holds ``wrist`` still at posture q against gravity and its
     passive springs (its state is overwritten)."""
     wrist.set_angles(float(q[0]), float(q[1]))
@@ -268,20 +282,20 @@ class ReducedDynamics:
     :class:`wrist_gym.reference.ReducedWristModel` that :func:`computed_torque` uses (J_u is applied by the
     plant's ``to_action``, so ``input_jacobian`` is the identity here). A few µs per call."""
 
-    def __init__(self, q0, mass, mass_derivatives):
+    def __init__(self, q0: np.ndarray, mass: np.ndarray, mass_derivatives: np.ndarray) -> None:
         self.q0 = np.array(q0, float)
         self.mass = mass
         self.mass_derivatives = mass_derivatives
         dm = mass_derivatives                  # dm[a, b, c] = ∂M_ab/∂q_c;  Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk)
         self.christoffel = 0.5 * (dm + np.einsum("ikj->ijk", dm) - np.einsum("jki->ijk", dm))
 
-    def mass_matrix(self, q):
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         return self.mass + self.mass_derivatives @ (np.asarray(q, float) - self.q0)
 
-    def coriolis_matrix(self, q, qd):
+    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return self.christoffel @ np.asarray(qd, float)
 
-    def input_jacobian(self, q):
+    def input_jacobian(self, q: np.ndarray) -> np.ndarray:
         return np.eye(2)
 
 
@@ -295,12 +309,14 @@ class Refresh:
     this keeps the 100 Hz relinearisation out of the 500 Hz loop's tail (issue 13). The first refresh of an
     episode (no model yet), or ``spread=False``, runs all phases at once, as before."""
 
-    def __init__(self, plant, every, level="linear", on_commit=None, extra=None, spread=True):
+    def __init__(self, plant: NominalPlant, every: int, level: str = "linear",
+                 on_commit: Callable[[Any], None] | None = None, extra: Callable[[np.ndarray], Any] | None = None,
+                 spread: bool = True) -> None:
         self.plant, self.every, self.level = plant, int(every), level
         self.on_commit, self.extra, self.spread = on_commit, extra, bool(spread)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._pending = None
         self._ready = False
 

@@ -8,15 +8,23 @@ step, the network acts every ``action_repeat`` steps.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .base import Controller, task_of
+
+if TYPE_CHECKING:
+    import os
+
+    import gymnasium
 
 
 class PolicyController(Controller):
     tasks = ("assist", "suppress")
 
-    def __init__(self, env, algo: str | None = None, path=None, deterministic: bool = True):
+    def __init__(self, env: gymnasium.Env, algo: str | None = None, path: str | os.PathLike[str] | None = None,
+                 deterministic: bool = True) -> None:
         from wrist_gym.learning import FrontEndSpec, PolicyFrontEnd, load_policy
         from wrist_gym.rl import shipped_policy
         self.name = algo or "policy"

@@ -7,14 +7,22 @@ renames those, the public API is used instead.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import osqp
+
+if TYPE_CHECKING:
+    from typing import Any
+
+    import numpy.typing as npt
 
 INFINITY = 1e30       # OSQP_INFTY: bounds beyond it are infinite
 
 
 class OSQPBackend:
-    def __init__(self, P, q, A, l, u, **settings):
+    def __init__(self, P: npt.ArrayLike, q: npt.ArrayLike, A: npt.ArrayLike, l: npt.ArrayLike, u: npt.ArrayLike,
+                 **settings: Any) -> None:
         self.solver = osqp.OSQP()
         self.solver.setup(P=P, q=q, A=A, l=l, u=u, **settings)
         self._ext = getattr(self.solver, "_solver", None)
@@ -22,20 +30,20 @@ class OSQPBackend:
         self._solved = osqp.SolverStatus.OSQP_SOLVED
         self._solved_inaccurate = osqp.SolverStatus.OSQP_SOLVED_INACCURATE
 
-    def update_matrix(self, Ax):
+    def update_matrix(self, Ax: npt.ArrayLike) -> None:
         if self._fast:
             self._ext.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
         else:
             self.solver.update(Ax=Ax)
 
-    def update_vectors(self, q, l, u):
+    def update_vectors(self, q: npt.ArrayLike, l: npt.ArrayLike, u: npt.ArrayLike) -> None:
         """q, l, u must already be clipped to ±INFINITY (the MPC keeps them so)."""
         if self._fast:
             self._ext.update_data_vec(q=q, l=l, u=u)
         else:
             self.solver.update(q=q, l=l, u=u)
 
-    def solve(self):
+    def solve(self) -> tuple[np.ndarray, int, bool]:
         """(x, iterations, ok): the primal solution (a view, valid until the next solve)."""
         if self._fast:
             self._ext.solve()

@@ -29,11 +29,19 @@ current time, read from ``info["time"]`` when present, else the controller's own
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 
 from .base import Controller
 from .plant import NominalPlant, Refresh
+
+if TYPE_CHECKING:
+    from typing import Any
+
+    import gymnasium
+    import numpy.typing as npt
 
 
 def _positive(name, value, allow_zero=False):
@@ -50,8 +58,9 @@ class SlidingModeController(Controller):
 
     name = "smc"
 
-    def __init__(self, env, lam=25.0, k=1.5, boundary_layer=0.75, model_feedforward=True,
-                 relinearize_hz=100.0, model_params=None, spread=True):
+    def __init__(self, env: gymnasium.Env, lam: float = 25.0, k: float = 1.5, boundary_layer: float = 0.75,
+                 model_feedforward: bool = True, relinearize_hz: float = 100.0,
+                 model_params: dict[str, Any] | None = None, spread: bool = True) -> None:
         super().__init__(env)
         self.lam = _positive("lam", lam)
         self.k = _positive("k", k)
@@ -69,7 +78,7 @@ class SlidingModeController(Controller):
         self.refresh.reset()
         self._last_action = np.zeros(2)
 
-    def switching(self, s):
+    def switching(self, s: npt.ArrayLike) -> np.ndarray:
         """K sat(s/φ) per axis (K sign(s) where φ = 0)."""
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(self.boundary_layer > 0, s / np.where(self.boundary_layer > 0, self.boundary_layer, 1.0),

@@ -24,6 +24,7 @@ value maximises the tremor-power reduction on hold + Parkinsonian subject to a v
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,6 +33,13 @@ from wrist_gym.wrist import Wrist
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc
 from .plant import NominalPlant, Refresh, holding_torque
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    import gymnasium
+    import numpy.typing as npt
 
 #: slow BMFLC components (Hz) that absorb the person's own voluntary torque in the one-step residual
 VOLUNTARY_FREQUENCIES = (0.0, 0.5, 1.0, 1.5)
@@ -47,7 +55,7 @@ def _positive(value, name):
 class LowPass:
     """Causal 2nd-order Butterworth low-pass per channel (bilinear transform), at sampling period dt."""
 
-    def __init__(self, cutoff_hz, dt, channels=4):
+    def __init__(self, cutoff_hz: float, dt: float, channels: int = 4) -> None:
         from scipy.signal import butter
         if not (math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.5 / dt):
             raise ValueError(f"cutoff_hz must be in (0, {0.5 / dt}) Hz, got {cutoff_hz!r}")
@@ -56,7 +64,7 @@ class LowPass:
         self.channels = channels
         self.reset()
 
-    def reset(self, initial=None):
+    def reset(self, initial: npt.ArrayLike | None = None) -> None:
         self.z = None if initial is None else self._steady(np.asarray(initial, float))
 
     def _steady(self, x):
@@ -81,7 +89,8 @@ class SuppressController(Controller):
 
     tasks = ("suppress",)
 
-    def __init__(self, env, relinearize_hz=100.0, exo_weight_compensation=True, model_params=None, spread=True):
+    def __init__(self, env: gymnasium.Env, relinearize_hz: float = 100.0, exo_weight_compensation: bool = True,
+                 model_params: dict[str, Any] | None = None, spread: bool = True) -> None:
         super().__init__(env)
         self.plant = NominalPlant(self.env, model_params)
         if not (math.isfinite(relinearize_hz) and relinearize_hz > 0):
@@ -134,7 +143,7 @@ class DampingController(SuppressController):
 
     name = "damping"
 
-    def __init__(self, env, damping=0.4959, **kwargs):
+    def __init__(self, env: gymnasium.Env, damping: float | Sequence[float] = 0.4959, **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
         self.damping = _positive(damping, "damping")
 
@@ -159,8 +168,9 @@ class BMFLCCanceller(SuppressController):
     name = "bmflc"
     ESTIMATES = ("motion", "torque")
 
-    def __init__(self, env, bmflc="parkinsonian", bmflc_kwargs=None, gain=1.0, tremor_damping=0.7696,
-                 damping=0.0, estimate="motion", highpass_hz=1.5, **kwargs):
+    def __init__(self, env: gymnasium.Env, bmflc: str = "parkinsonian", bmflc_kwargs: Mapping[str, Any] | None = None,
+                 gain: float = 1.0, tremor_damping: float = 0.7696, damping: float = 0.0, estimate: str = "motion",
+                 highpass_hz: float = 1.5, **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
         if not (math.isfinite(highpass_hz) and highpass_hz >= 0):
             raise ValueError(f"highpass_hz must be a non-negative frequency in Hz (0: off), got {highpass_hz!r}")
@@ -225,7 +235,8 @@ class LowpassPD(SuppressController):
 
     name = "pd-lowpass"
 
-    def __init__(self, env, kp=2.4595, kd=None, cutoff_hz=1.5, **kwargs):
+    def __init__(self, env: gymnasium.Env, kp: float | Sequence[float] = 2.4595,
+                 kd: float | Sequence[float] | None = None, cutoff_hz: float = 1.5, **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
         self.kp = _positive(kp, "kp")
         self.kd = _positive(0.05 * self.kp if kd is None else kd, "kd")

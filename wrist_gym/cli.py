@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 
 def _train(args):
@@ -161,7 +165,7 @@ class _UniqueNames(argparse.Action):
         setattr(namespace, self.dest, values)
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     from . import __version__
     parser = argparse.ArgumentParser(prog="wrist-gym", description="Wrist tremor-suppression benchmarks.")
     parser.add_argument("--version", action="version", version=f"wrist-gym {__version__}",
@@ -261,7 +265,7 @@ def build_parser():
     return parser
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         args.func(args)

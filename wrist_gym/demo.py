@@ -23,8 +23,16 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+from typing import TYPE_CHECKING
 
 import matplotlib
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    import numpy.typing as npt
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -43,7 +51,7 @@ FIG10_PERTURBATION = (0.01, 0.005)          # q̇(0), rad/s: the "small perturba
 FIG10_SECONDS = {"chaotic": 20.0, "limit-cycle": 10.0}
 
 
-def track_eq33(joint: str, seconds: float):
+def track_eq33(joint: str, seconds: float) -> dict[str, np.ndarray]:
     """Simulate the paper's control test; returns a dict of time series (SI units)."""
     wrist = Wrist(joint, gravity=False)            # the paper's simulation has no gravity
     model = wrist.reference_model()
@@ -67,7 +75,7 @@ def track_eq33(joint: str, seconds: float):
     return log
 
 
-def plot_tracking(log, path):
+def plot_tracking(log: Mapping[str, np.ndarray], path: str | os.PathLike[str]) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
     labels = ("$q_1$ (FE)", "$q_2$ (RUD)")
     for k in range(2):
@@ -90,7 +98,8 @@ def plot_tracking(log, path):
     plt.close(fig)
 
 
-def plot_fixed_points(log, semi_axes, c0, kc, path):
+def plot_fixed_points(log: Mapping[str, np.ndarray], semi_axes: npt.ArrayLike, c0: float, kc: float,
+                      path: str | os.PathLike[str]) -> None:
     q1, q2 = np.meshgrid(np.radians(np.linspace(-75, 75, 121)), np.radians(np.linspace(-45, 25, 81)))
     theta_z = kinematics.twist_eq5(q1, q2)
     centre = kinematics.centre_eq28(q1, q2, c0, kc)
@@ -110,7 +119,7 @@ def plot_fixed_points(log, semi_axes, c0, kc, path):
     plt.close(fig)
 
 
-def zxy_angles(rotation):
+def zxy_angles(rotation: npt.ArrayLike) -> np.ndarray:
     """(ψx, ψy, ψz) with R = Rz(ψz) Rx(ψx) Ry(ψy) (Eq. 34), rad."""
     psi_x = np.arcsin(np.clip(rotation[2, 1], -1.0, 1.0))
     psi_y = np.arctan2(-rotation[2, 0], rotation[2, 2])
@@ -118,7 +127,7 @@ def zxy_angles(rotation):
     return np.array([psi_x, psi_y, psi_z])
 
 
-def half_rotation_angles(rotation):
+def half_rotation_angles(rotation: npt.ArrayLike) -> np.ndarray:
     """z_κ of Eq. 36: R = R_w(z_κ/2) R_w(z_κ/2) with R_w the z-y-x rotation of Eq. 1, rad.
 
     The half rotation is the principal square root (same axis, half the angle): its quaternion is
@@ -134,7 +143,7 @@ def half_rotation_angles(rotation):
     return 2.0 * kinematics.zyx_angles(matrix.reshape(3, 3))
 
 
-def universal_constraints(seconds: float):
+def universal_constraints(seconds: float) -> dict[str, Any]:
     """Fig. 8's data: each universal joint tracking Eq. 33 in MuJoCo; per joint the time, q, the angles
     z_θ, z_ψ, z_κ (each (n, 3): x, y, z) and r_zθ of Eq. 5 on the simulated hand rotation."""
     out = {}
@@ -151,7 +160,7 @@ def universal_constraints(seconds: float):
     return out
 
 
-def plot_universal_constraints(data, path):
+def plot_universal_constraints(data: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     panels = (("fe-rud", "theta", r"\theta", r"(a) $r_{z_\theta,1}$ (Eq. 6, FE then RUD): $z_\theta$ (z-y-x)"),
               ("rud-fe", "psi", r"\psi", r"(b) $r_{z_\theta,2}$ (Eq. 35, RUD then FE): $z_\psi$ (z-x-y)"),
@@ -183,7 +192,8 @@ def plot_universal_constraints(data, path):
     plt.close(fig)
 
 
-def inertia_ratios(joint: str = "ellipsoidal", n1: int = 61, n2: int = 41):
+def inertia_ratios(joint: str = "ellipsoidal", n1: int = 61,
+                   n2: int = 41) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """Fig. 9's data: M(q_w) of the reduced model over the ROM; returns (q1, q2, {name: ratio map})."""
     model = Wrist(joint, gravity=False).reference_model()
     q1, q2 = np.meshgrid(np.radians(np.linspace(-75, 75, n1)), np.radians(np.linspace(-45, 25, n2)))
@@ -196,7 +206,8 @@ def inertia_ratios(joint: str = "ellipsoidal", n1: int = 61, n2: int = 41):
     return q1, q2, ratios
 
 
-def plot_inertia_ratios(q1, q2, ratios, path):
+def plot_inertia_ratios(q1: npt.ArrayLike, q2: npt.ArrayLike, ratios: Mapping[str, np.ndarray],
+                        path: str | os.PathLike[str]) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
     for ax, (title, values) in zip(axes.ravel(), ratios.items()):
         mesh = ax.pcolormesh(np.degrees(q1), np.degrees(q2), values, shading="auto", cmap="coolwarm"
@@ -212,7 +223,7 @@ def plot_inertia_ratios(q1, q2, ratios, path):
     plt.close(fig)
 
 
-def phase_portraits(reduced: bool = True):
+def phase_portraits(reduced: bool = True) -> dict[str, Any]:
     """Fig. 10's data: both Eq. 39 cases in MuJoCo (and the limit cycle in the reduced model)."""
     out = {}
     for case, seconds in FIG10_SECONDS.items():
@@ -222,7 +233,7 @@ def phase_portraits(reduced: bool = True):
     return out
 
 
-def plot_phase_portraits(data, path):
+def plot_phase_portraits(data: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(10, 8))
     titles = {"chaotic": "(a) chaotic-like: $K_p=-3I$, $K_d=10^{-3}I$, $K_{p,3}=100I$, $K_{d,3}=0$",
               "limit-cycle": "(b) limit cycle: $K_p=I$, $K_d=-0.5I$, $K_{p,3}=0$, $K_{d,3}=100I$"}
@@ -260,7 +271,7 @@ def parse_figures(text: str) -> tuple:
     return chosen
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/demo", help="output folder for the PNGs (created)")
     parser.add_argument("--figures", default=",".join(map(str, FIGURES)),

@@ -41,8 +41,13 @@ exoskeleton's links stay on the hand side of the spring (the weld is kept; docum
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+    from typing import Any
 
 SENSOR_PRESETS = {
     "ideal": None,
@@ -78,13 +83,13 @@ def _spec(value, presets, name, default_realistic):
 class Sensors:
     """The device's estimate of (q1, q2, q̇1, q̇2) from its sensors; ``measure(state)`` once per control step."""
 
-    def __init__(self, value, exo, dt):
+    def __init__(self, value: str | Mapping[str, Any] | None, exo: str | None, dt: float) -> None:
         self.spec = _spec(value, SENSOR_PRESETS, "sensors", "realistic-encoder" if exo else "realistic-imu")
         self.dt = float(dt)
         self.ideal = self.spec is None
         self._buffer = []
 
-    def reset(self, rng, state):
+    def reset(self, rng: np.random.Generator, state: np.ndarray) -> None:
         if self.ideal:
             return
         s = self.spec
@@ -131,7 +136,7 @@ class Sensors:
         rotation = self._exo.cuff_pose(encoders)[0] @ self._mount
         return np.array([-math.asin(max(-1.0, min(1.0, rotation[2, 0]))), math.atan2(rotation[2, 1], rotation[2, 2])])
 
-    def measure(self, state, exo_angles=None):
+    def measure(self, state: np.ndarray, exo_angles: np.ndarray | None = None) -> np.ndarray:
         """The estimate available now: the one made ``latency_steps`` control periods ago."""
         if self.ideal:
             return state
@@ -144,12 +149,12 @@ class Sensors:
 class Actuator:
     """Delay, rate limit and current-loop lag between the commanded and the delivered motor torque."""
 
-    def __init__(self, value, dt):
+    def __init__(self, value: str | Mapping[str, Any] | None, dt: float) -> None:
         self.spec = _spec(value, ACTUATOR_PRESETS, "actuator", "realistic")
         self.dt = float(dt)
         self.ideal = self.spec is None
 
-    def reset(self):
+    def reset(self) -> None:
         if self.ideal:
             return
         self._queue = [np.zeros(2) for _ in range(int(self.spec["delay_steps"]) + 1)]
@@ -178,12 +183,12 @@ class Actuator:
 class Cuff:
     """Torsional spring–damper between a motor-side inertia and the hand, in (FE, RUD) coordinates."""
 
-    def __init__(self, value, dt):
+    def __init__(self, value: str | Mapping[str, Any] | None, dt: float) -> None:
         self.spec = _spec(value, CUFF_PRESETS, "cuff", "realistic")
         self.dt = float(dt)
         self.ideal = self.spec is None
 
-    def reset(self, state):
+    def reset(self, state: np.ndarray) -> None:
         if self.ideal:
             return
         self.theta = np.array(state[:2], float)

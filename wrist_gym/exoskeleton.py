@@ -16,9 +16,13 @@ then. A weld equality between the exo end site ``tawe_cuff`` and the hand site `
 from __future__ import annotations
 
 import importlib.resources
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 EXOSKELETONS = ("tawe",)
 EXO_JOINTS = ("tawe_j1", "tawe_j2", "tawe_j3", "tawe_j4", "tawe_j5", "tawe_j6")
@@ -28,7 +32,7 @@ _BASE_PUBLISHED = np.array([-68.6, 12.0, 21.5]) * 1e-3
 _WRIST_CENTRE_PUBLISHED = np.array([-6.28, 70.0, -41.0]) * 1e-3
 
 
-def check_exo(exo):
+def check_exo(exo: str | None) -> str | None:
     if exo is not None and exo not in EXOSKELETONS:
         raise ValueError(f"unknown exoskeleton {exo!r}; valid: None, {', '.join(EXOSKELETONS)}")
     return exo
@@ -39,7 +43,7 @@ def base_position(c0: float) -> np.ndarray:
     return _PUBLISHED_TO_FIXED @ (_BASE_PUBLISHED - _WRIST_CENTRE_PUBLISHED) + np.array([0.0, 0.0, c0])
 
 
-def attach_tawe(spec: mujoco.MjSpec, c0: float, solref, solimp) -> mujoco.MjSpec:
+def attach_tawe(spec: mujoco.MjSpec, c0: float, solref: Sequence[float], solimp: Sequence[float]) -> mujoco.MjSpec:
     """Attach the TAWE (assets/tawe.xml) to a forearm-hand spec and weld its cuff to the hand."""
     path = importlib.resources.files("wrist_gym.assets").joinpath("tawe.xml")
     with importlib.resources.as_file(path) as real_path:

@@ -12,9 +12,13 @@ from __future__ import annotations
 import pathlib
 import xml.etree.ElementTree as ET
 from typing import Any
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    import gymnasium
 
 
 def _numbers(values) -> str:
@@ -116,7 +120,7 @@ def export_mjcf(source: Any, path: str | pathlib.Path) -> pathlib.Path:
     return path
 
 
-def make_env(env_id: str, **kwargs: Any):
+def make_env(env_id: str, **kwargs: Any) -> gymnasium.Env:
     """``gymnasium.make(env_id, **kwargs)`` with the wrist-gym ids registered."""
     import gymnasium
 

@@ -79,6 +79,7 @@ import dataclasses
 import importlib.resources
 import math
 import numbers
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -89,6 +90,13 @@ from . import kinematics, validation
 from .exoskeleton import NEUTRAL_ANGLES
 from .parameters import GRAVITY, JOINT_TYPES, make_parameters
 from .reference import ReducedWristModel
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    import gymnasium
+    import numpy.typing as npt
 
 #: the ``realistic`` sensor preset (see the module docstring for the reasoning)
 REALISTIC = {
@@ -113,7 +121,7 @@ _FIT_HZ = 50.0
 _SMOOTH_SECONDS = 0.2
 
 
-def sensor_model(sensor_noise) -> dict:
+def sensor_model(sensor_noise: str | Mapping[str, Any] | None) -> dict:
     """The full sensor dict for ``sensor_noise`` (None, a preset name, or a dict of overrides of ``ideal``)."""
     if sensor_noise is None:
         return dict(IDEAL)
@@ -152,7 +160,7 @@ def _rot(axis: int, angle) -> np.ndarray:
     return out
 
 
-def rotations(joint: str, q1, q2) -> np.ndarray:
+def rotations(joint: str, q1: npt.ArrayLike, q2: npt.ArrayLike) -> np.ndarray:
     """Hand rotations R_j(q) (N, 3, 3) of a joint variant (Eqs. 1-4), vectorised over samples."""
     if joint == "ellipsoidal":
         return _rot(2, kinematics.twist_eq5(q1, q2)) @ _rot(1, q1) @ _rot(0, q2)
@@ -188,7 +196,7 @@ def zyx(rotation: np.ndarray) -> np.ndarray:
                      np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])], axis=1)
 
 
-def project(joint: str, measured: np.ndarray, iterations: int = 8):
+def project(joint: str, measured: np.ndarray, iterations: int = 8) -> tuple[np.ndarray, np.ndarray]:
     """Per sample, q minimising the rotation between R_j(q) and the measured R (Gauss-Newton from the zyx
     angles). Returns (q (N, 2), residual rotation vectors (N, 3))."""
     angles = zyx(measured)
@@ -208,7 +216,7 @@ def project(joint: str, measured: np.ndarray, iterations: int = 8):
     return q, residual
 
 
-def twist_coefficient(measured: np.ndarray):
+def twist_coefficient(measured: np.ndarray) -> tuple[float, float]:
     """β and its standard error in r_zθ = β sin(θy/2) sin(θx/2) (Eqs. 5-8) on the measured zyx angles."""
     tx, ty, tz = zyx(measured).T
     r = kinematics.twist_constraint_eq5(tx, ty, tz)
@@ -240,7 +248,7 @@ class TaweModel:
     """The exoskeleton alone (``assets/tawe.xml``), base frame = forearm frame, gravity −x: forward
     kinematics of the cuff, its 6x6 Jacobian and the exo's own inverse dynamics."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         path = importlib.resources.files("wrist_gym.assets").joinpath("tawe.xml")
         with importlib.resources.as_file(path) as real_path:
             self.model = mujoco.MjModel.from_xml_path(str(real_path))
@@ -249,13 +257,14 @@ class TaweModel:
         self._site = self.model.site("cuff").id
         self.neutral = self.cuff_pose(NEUTRAL_ANGLES)
 
-    def cuff_pose(self, angles):
+    def cuff_pose(self, angles: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(R (3, 3), p (3,)) of the cuff in the base frame."""
         self.data.qpos[:] = angles
         mujoco.mj_kinematics(self.model, self.data)
         return self.data.site_xmat[self._site].reshape(3, 3).copy(), self.data.site_xpos[self._site].copy()
 
-    def jacobian_and_inverse_dynamics(self, angles, velocities, accelerations):
+    def jacobian_and_inverse_dynamics(self, angles: npt.ArrayLike, velocities: npt.ArrayLike,
+                                      accelerations: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """J (6, 6) (linear; angular) of the cuff and the joint torques the exo alone needs (6,)."""
         m, d = self.model, self.data
         d.qpos[:], d.qvel[:], d.qacc[:] = angles, velocities, accelerations
@@ -335,7 +344,7 @@ class IdentificationResult:
         return "\n".join(lines)
 
 
-def true_parameters(env) -> dict:
+def true_parameters(env: gymnasium.Env) -> dict:
     """The simulated patient's c0, kc, l0 and joint (for the accuracy report only; never used by the fit)."""
     wrist = env.unwrapped.wrist
     return {"c0": wrist.params.c0, "kc": wrist.params.kc, "l0": float(wrist.params.com[2]),
@@ -555,7 +564,7 @@ def _gravity_fit(joint, c0, kc, hand_mass, q, dq, ddq, tau_q):
             "residual": residual}
 
 
-def fit(record, hand_mass=1.0, torque_scale=0.0):
+def fit(record: dict[str, Any], hand_mass: float = 1.0, torque_scale: float = 0.0) -> dict[str, Any]:
     """Fit the record of :func:`_record` (sensor data only). Returns the pieces of an IdentificationResult."""
     dt = record["dt"]
     tawe = record["tawe"]
@@ -650,8 +659,10 @@ def _check_env(env):
     return base
 
 
-def identify(env, seconds: float = 10.0, seed: int = 0, sensor_noise=None, *, hand_mass: float = 1.0,
-             amplitude=(0.6, 0.3), centre=(0.0, -0.1), frequencies=(0.1, 0.15), gains=None,
+def identify(env: gymnasium.Env, seconds: float = 10.0, seed: int = 0,
+             sensor_noise: str | Mapping[str, Any] | None = None, *, hand_mass: float = 1.0,
+             amplitude: Sequence[float] = (0.6, 0.3), centre: Sequence[float] = (0.0, -0.1),
+             frequencies: Sequence[float] = (0.1, 0.15), gains: Mapping[str, float] | None = None,
              report_truth: bool = True) -> IdentificationResult:
     """Identify the wrist of ``env``'s patient from a calibration motion through the device.
 
@@ -706,7 +717,7 @@ def patients(n: int, seed: int = 0) -> list:
 
 
 def population_accuracy(env_id: str, n: int = 8, seconds: float = 10.0, seed: int = 0,
-                        noises=("ideal", "realistic"), **env_kwargs) -> dict:
+                        noises: Sequence[str] = ("ideal", "realistic"), **env_kwargs: Any) -> dict:
     """identify() on :func:`patients` (n, seed) for each sensor preset: {noise: [result, ...]}."""
     import gymnasium
     out = {}

@@ -23,9 +23,16 @@ the fixed ``z`` axis. The ellipsoid centre is then ``q_d = R D Rᵀ ẑ / sqrt(�
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .parameters import JOINT_TYPES
+
+if TYPE_CHECKING:
+    from typing import Any
+
+    import numpy.typing as npt
 
 _E = np.eye(3)
 
@@ -36,7 +43,7 @@ def check_joint(joint: str) -> str:
     return joint
 
 
-def elementary_rotation(axis: int, angle):
+def elementary_rotation(axis: int, angle: complex) -> np.ndarray:
     """Rotation matrix about fixed axis 0 (x), 1 (y) or 2 (z) by ``angle`` (rad); complex-safe."""
     c, s = np.cos(angle), np.sin(angle)
     one, zero = np.ones_like(c), np.zeros_like(c)
@@ -49,19 +56,19 @@ def elementary_rotation(axis: int, angle):
     return np.array(rows)
 
 
-def twist_eq5(q1, q2):
+def twist_eq5(q1: npt.ArrayLike, q2: npt.ArrayLike) -> np.ndarray:
     """θz satisfying the quaternion constraint Eq. 5 for θy = q1, θx = q2 (Eq. 28's θz,0), rad."""
     return 2.0 * np.arctan(np.tan(q1 / 2.0) * np.tan(q2 / 2.0))
 
 
-def twist_eq5_gradient(q1, q2):
+def twist_eq5_gradient(q1: npt.ArrayLike, q2: npt.ArrayLike) -> np.ndarray:
     """∂θz/∂(q1, q2) of :func:`twist_eq5`."""
     t1, t2 = np.tan(q1 / 2.0), np.tan(q2 / 2.0)
     denom = 1.0 + (t1 * t2) ** 2
     return np.array([(1.0 + t1 * t1) * t2 / denom, (1.0 + t2 * t2) * t1 / denom])
 
 
-def rotation_factors(joint: str, q):
+def rotation_factors(joint: str, q: npt.ArrayLike) -> list[tuple[int, Any, np.ndarray]]:
     """The hand rotation as a product of elementary rotations: [(axis, angle, ∂angle/∂q), ...]."""
     q1, q2 = q[0], q[1]
     e1, e2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
@@ -77,7 +84,7 @@ def rotation_factors(joint: str, q):
     raise AssertionError("unreachable")
 
 
-def rotation_and_angular_jacobian(joint: str, q):
+def rotation_and_angular_jacobian(joint: str, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Hand rotation R (3, 3) and the world-frame angular-velocity Jacobian J_ω (3, 2): ω = J_ω q̇."""
     rotation = np.eye(3, dtype=np.result_type(q[0], q[1], float))
     jacobian = np.zeros((3, 2), dtype=rotation.dtype)
@@ -87,12 +94,12 @@ def rotation_and_angular_jacobian(joint: str, q):
     return rotation, jacobian
 
 
-def hand_rotation(joint: str, q):
+def hand_rotation(joint: str, q: npt.ArrayLike) -> np.ndarray:
     """Hand orientation in the fixed frame (3, 3) for the given joint model."""
     return rotation_and_angular_jacobian(joint, q)[0]
 
 
-def zyx_angles(rotation):
+def zyx_angles(rotation: npt.ArrayLike) -> np.ndarray:
     """(θx, θy, θz) with R = Rz(θz) Ry(θy) Rx(θx) (Eq. 1), real rotation matrices only."""
     theta_y = -np.arcsin(np.clip(rotation[2, 0], -1.0, 1.0))
     theta_x = np.arctan2(rotation[2, 1], rotation[2, 2])
@@ -100,20 +107,20 @@ def zyx_angles(rotation):
     return np.array([theta_x, theta_y, theta_z])
 
 
-def twist_constraint_eq5(theta_x, theta_y, theta_z):
+def twist_constraint_eq5(theta_x: npt.ArrayLike, theta_y: npt.ArrayLike, theta_z: npt.ArrayLike) -> np.ndarray:
     """r_zθ of Eq. 5: the forearm-axis (z) component of the hand's rotation quaternion."""
     return (np.cos(theta_z / 2) * np.sin(theta_x / 2) * np.sin(theta_y / 2)
             - np.cos(theta_x / 2) * np.cos(theta_y / 2) * np.sin(theta_z / 2))
 
 
-def cross_columns(columns, v):
+def cross_columns(columns: npt.ArrayLike, v: npt.ArrayLike) -> np.ndarray:
     """ω_k × v for each column ω_k of a (3, n) array; complex-safe."""
     return np.array([columns[1] * v[2] - columns[2] * v[1],
                      columns[2] * v[0] - columns[0] * v[2],
                      columns[0] * v[1] - columns[1] * v[0]])
 
 
-def centre_from_rotation(rotation, semi_axes):
+def centre_from_rotation(rotation: npt.ArrayLike, semi_axes: npt.ArrayLike) -> np.ndarray:
     """Ellipsoid centre q_d (3,) in the fixed frame satisfying Eqs. 9 and 11 for the hand rotation R."""
     d = np.asarray(semi_axes) ** 2
     w = rotation[2, :]                  # Rᵀ ẑ: the fixed z axis in the hand frame
@@ -121,7 +128,8 @@ def centre_from_rotation(rotation, semi_axes):
     return rotation @ dw / np.sqrt(w @ dw)
 
 
-def centre_velocity_jacobian(rotation, angular_jacobian, semi_axes):
+def centre_velocity_jacobian(rotation: npt.ArrayLike, angular_jacobian: npt.ArrayLike,
+                             semi_axes: npt.ArrayLike) -> np.ndarray:
     """∂q_d/∂q (3, 2) given R and J_ω (world frame), from differentiating :func:`centre_from_rotation`.
 
     With w = Rᵀẑ and s = sqrt(wᵀDw): q̇_d = ω×(R D w)/s + R D ẇ/s − R D w (wᵀD ẇ)/s³, ẇ = −Rᵀ(ω×ẑ).
@@ -139,12 +147,12 @@ def centre_velocity_jacobian(rotation, angular_jacobian, semi_axes):
             - np.outer(r_dw, dw @ w_dot) / (s2 * s))
 
 
-def centre(joint: str, q, semi_axes):
+def centre(joint: str, q: npt.ArrayLike, semi_axes: npt.ArrayLike) -> np.ndarray:
     """Ellipsoid centre q_d (3,) in metres, fixed frame (Eqs. 9-11; Eq. 28 for the ellipsoidal joint)."""
     return centre_from_rotation(hand_rotation(joint, q), semi_axes)
 
 
-def centre_eq28(q1, q2, c0, kc):
+def centre_eq28(q1: npt.ArrayLike, q2: npt.ArrayLike, c0: float, kc: float) -> np.ndarray:
     """The paper's explicit fixed point q_d,0 of Eq. 28 (ellipsoidal joint, ca = cc = c0, cb = kc·c0)."""
     tz = twist_eq5(q1, q2)
     c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)

@@ -23,9 +23,20 @@ import dataclasses
 import json
 import math
 import pathlib
+from typing import TYPE_CHECKING
 
 import gymnasium
 import numpy as np
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Callable, Mapping, Sequence
+    from importlib.abc import Traversable
+    from typing import Any, BinaryIO
+
+    import numpy.typing as npt
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
 
 ANGLE_SCALE, VELOCITY_SCALE = 10.0, 1.0
 SAFE_FORMAT = "wrist-gym-policy/1"
@@ -36,7 +47,7 @@ class HistoryWindow:
     """The last ``samples`` values of a signal taken every ``every`` pushes, newest first; zeros before the
     first push after :meth:`reset`. ``window()[i]`` is the value pushed ``i·every`` pushes ago."""
 
-    def __init__(self, samples: int, every: int, channels: int):
+    def __init__(self, samples: int, every: int, channels: int) -> None:
         if samples < 1 or every < 1 or channels < 1:
             raise ValueError(f"samples, every and channels must be >= 1, got {samples}, {every}, {channels}")
         self.samples, self.every, self.channels = int(samples), int(every), int(channels)
@@ -45,11 +56,11 @@ class HistoryWindow:
         self._index = np.arange(self.samples) * self.every
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._buffer[:] = 0.0
         self._head = -1          # position of the newest sample
 
-    def push(self, value):
+    def push(self, value: npt.ArrayLike) -> None:
         self._head = (self._head + 1) % self._length
         self._buffer[self._head] = value
 
@@ -71,11 +82,11 @@ class FrontEndSpec:
     residual_limit: float = 1.0              # N·m of correction at |action| = 1
     action_repeat: int = 1
 
-    def to_json(self):
+    def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_json(cls, data):
+    def from_json(cls, data: Mapping[str, Any]) -> FrontEndSpec:
         fields = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - fields)
         if unknown:
@@ -83,7 +94,7 @@ class FrontEndSpec:
         return cls(**data)
 
 
-def action_scale(env) -> np.ndarray:
+def action_scale(env: gymnasium.Env) -> np.ndarray:
     space = env.unwrapped.action_space
     return np.maximum(np.abs(space.low), np.abs(space.high))
 
@@ -98,7 +109,8 @@ class PolicyFrontEnd:
     ``env`` is what a controller gets (the env, or ``controllers.ModelView`` of it); ``controller_kwargs`` go to
     the base controller (e.g. ``model="nominal"``)."""
 
-    def __init__(self, env, spec: FrontEndSpec, controller_kwargs=None):
+    def __init__(self, env: gymnasium.Env, spec: FrontEndSpec,
+                 controller_kwargs: Mapping[str, Any] | None = None) -> None:
         self.spec = spec
         self.env = env
         base = env.unwrapped
@@ -114,14 +126,14 @@ class PolicyFrontEnd:
         self._base_action = np.zeros(2)
         self.size = self.obs_size + (4 * spec.history if spec.history else 0) + (2 if self.base else 0)
 
-    def reset(self, seed=None):
+    def reset(self, seed: int | None = None) -> None:
         if self.window is not None:
             self.window.reset()
         if self.base is not None:
             self.base.reset(seed=seed)
         self._base_action[:] = 0.0
 
-    def sense(self, obs, info):
+    def sense(self, obs: npt.ArrayLike, info: Mapping[str, Any] | None) -> None:
         """Call once per control step with the env's observation and (device) info: updates the window and
         the base controller's action for this step."""
         obs = np.asarray(obs, float)
@@ -130,7 +142,7 @@ class PolicyFrontEnd:
         if self.base is not None:
             self._base_action[:] = self.base.act(obs, info)
 
-    def observation(self, obs) -> np.ndarray:
+    def observation(self, obs: npt.ArrayLike) -> np.ndarray:
         parts = [np.asarray(obs, float) * self._obs_scale]
         if self.window is not None:
             parts.append((self.window.window() * self._obs_scale[:4]).ravel())
@@ -138,7 +150,7 @@ class PolicyFrontEnd:
             parts.append(self._base_action / self.scale)
         return np.concatenate(parts).astype(np.float32)
 
-    def torque(self, action) -> np.ndarray:
+    def torque(self, action: npt.ArrayLike) -> np.ndarray:
         action = np.clip(np.asarray(action, float), -1.0, 1.0)
         if self.base is not None:
             torque = self._base_action + self.spec.residual_limit * action
@@ -147,7 +159,7 @@ class PolicyFrontEnd:
         return np.clip(torque, self.low, self.high)
 
 
-def controller_info(env, info):
+def controller_info(env: gymnasium.Env, info: dict[str, Any]) -> dict[str, Any]:
     """What a controller may read from info: in suppress only :func:`wrist_gym.tasks.device_info`."""
     from wrist_gym.tasks import device_info
     return device_info(info) if env.unwrapped.task.name == "suppress" else info
@@ -158,7 +170,8 @@ class PolicyEnv(gymnasium.Wrapper):
     ``action_repeat`` control steps per action (rewards summed), rewards × ``reward_scale``; ``info`` gains
     ``tremor_hp_power`` pieces for the evaluation (see :func:`evaluate`)."""
 
-    def __init__(self, env, spec: FrontEndSpec, reward_scale=1.0, controller_kwargs=None):
+    def __init__(self, env: gymnasium.Env, spec: FrontEndSpec, reward_scale: float = 1.0,
+                 controller_kwargs: Mapping[str, Any] | None = None) -> None:
         super().__init__(env)
         self.front = PolicyFrontEnd(env, spec, controller_kwargs)
         self.reward_scale = float(reward_scale)
@@ -166,14 +179,15 @@ class PolicyEnv(gymnasium.Wrapper):
         self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, shape=(self.front.size,), dtype=np.float32)
         self._obs, self._info = None, None
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
         self.front.reset(seed=seed)
         self.front.sense(obs, controller_info(self.env, info))
         self._obs = obs
         return self.front.observation(obs), info
 
-    def step(self, action):
+    def step(self, action: npt.ArrayLike) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         total = 0.0
         for i in range(self.front.spec.action_repeat):
             obs, reward, terminated, truncated, info = self.env.step(self.front.torque(action))
@@ -198,7 +212,7 @@ def _layers_from_state(state, prefix):
 class Actor:
     """The deterministic action of an MLP actor from its tensors (numpy): SAC tanh(mu(h)), PPO clip(mean)."""
 
-    def __init__(self, state: dict, config: dict):
+    def __init__(self, state: dict, config: dict) -> None:
         self.algo = config["algo"]
         activation = config.get("activation", "relu" if self.algo == "sac" else "tanh")
         if activation not in ACTIVATIONS:
@@ -227,7 +241,7 @@ class Actor:
         return np.tanh(out) if self.algo == "sac" else np.clip(out, -1.0, 1.0)
 
 
-def actor_state(model) -> dict:
+def actor_state(model: BaseAlgorithm) -> dict:
     """The actor's tensors of a stable-baselines3 SAC or PPO model (what :class:`Actor` needs)."""
     state = model.policy.state_dict()
     if type(model).__name__ == "SAC":
@@ -237,7 +251,8 @@ def actor_state(model) -> dict:
     return {k: v.detach().cpu().clone() for k, v in state.items() if k.startswith(keep)}
 
 
-def save_policy(model, path, config: dict, card: dict | None = None) -> pathlib.Path:
+def save_policy(model: BaseAlgorithm, path: str | os.PathLike[str], config: dict,
+                card: dict | None = None) -> pathlib.Path:
     """``<path>.pt`` (the actor's state dict) + ``<path>.json`` (``config`` + ``model_card``)."""
     import torch
     path = pathlib.Path(path).with_suffix(".pt")
@@ -260,7 +275,7 @@ def _json_default(value):
     raise TypeError(f"not JSON: {value!r}")
 
 
-def load_weights(path_or_file):
+def load_weights(path_or_file: str | os.PathLike[str] | BinaryIO | Traversable) -> dict[str, Any]:
     """A plain state dict with ``torch.load(weights_only=True)``: anything else (a pickled object) is refused
     with a ValueError, and no code in the file runs."""
     import pickle
@@ -311,7 +326,7 @@ class LoadedPolicy:
     path: pathlib.Path
 
     @property
-    def legacy(self):
+    def legacy(self) -> bool:
         return self.config.get("front_end") == "legacy"
 
     def spec(self) -> FrontEndSpec | None:
@@ -319,7 +334,7 @@ class LoadedPolicy:
         return None if front in (None, "legacy") else FrontEndSpec.from_json(front)
 
 
-def load_policy(path) -> LoadedPolicy:
+def load_policy(path: str | os.PathLike[str] | Traversable) -> LoadedPolicy:
     """A policy from ``<name>.pt`` + ``<name>.json`` (or a stable-baselines3 ``.zip``), never unpickling."""
     import importlib.resources
     with importlib.resources.as_file(path) if not isinstance(path, (str, pathlib.Path)) else _Same(path) as real:
@@ -394,7 +409,7 @@ CONFIGS = {
 }
 
 
-def get_config(name_or_path) -> dict:
+def get_config(name_or_path: str | os.PathLike[str]) -> dict:
     path = pathlib.Path(str(name_or_path))
     if name_or_path in CONFIGS:
         return json.loads(json.dumps(CONFIGS[name_or_path])) | {"name": name_or_path}
@@ -403,7 +418,7 @@ def get_config(name_or_path) -> dict:
     raise ValueError(f"unknown training config {name_or_path!r}; valid: {', '.join(CONFIGS)} (or a .json file)")
 
 
-def make_training_env(config: dict, seed: int = 0):
+def make_training_env(config: dict, seed: int = 0) -> PolicyEnv:
     """Randomized(one compiled env) -> PolicyEnv: what one training worker steps."""
     import wrist_gym  # noqa: F401
     from .parameters import PASSIVE_IMPEDANCE
@@ -428,7 +443,7 @@ def _eval_env(config):
     return gymnasium.make(config["env_id"], **kwargs)
 
 
-def tremor_power(angles, fs, skip_s=1.0):
+def tremor_power(angles: npt.ArrayLike, fs: float, skip_s: float = 1.0) -> float:
     """Power of the angles above 2 Hz (causal-free: a zero-phase 2nd-order Butterworth), after ``skip_s``."""
     from scipy.signal import butter, sosfiltfilt
     sos = butter(2, 2.0 / (fs / 2), btype="high", output="sos")
@@ -436,7 +451,9 @@ def tremor_power(angles, fs, skip_s=1.0):
     return float(np.mean(sosfiltfilt(sos, x, axis=0) ** 2)) if len(x) > 12 else float("nan")
 
 
-def run_controller(config, act_factory, seed):
+def run_controller(config: Mapping[str, Any],
+                   act_factory: Callable[[gymnasium.Env], tuple[Callable[[int], None], Callable[..., np.ndarray]]],
+                   seed: int) -> tuple[float, float, bool]:
     """(return, tremor power, ended early) of one evaluation episode; act_factory(env) -> (reset, act)."""
     env = _eval_env(config)
     reset, act = act_factory(env)
@@ -453,7 +470,8 @@ def run_controller(config, act_factory, seed):
     return total, tremor_power(angles, fs), bool(terminated or info.get("unstable", False))
 
 
-def evaluate(config, predict, seeds=None) -> dict:
+def evaluate(config: Mapping[str, Any], predict: Callable[[np.ndarray], np.ndarray] | None,
+             seeds: Sequence[int] | None = None) -> dict:
     """Mean return, tremor reduction (dB against no device, same seed) and episodes ended early of the
     policy ``predict(policy_obs) -> action`` on the config's evaluation scenario."""
     seeds = seeds or config["eval"]["seeds"]
@@ -492,7 +510,7 @@ def _versions():
     return versions()
 
 
-def plot_curve(curve, path, title=""):
+def plot_curve(curve: Sequence[Mapping[str, float]], path: str | os.PathLike[str], title: str = "") -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -512,8 +530,9 @@ def plot_curve(curve, path, title=""):
     plt.close(fig)
 
 
-def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=False, n_envs=None,
-                 progress_bar=False) -> pathlib.Path:
+def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "out/train", steps: int | None = None,
+                 wall_s: float | None = None, seed: int = 0, resume: bool = False, n_envs: int | None = None,
+                 progress_bar: bool = False) -> pathlib.Path:
     """Train a named config (:data:`CONFIGS` or a .json): ``<out>/<name>/`` gets ``checkpoint.zip`` (+ its
     replay buffer, for ``resume``), ``curve.json``, ``curve.png``, and the safe policy ``<name>.pt`` +
     ``<name>.json`` (config, versions, budget, curve, evaluation, model card). Stops at ``steps`` policy steps

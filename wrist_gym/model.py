@@ -14,12 +14,19 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.resources
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from .kinematics import check_joint
 from .parameters import WristParameters
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from importlib.abc import Traversable
+
+    import numpy.typing as npt
 
 MODEL_FILES = {
     "ellipsoidal": "wrist_ellipsoidal.xml",
@@ -58,7 +65,7 @@ class SimulationOptions:
     solimp: tuple = (0.9999, 0.9999, 0.001, 0.5, 2.0)
     armature: float = 1e-5
 
-    def validate(self):
+    def validate(self) -> SimulationOptions:
         if not (self.timestep > 0 and np.isfinite(self.timestep)):
             raise ValueError(f"timestep must be positive and finite (s), got {self.timestep!r}")
         if not (self.armature >= 0 and np.isfinite(self.armature)):
@@ -72,7 +79,7 @@ class SimulationOptions:
         return self
 
 
-def asset_path(filename: str):
+def asset_path(filename: str) -> Traversable:
     """Path (importlib.resources Traversable) of a shipped asset file."""
     return importlib.resources.files("wrist_gym.assets").joinpath(filename)
 
@@ -89,7 +96,8 @@ def _point_inertia(r):
     return (r @ r) * np.eye(3) - np.outer(r, r)
 
 
-def split_inertia(mass, com, inertia, point_masses):
+def split_inertia(mass: float, com: npt.ArrayLike, inertia: npt.ArrayLike,
+                  point_masses: Sequence[tuple[float, npt.ArrayLike]]) -> tuple[float, np.ndarray, np.ndarray]:
     """Remove point masses [(mass, position), ...] from a rigid body (mass, com, inertia about com).
 
     Returns (mass, com, inertia about the new com) of the remainder, all in the same frame.

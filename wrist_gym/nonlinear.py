@@ -35,9 +35,19 @@ second order and conservative at leading order. The velocity terms are evaluated
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .wrist import Wrist
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
+
+    import numpy.typing as npt
+
+    from wrist_gym.reference import ReducedWristModel
 
 CASES = {
     "chaotic": {"kp": -3.0, "kd": 1e-3, "kp3": 100.0, "kd3": 0.0},        # Fig. 10(a)
@@ -61,7 +71,8 @@ class CubicImpedance:
     through :meth:`wrist_gym.Wrist.apply_torque` (:func:`simulate_mujoco`).
     """
 
-    def __init__(self, kp=0.0, kd=0.0, kp3=0.0, kd3=0.0, rho=(0.0, 0.0), hold: float = 0.0):
+    def __init__(self, kp: float = 0.0, kd: float = 0.0, kp3: float = 0.0, kd3: float = 0.0,
+                 rho: Sequence[float] = (0.0, 0.0), hold: float = 0.0) -> None:
         gains = {}
         for name, value in (("kp", kp), ("kd", kd), ("kp3", kp3), ("kd3", kd3)):
             array = np.asarray(value, float)
@@ -87,12 +98,13 @@ class CubicImpedance:
         return -self.kp * error - self.kd * dq - self.kp3 * error**3 - self.kd3 * dq**3
 
 
-def paper_wrist(**kwargs) -> Wrist:
+def paper_wrist(**kwargs: Any) -> Wrist:
     """The ellipsoidal wrist of Eq. 32 without gravity (the paper's simulations)."""
     return Wrist("ellipsoidal", **dict({"gravity": False}, **kwargs))
 
 
-def simulate_mujoco(case: str, dq0, seconds: float, q0=(0.0, 0.0), wrist: Wrist | None = None):
+def simulate_mujoco(case: str, dq0: npt.ArrayLike, seconds: float, q0: Sequence[float] = (0.0, 0.0),
+                    wrist: Wrist | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Fig. 10 in MuJoCo: the law of ``case`` applied through ``apply_torque`` at every physics step.
 
     Starts at q0 (rad) with the perturbation q̇ = dq0 (rad/s). Returns (t (n+1,), states (n+1, 4)).
@@ -111,7 +123,8 @@ def simulate_mujoco(case: str, dq0, seconds: float, q0=(0.0, 0.0), wrist: Wrist 
     return np.arange(steps + 1) * wrist.timestep, states
 
 
-def simulate_reduced(case: str, dq0, seconds: float, dt: float = 0.001, q0=(0.0, 0.0), model=None):
+def simulate_reduced(case: str, dq0: npt.ArrayLike, seconds: float, dt: float = 0.001, q0: Sequence[float] = (0.0, 0.0),
+                     model: ReducedWristModel | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Fig. 10 with the analytic reduced model: the law is the ``torque_fn`` of ``simulate`` (RK4, hold dt)."""
     model = paper_wrist().reference_model() if model is None else model
     steps = int(round(seconds / dt))
@@ -119,7 +132,7 @@ def simulate_reduced(case: str, dq0, seconds: float, dt: float = 0.001, q0=(0.0,
     return np.arange(steps + 1) * dt, states
 
 
-def orbit_amplitude_period(t, x):
+def orbit_amplitude_period(t: npt.ArrayLike, x: npt.ArrayLike) -> tuple[float, float]:
     """(amplitude, period) of a periodic signal x(t): half its peak-to-peak, and the mean spacing of its
     upward crossings of the mid-level (linearly interpolated). Pass the settled part of the orbit."""
     t, x = np.asarray(t, float), np.asarray(x, float)
@@ -132,8 +145,8 @@ def orbit_amplitude_period(t, x):
     return 0.5 * (x.max() - x.min()), float(np.diff(crossings).mean())
 
 
-def lyapunov_mujoco(case: str, dq0, seconds: float, d0: float = 1e-7, renormalise_s: float = 0.05,
-                    q0=(0.0, 0.0), transient_s: float = 0.0):
+def lyapunov_mujoco(case: str, dq0: npt.ArrayLike, seconds: float, d0: float = 1e-7, renormalise_s: float = 0.05,
+                    q0: Sequence[float] = (0.0, 0.0), transient_s: float = 0.0) -> tuple[float, np.ndarray]:
     """Largest Lyapunov exponent (1/s) by Benettin's method in MuJoCo: a reference and a perturbed copy.
 
     The copy starts d0 away along q̇1; every ``renormalise_s`` the distance d in the minimal state
@@ -169,8 +182,9 @@ def lyapunov_mujoco(case: str, dq0, seconds: float, d0: float = 1e-7, renormalis
     return float(logs[skip:].sum() / elapsed[-1]), np.cumsum(logs[skip:]) / elapsed
 
 
-def lyapunov_reduced(case: str, dq0, seconds: float, dt: float = 0.002, d0: float = 1e-7,
-                     renormalise_s: float = 0.05, q0=(0.0, 0.0), model=None, transient_s: float = 0.0):
+def lyapunov_reduced(case: str, dq0: npt.ArrayLike, seconds: float, dt: float = 0.002, d0: float = 1e-7,
+                     renormalise_s: float = 0.05, q0: Sequence[float] = (0.0, 0.0),
+                     model: ReducedWristModel | None = None, transient_s: float = 0.0) -> tuple[float, np.ndarray]:
     """The same Benettin estimate with the analytic reduced model (``simulate`` in renormalisation blocks)."""
     model = paper_wrist().reference_model() if model is None else model
     law = CubicImpedance.paper(case, hold=dt)

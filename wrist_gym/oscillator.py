@@ -32,7 +32,15 @@ accepted for the interface (position-sensing variants); the default loop uses qÌ
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
+
+    import numpy.typing as npt
 
 PRESETS = {
     "parkinsonian": {"frequency": 5.0, "amplitude": (0.2, 0.1), "band": (3.0, 6.0)},
@@ -66,8 +74,9 @@ class VanDerPolTremor:
         band: (low, high) Hz, the band the preset is calibrated to (metadata for checks).
     """
 
-    def __init__(self, frequency=5.0, amplitude=(0.2, 0.1), mu=0.2, feedback=None, inertia=DEFAULT_INERTIA,
-                 band=None):
+    def __init__(self, frequency: float = 5.0, amplitude: float | Sequence[float] = (0.2, 0.1), mu: float = 0.2,
+                 feedback: float | Sequence[float] | None = None, inertia: float | Sequence[float] = DEFAULT_INERTIA,
+                 band: Sequence[float] | None = None) -> None:
         if not (np.isscalar(frequency) and np.isfinite(frequency) and frequency > 0):
             raise ValueError(f"frequency must be a positive number of Hz, got {frequency!r}")
         if not (np.isscalar(mu) and np.isfinite(mu) and mu > 0):
@@ -88,7 +97,7 @@ class VanDerPolTremor:
         self._v = np.zeros(2)
 
     @classmethod
-    def preset(cls, name: str, **overrides) -> "VanDerPolTremor":
+    def preset(cls, name: str, **overrides: Any) -> "VanDerPolTremor":
         if name not in PRESETS:
             raise ValueError(f"unknown oscillator preset {name!r}; valid presets: {', '.join(PRESETS)}")
         return cls(**dict(PRESETS[name], **overrides))
@@ -108,7 +117,7 @@ class VanDerPolTremor:
         w, mu = self.omega, self.mu
         return v, mu * w * (1.0 - x * x) * v - w * w * x + drive
 
-    def step(self, dt: float, q, dq) -> np.ndarray:
+    def step(self, dt: float, q: npt.ArrayLike, dq: npt.ArrayLike) -> np.ndarray:
         """Advance by dt (s) with the sensed limb state held; returns the torque (2,) NÂ·m for the next step."""
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")

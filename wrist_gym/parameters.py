@@ -18,8 +18,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from typing import Any
 
 JOINT_TYPES = ("ellipsoidal", "fe-rud", "rud-fe", "double-universal")
 #: Passive wrist impedance measured by the Charles lab (shared/reference/tawe.md), diagonal terms only:
@@ -126,7 +130,8 @@ class WristParameters:
         return self
 
 
-def paper_hand(c0=0.02, kc=1.5, l0=0.10, m=1.0, phi0=3e-3, kphi=0.5, gravity=True) -> WristParameters:
+def paper_hand(c0: float = 0.02, kc: float = 1.5, l0: float = 0.10, m: float = 1.0, phi0: float = 3e-3,
+               kphi: float = 0.5, gravity: bool = True) -> WristParameters:
     """Eq. 24/32 of the ellipsoidal-joint paper: d0 = (0, 0, l0), Phi = diag(phi0, phi0, kphi*phi0)."""
     if not (phi0 > 0.0 and kphi > 0.0 and math.isfinite(phi0) and math.isfinite(kphi)):
         raise ValueError(f"phi0 and kphi must be positive and finite, got phi0={phi0!r}, kphi={kphi!r}")
@@ -137,7 +142,7 @@ def paper_hand(c0=0.02, kc=1.5, l0=0.10, m=1.0, phi0=3e-3, kphi=0.5, gravity=Tru
         inertia=((phi0, 0.0, 0.0), (0.0, phi0, 0.0), (0.0, 0.0, kphi * phi0)), gravity=gravity).validate()
 
 
-def tawe_hand(c0=0.02, kc=1.5, m=0.656, gravity=True) -> WristParameters:
+def tawe_hand(c0: float = 0.02, kc: float = 1.5, m: float = 0.656, gravity: bool = True) -> WristParameters:
     """The measured (CAD) hand of the TAWE papers (``shared/reference/tawe.md``), in our fixed frame.
 
     COM (-15.38, 16.49, -28.05) mm and inertia 0.656 × [2.259e-3, -5.823e-4, 1.027e-4, 1.430e-3, 2.206e-4,
@@ -153,7 +158,7 @@ def tawe_hand(c0=0.02, kc=1.5, m=0.656, gravity=True) -> WristParameters:
                            gravity=gravity).validate()
 
 
-def make_parameters(hand: str = "paper", **overrides) -> WristParameters:
+def make_parameters(hand: str = "paper", **overrides: Any) -> WristParameters:
     """Parameters for a hand preset with keyword overrides.
 
     ``hand="paper"`` accepts c0, kc, l0, m, phi0, kphi, gravity (Eq. 32 defaults);

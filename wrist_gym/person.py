@@ -44,10 +44,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .reference import ReducedWristModel
+
+if TYPE_CHECKING:
+    from typing import Any
+
+    from wrist_gym.voluntary import Reference
 
 DEFAULT_STRENGTH = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
 
@@ -107,7 +113,7 @@ class PersonParameters:
         return self.activation_time if self.feedforward_lead is None else float(self.feedforward_lead)
 
 
-def make_person_parameters(**kwargs) -> PersonParameters:
+def make_person_parameters(**kwargs: Any) -> PersonParameters:
     valid = {f.name for f in dataclasses.fields(PersonParameters)}
     unknown = sorted(set(kwargs) - valid)
     if unknown:
@@ -124,7 +130,7 @@ class Person:
     step. Python scalars on the hot path; one reduced-model evaluation per feed-forward knot.
     """
 
-    def __init__(self, internal_model: ReducedWristModel, dt: float, params: PersonParameters | None = None):
+    def __init__(self, internal_model: ReducedWristModel, dt: float, params: PersonParameters | None = None) -> None:
         self.params = params or PersonParameters()
         self.model = internal_model
         self.dt = float(dt)
@@ -147,7 +153,7 @@ class Person:
         self.command = np.zeros(2)
 
     # --- internal model -----------------------------------------------------------------------------
-    def feedforward(self, rho, drho, ddrho) -> np.ndarray:
+    def feedforward(self, rho: np.ndarray, drho: np.ndarray, ddrho: np.ndarray) -> np.ndarray:
         """τ_ff (2,): what the person's model of their own wrist says holds it on (ρ, ρ̇, ρ̈)."""
         m = self.model
         rho, drho, ddrho = (np.asarray(v, float) for v in (rho, drho, ddrho))
@@ -172,7 +178,7 @@ class Person:
         return a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])
 
     # --- episode --------------------------------------------------------------------------------------
-    def reset(self, state, intended_state, reference) -> None:
+    def reset(self, state: np.ndarray, intended_state: np.ndarray, reference: Reference) -> None:
         """``reference(t) -> (ρ, ρ̇, ρ̈)`` is the person's intent; state and intended_state are (4,)."""
         self._reference = reference
         self._knot_index = -2
@@ -190,7 +196,7 @@ class Person:
                           for i in range(2)]
         self.command[:] = ff
 
-    def step(self, k: int, state, intended_state, drive) -> np.ndarray:
+    def step(self, k: int, state: np.ndarray, intended_state: np.ndarray, drive: float) -> np.ndarray:
         history = self._history
         errors = self._errors
         errors[k % history] = [float(state[i]) - float(intended_state[i]) for i in range(4)]

@@ -25,10 +25,16 @@ with the env kwargs is tested (``tests/test_learning.py``): the same trajectory 
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import gymnasium
 import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    from typing import Any
+
+    import numpy.typing as npt
 
 #: bodies over which wrist_gym.model splits the hand (those present in the joint variant are scaled)
 HAND_BODIES = ("hand", "swing", "focal_rod_pos", "focal_rod_neg", "centre")
@@ -63,7 +69,7 @@ def _matrix_to_quat(matrix):
 class ModelEditor:
     """The nominal values of one compiled wrist model, and writes of scaled values into it."""
 
-    def __init__(self, env):
+    def __init__(self, env: gymnasium.Env) -> None:
         from .model import ARMATURE_INERTIA
         base = env.unwrapped
         self.env = base
@@ -89,7 +95,8 @@ class ModelEditor:
         self.obs_noise0 = base.obs_noise.copy()
         self.hand_scale = 1.0
 
-    def apply(self, hand_scale=1.0, stiffness=None, damping=None):
+    def apply(self, hand_scale: float = 1.0, stiffness: npt.ArrayLike | None = None,
+              damping: npt.ArrayLike | None = None) -> bool:
         """Write hand scale and impedance (None: the env's own) into the compiled model; True if it changed."""
         base, wrist = self.env, self.env.wrist
         model = wrist.model
@@ -135,7 +142,7 @@ class ModelEditor:
         return True
 
 
-def apply_settings(env, editor: ModelEditor, settings: dict):
+def apply_settings(env: gymnasium.Env, editor: ModelEditor, settings: dict) -> None:
     """Write ``settings`` (keys of :data:`SETTINGS`) into the env before its reset."""
     from .tremor import make_tremor
     from .voluntary import Onset, make_reference
@@ -181,13 +188,13 @@ class Randomized(gymnasium.Wrapper):
     the draw (and pass ``tremor_seed``/``intent_seed`` on to the env); ``info["randomization"]`` is what was
     applied."""
 
-    def __init__(self, env, ranges: dict | None = None):
+    def __init__(self, env: gymnasium.Env, ranges: dict | None = None) -> None:
         super().__init__(env)
         self.ranges = dict(ranges or {})
         self.editor = ModelEditor(env)
         self._rng = np.random.default_rng()
 
-    def sample(self, rng) -> dict:
+    def sample(self, rng: np.random.Generator) -> dict:
         from .tremor import NarrowbandTremor
         drawn = {}
         for key in ("tremor", "reference", "hand_scale", "obs_noise"):
@@ -201,7 +208,8 @@ class Randomized(gymnasium.Wrapper):
             drawn["tremor_kwargs"] = {"rms": _draw(rng, self.ranges["tremor_rms_scale"]) * rms}
         return drawn
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:                # its own stream of the seed, not the env's (the same PCG64 draws)
             self._rng = np.random.default_rng([int(seed), 0x5EED])
         options = dict(options or {})
@@ -216,7 +224,7 @@ class Randomized(gymnasium.Wrapper):
         return obs, info
 
 
-def equivalent_kwargs(env, settings: dict) -> dict:
+def equivalent_kwargs(env: gymnasium.Env, settings: dict) -> dict:
     """The env kwargs that build, by compilation, the env that ``settings`` give by writing into the model."""
     base = env.unwrapped
     kwargs = {}

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import os
 import pathlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, SupportsFloat
 
 import gymnasium
 import mujoco
@@ -184,7 +184,7 @@ class RerunRecorder(gymnasium.Wrapper):
             self.paths.append(recording.close(status))
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+              ) -> tuple[Any, dict[str, Any]]:
         self._finish()
         obs, info = self.env.reset(seed=seed, options=options)
         unwrapped = self.env.unwrapped
@@ -206,7 +206,7 @@ class RerunRecorder(gymnasium.Wrapper):
         iterations = getattr(ctrl, "iterations", None)
         return ctrl.tremor_estimate(), (int(iterations[-1]) if iterations else None)
 
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         if self.recording is None:                  # checked before stepping: the env is left untouched
             raise RuntimeError("RerunRecorder.step() without a recording in progress: the episode's recording was "
                                "finished (an earlier step raised, or close() was called); call reset() first")

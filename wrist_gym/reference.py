@@ -15,10 +15,15 @@ This is the oracle for the MuJoCo model's tests and a model the controllers may 
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import kinematics
 from .parameters import WristParameters
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
 _COMPLEX_STEP = 1e-30
 
@@ -26,7 +31,7 @@ _COMPLEX_STEP = 1e-30
 class ReducedWristModel:
     """Reduced dynamics of one joint model with given parameters. All methods take q, q̇ of shape (2,)."""
 
-    def __init__(self, joint: str, params: WristParameters):
+    def __init__(self, joint: str, params: WristParameters) -> None:
         self.joint = kinematics.check_joint(joint)
         self.params = params.validate()
         self._semi_axes = params.semi_axes
@@ -38,14 +43,14 @@ class ReducedWristModel:
         self._damping = np.asarray(params.damping, float)
 
     # --- kinematics -------------------------------------------------------------------------------------
-    def jacobians(self, q):
+    def jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(J_b, J_d): body-frame angular (3, 2) and centre-of-mass linear (3, 2) velocity Jacobians."""
         rotation, j_omega = kinematics.rotation_and_angular_jacobian(self.joint, q)
         j_centre = kinematics.centre_velocity_jacobian(rotation, j_omega, self._semi_axes)
         j_com = j_centre + kinematics.cross_columns(j_omega, rotation @ self._com)
         return rotation.T @ j_omega, j_com
 
-    def com_position(self, q):
+    def com_position(self, q: np.ndarray) -> np.ndarray:
         """Hand centre of mass d_m (3,) in the fixed frame (m), Eq. 16."""
         rotation = kinematics.hand_rotation(self.joint, q)
         return kinematics.centre_from_rotation(rotation, self._semi_axes) + rotation @ self._com
@@ -54,11 +59,11 @@ class ReducedWristModel:
     def _mass_matrix_from(self, j_body, j_com):
         return j_body.T @ self._inertia @ j_body + self._mass * (j_com.T @ j_com)
 
-    def mass_matrix(self, q):
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) (2, 2), kg·m²."""
         return self._mass_matrix_from(*self.jacobians(q))
 
-    def mass_matrix_derivatives(self, q):
+    def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
         """∂M/∂q_k stacked as (2, 2, 2) with the last index k."""
         q = np.asarray(q, dtype=float)
         out = np.empty((2, 2, 2))
@@ -68,51 +73,54 @@ class ReducedWristModel:
             out[:, :, k] = self.mass_matrix(qc).imag / _COMPLEX_STEP
         return out
 
-    def coriolis_matrix(self, q, qd):
+    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """C(q, q̇) (2, 2) from Christoffel symbols of the first kind: C_ij = Σ_k Γ_ijk q̇_k."""
         dm = self.mass_matrix_derivatives(q)
         # dm[a, b, c] = ∂M_ab/∂q_c;  Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk)
         gamma = 0.5 * (dm + np.einsum("ikj->ijk", dm) - np.einsum("jki->ijk", dm))
         return gamma @ np.asarray(qd, dtype=float)
 
-    def mass_matrix_rate(self, q, qd):
+    def mass_matrix_rate(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Ṁ(q, q̇) = Σ_k ∂M/∂q_k q̇_k."""
         return self.mass_matrix_derivatives(q) @ np.asarray(qd, dtype=float)
 
-    def gravity_torque(self, q):
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
         """Generalized gravity force J_dᵀ m g on (q1, q2), N·m (moves the hand downhill; no springs)."""
         _, j_com = self.jacobians(q)
         return self._mass * (j_com.T @ self._gravity)
 
-    def input_jacobian(self, q):
+    def input_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J_u of Eq. 22: maps input torques to generalized forces (identity for the bare wrist)."""
         return np.eye(2)
 
-    def passive_torque(self, q, qd):
+    def passive_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Passive wrist impedance −K q − B q̇ on (q1, q2), N·m (zero by default)."""
         return -self._stiffness * np.asarray(q, float) - self._damping * np.asarray(qd, float)
 
-    def acceleration(self, q, qd, tau):
+    def acceleration(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ from M q̈ = τ + g(q) − K q − B q̇ − C(q, q̇) q̇."""
         j_body, j_com = self.jacobians(q)
         gravity = self._mass * (j_com.T @ self._gravity)
         rhs = np.asarray(tau, float) + gravity + self.passive_torque(q, qd) - self.coriolis_matrix(q, qd) @ qd
         return np.linalg.solve(self._mass_matrix_from(j_body, j_com), rhs)
 
-    def kinetic_energy(self, q, qd):
+    def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         return 0.5 * qd @ self.mass_matrix(q) @ qd
 
-    def potential_energy(self, q):
+    def potential_energy(self, q: np.ndarray) -> float:
         """Gravity plus passive-spring potential energy (J)."""
         q = np.asarray(q, float)
         return -self._mass * (self._gravity @ self.com_position(q)) + 0.5 * self._stiffness @ q**2
 
-    def state_derivative(self, t, state, torque_fn):
+    def state_derivative(self, t: float, state: np.ndarray,
+                         torque_fn: Callable[[float, np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
         """dx/dt for x = (q1, q2, q̇1, q̇2) under ``torque_fn(t, q, q̇) -> τ``: for scipy's solve_ivp."""
         q, qd = state[:2], state[2:]
         return np.concatenate([qd, self.acceleration(q, qd, torque_fn(t, q, qd))])
 
-    def simulate(self, q0, dq0, torque_fn, dt: float, steps: int) -> np.ndarray:
+    def simulate(self, q0: np.ndarray, dq0: np.ndarray,
+                 torque_fn: Callable[[float, np.ndarray, np.ndarray], np.ndarray], dt: float,
+                 steps: int) -> np.ndarray:
         """Integrate with classical RK4 at step ``dt`` (s), the torque held over each step (zero-order hold).
 
         ``torque_fn(t, q, q̇) -> τ`` is sampled at the start of each step, as a discrete controller driving

@@ -7,7 +7,7 @@ import shutil
 import subprocess
 
 
-def summary(path) -> str:
+def summary(path: str | os.PathLike[str]) -> str:
     """Entities, rows, time range and recording properties of an .rrd file."""
     import pyarrow  # noqa: F401  (rerun's chunks are Arrow record batches)
     from rerun.chunk import RrdReader
@@ -39,7 +39,7 @@ def summary(path) -> str:
     return "\n".join(lines)
 
 
-def replay(path):
+def replay(path: str | os.PathLike[str]) -> None:
     viewer = shutil.which("rerun")
     display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     if viewer and display:

@@ -26,9 +26,18 @@ import json
 import pathlib
 import platform
 import time
+from typing import TYPE_CHECKING
 
 import gymnasium
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from importlib.abc import Traversable
+    from typing import Any
+
+    import numpy.typing as npt
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 ALGOS = ("sac", "ppo")
 TRAIN_EPISODE_SECONDS = 2.0
@@ -40,7 +49,8 @@ class RandomizedWristEnv(gymnasium.Wrapper):
     TREMORS = ("parkinsonian", "essential", "jbme")
     REFERENCES = ("hold", "quasiperiodic")
 
-    def __init__(self, env_id: str, episode_seconds: float = TRAIN_EPISODE_SECONDS, mass_range=(0.8, 1.2), **kwargs):
+    def __init__(self, env_id: str, episode_seconds: float = TRAIN_EPISODE_SECONDS,
+                 mass_range: Sequence[float] = (0.8, 1.2), **kwargs: Any) -> None:
         from .parameters import PASSIVE_IMPEDANCE
         self.env_id = env_id
         self.kwargs = dict(PASSIVE_IMPEDANCE, **kwargs, episode_seconds=episode_seconds)
@@ -48,7 +58,8 @@ class RandomizedWristEnv(gymnasium.Wrapper):
         self._rng = np.random.default_rng()
         super().__init__(gymnasium.make(env_id, **self.kwargs))
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         tremor = self.TREMORS[self._rng.integers(len(self.TREMORS))]
@@ -65,7 +76,7 @@ OBSERVATION_SCALE = np.array([10.0, 10.0, 1.0, 1.0, 10.0, 10.0, 1.0, 1.0])
 REWARD_SCALE = 0.01
 
 
-def action_scale(env) -> np.ndarray:
+def action_scale(env: gymnasium.Env) -> np.ndarray:
     """Torque per unit normalised action on each axis: the larger of the two limits (N·m)."""
     space = env.unwrapped.action_space
     return np.maximum(np.abs(space.low), np.abs(space.high))
@@ -74,26 +85,26 @@ def action_scale(env) -> np.ndarray:
 class PolicyInterface(gymnasium.Wrapper):
     """What a policy sees: scaled observations (float32), actions in [-1, 1] with 0 = no torque, scaled reward."""
 
-    def __init__(self, env):
+    def __init__(self, env: gymnasium.Env) -> None:
         super().__init__(env)
         self.scale = action_scale(env)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, shape=(8,), dtype=np.float32)
 
-    def observation(self, obs):
+    def observation(self, obs: npt.ArrayLike) -> np.ndarray:
         return (np.asarray(obs) * OBSERVATION_SCALE).astype(np.float32)
 
-    def reset(self, **kwargs):
+    def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         return self.observation(obs), info
 
-    def step(self, action):
+    def step(self, action: npt.ArrayLike) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         torque = np.clip(np.asarray(action, float), -1.0, 1.0) * self.scale
         obs, reward, terminated, truncated, info = self.env.step(torque)
         return self.observation(obs), REWARD_SCALE * reward, terminated, truncated, info
 
 
-def normalized(env):
+def normalized(env: gymnasium.Env) -> PolicyInterface:
     return PolicyInterface(env)
 
 
@@ -108,7 +119,7 @@ def versions() -> dict:
             "torch": torch.__version__, "numpy": np.__version__}
 
 
-def evaluate(model, env_id: str, episodes: int = 3, seconds: float = 4.0, seed: int = 1000) -> float:
+def evaluate(model: BaseAlgorithm, env_id: str, episodes: int = 3, seconds: float = 4.0, seed: int = 1000) -> float:
     """Mean episode return (the env's reward) on hold + parkinsonian, deterministic actions."""
     returns = []
     for i in range(episodes):
@@ -176,7 +187,7 @@ def shipped_policies() -> dict:
             for p in folder.iterdir() if p.name.endswith(".pt")}
 
 
-def shipped_policy(algo: str, env_id: str):
+def shipped_policy(algo: str, env_id: str) -> tuple[Traversable, dict[str, Any]]:
     """(.pt Traversable, metadata) of the policy shipped for (algo, env), or a ValueError listing what ships."""
     name = f"{algo}_{env_id.split('/')[-1]}"
     folder = importlib.resources.files("wrist_gym.policies")

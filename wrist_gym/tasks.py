@@ -18,11 +18,18 @@ controllers in ``suppress``.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from gymnasium import spaces
 
 from .person import Person, make_person_parameters
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    from wrist_gym.envs.wrist_v0 import WristEnv
 
 TASKS = ("assist", "suppress")
 #: info keys a device can know: its own clock and commands, and the simulation status
@@ -36,7 +43,7 @@ def device_info(info: dict) -> dict:
     return {k: info[k] for k in DEVICE_INFO_KEYS if k in info}
 
 
-def check_task(task):
+def check_task(task: str) -> str:
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
     return task
@@ -55,26 +62,27 @@ class AssistTask:
     name = "assist"
     observation_size = 8
 
-    def __init__(self, tracking_weights=(200.0, 1000.0, 0.1, 0.1), effort_weights=(0.4, 0.4)):
+    def __init__(self, tracking_weights: Sequence[float] = (200.0, 1000.0, 0.1, 0.1),
+                 effort_weights: Sequence[float] = (0.4, 0.4)) -> None:
         self.tracking_weights = np.asarray(tracking_weights, float)
         self.effort_weights = np.asarray(effort_weights, float)
         if self.tracking_weights.shape != (4,) or self.effort_weights.shape != (2,):
             raise ValueError("tracking_weights needs 4 values (q1, q2, q̇1, q̇2), effort_weights 2 (FE, RUD)")
         self._tracking_w, self._effort_w = self.tracking_weights.tolist(), self.effort_weights.tolist()
 
-    def observation_space(self):
+    def observation_space(self) -> spaces.Box:
         return spaces.Box(-np.inf, np.inf, shape=(self.observation_size,), dtype=np.float64)
 
-    def reset(self, env):
+    def reset(self, env: WristEnv) -> None:
         pass
 
-    def muscle_torque(self, env, k):
+    def muscle_torque(self, env: WristEnv, k: int) -> list[float]:
         return env._tremor_list[k - env._block_start]
 
-    def after_step(self, env):
+    def after_step(self, env: WristEnv) -> None:
         pass
 
-    def reward(self, env):
+    def reward(self, env: WristEnv) -> tuple[float, dict[str, float]]:
         k = env._step_index - env._block_start
         q1, q2, v1, v2 = env._state.tolist()
         r1, r2 = env._rho_list[k]
@@ -86,10 +94,10 @@ class AssistTask:
         effort = -(r[0] * u1 * u1 + r[1] * u2 * u2)
         return tracking + effort, {"reward_tracking": tracking, "reward_effort": effort}
 
-    def zero_reward_terms(self):
+    def zero_reward_terms(self) -> dict[str, float]:
         return {"reward_tracking": 0.0, "reward_effort": 0.0}
 
-    def observe(self, env):
+    def observe(self, env: WristEnv) -> np.ndarray:
         k = env._step_index - env._block_start
         obs = env._observation
         obs[:4] = env.sensed_state() if env._device_models else env._state
@@ -99,7 +107,7 @@ class AssistTask:
         obs[6:8] = env._drho[k]
         return obs.copy()
 
-    def info(self, env):
+    def info(self, env: WristEnv) -> dict[str, Any]:
         return {}
 
 
@@ -136,8 +144,9 @@ class SuppressTask:
     name = "suppress"
     observation_size = 4
 
-    def __init__(self, effort_weights=(0.4, 0.4), tremor_weights=(1000.0, 1000.0),
-                 resistance_weights=(4.0, 4.0), person_kwargs=None, band_split_hz=2.0):
+    def __init__(self, effort_weights: Sequence[float] = (0.4, 0.4), tremor_weights: Sequence[float] = (1000.0, 1000.0),
+                 resistance_weights: Sequence[float] = (4.0, 4.0), person_kwargs: Mapping[str, Any] | None = None,
+                 band_split_hz: float = 2.0) -> None:
         self.effort_weights = _weights(effort_weights, "effort_weights", 2)
         self.tremor_weights = _weights(tremor_weights, "tremor_weights", 2)
         self.resistance_weights = _weights(resistance_weights, "resistance_weights", 2)
@@ -150,10 +159,10 @@ class SuppressTask:
         self._resistance_w = self.resistance_weights.tolist()
         self.person = None
 
-    def observation_space(self):
+    def observation_space(self) -> spaces.Box:
         return spaces.Box(-np.inf, np.inf, shape=(self.observation_size,), dtype=np.float64)
 
-    def bind(self, env):
+    def bind(self, env: WristEnv) -> None:
         """Build the person for this env (their internal model is their own wrist, without any device)."""
         self.person = Person(env.wrist.reference_model(), env.control_dt, self.person_params)
         fs = 1.0 / env.control_dt
@@ -161,7 +170,7 @@ class SuppressTask:
         self._low = _Biquad(self.band_split_hz, fs, "low")
         self._muscle = np.zeros(2)
 
-    def reset(self, env):
+    def reset(self, env: WristEnv) -> None:
         self._high.reset()
         self._low.reset()
         state = env._state
@@ -169,17 +178,17 @@ class SuppressTask:
         self.person.reset(state, intended, env.reference)
         self._muscle[:] = self.person.torque
 
-    def muscle_torque(self, env, k):
+    def muscle_torque(self, env: WristEnv, k: int) -> np.ndarray | list[float]:
         j = k - env._block_start
         rho, drho = env._rho_list[j], env._drho_list[j]
         torque = self.person.step(k, env._state, (rho[0], rho[1], drho[0], drho[1]), env._tremor_list[j])
         self._muscle[:] = torque
         return torque
 
-    def after_step(self, env):
+    def after_step(self, env: WristEnv) -> None:
         pass
 
-    def reward(self, env):
+    def reward(self, env: WristEnv) -> tuple[float, dict[str, float]]:
         q1, q2 = float(env._state[0]), float(env._state[1])
         h1, h2 = self._high(0, q1), self._high(1, q2)
         tau = env._wrist_torque()
@@ -192,21 +201,23 @@ class SuppressTask:
         return tremor + effort + resistance, {"reward_tremor": tremor, "reward_effort": effort,
                                               "reward_resistance": resistance}
 
-    def zero_reward_terms(self):
+    def zero_reward_terms(self) -> dict[str, float]:
         return {"reward_tremor": 0.0, "reward_effort": 0.0, "reward_resistance": 0.0}
 
-    def observe(self, env):
+    def observe(self, env: WristEnv) -> np.ndarray:
         obs = np.array(env.sensed_state(), float) if env._device_models else env._state.copy()
         if env.obs_noise.any():
             obs += env.obs_noise * env.np_random.standard_normal(4)
         return obs
 
-    def info(self, env):
+    def info(self, env: WristEnv) -> dict[str, Any]:
         # (the env's info["tremor_torque"] is the tremor signal of the step just taken: here in the command)
         return {"muscle_torque": self._muscle.copy()}
 
 
-def make_task(task, *, tracking_weights, effort_weights, tremor_weights, resistance_weights, person_kwargs):
+def make_task(task: str, *, tracking_weights: Sequence[float], effort_weights: Sequence[float],
+              tremor_weights: Sequence[float], resistance_weights: Sequence[float],
+              person_kwargs: Mapping[str, Any] | None) -> AssistTask | SuppressTask:
     check_task(task)
     if task == "assist":
         if person_kwargs:

@@ -39,10 +39,18 @@ from __future__ import annotations
 import csv
 import dataclasses
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import validation
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Sequence
+    from typing import Any
+
+    import numpy.typing as npt
 
 PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded", "oscillator", "narrowband-parkinsonian",
            "narrowband-essential")
@@ -95,7 +103,7 @@ class Tremor:
     name = "base"
     band = None
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.torque = np.zeros((1, 2))
         self._whole = None
 
@@ -119,7 +127,7 @@ class Tremor:
 class NoTremor(Tremor):
     name = "none"
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         if kwargs:
             raise ValueError(f"tremor 'none' takes no options, got {sorted(kwargs)}")
         super().__init__()
@@ -128,8 +136,10 @@ class NoTremor(Tremor):
 class MultisineTremor(Tremor):
     """Sum of sines on each axis, drawn anew at every reset from the episode's random generator."""
 
-    def __init__(self, preset: str, band=None, n_components=None, rms=None, rud_ratio=None,
-                 am_depth=0.0, am_hz=0.2, drift_hz=0.0, drift_period=10.0, spacing="random"):
+    def __init__(self, preset: str, band: Sequence[float] | None = None, n_components: int | None = None,
+                 rms: float | Sequence[float] | None = None, rud_ratio: float | None = None, am_depth: float = 0.0,
+                 am_hz: float = 0.2, drift_hz: float = 0.0, drift_period: float = 10.0,
+                 spacing: str = "random") -> None:
         super().__init__()
         spec = _MULTISINE_PRESETS[preset]
         if spacing not in SPACINGS:
@@ -158,7 +168,7 @@ class MultisineTremor(Tremor):
             return np.hypot(sin_c, cos_c), np.arctan2(cos_c, sin_c)
         return self.scale * rng.uniform(0.0, 1.0, shape), rng.uniform(-np.pi, np.pi, shape)
 
-    def start(self, rng, n_steps, dt):
+    def start(self, rng: np.random.Generator, n_steps: int, dt: float) -> None:
         self.n_steps, self.dt = int(n_steps), float(dt)
         amplitude, phase = self._draw(rng)
         stationary_rms = np.sqrt(0.5 * (amplitude**2).sum(axis=0))
@@ -173,7 +183,7 @@ class MultisineTremor(Tremor):
         if self.spacing == "random":        # off any estimator's grid: drawn in the band every episode
             self.frequencies = np.sort(rng.uniform(*self.band, self.n_components))
 
-    def block(self, start, stop):
+    def block(self, start: int, stop: int) -> np.ndarray:
         t = np.arange(start, stop) * self.dt
         # instantaneous frequency f_k + δ(t), δ = drift_hz·sin(2π t / T + ψ): phase = 2π(f_k t + ∫δ)
         psi = self._psi
@@ -197,7 +207,8 @@ class RecordedTremor(Tremor):
 
     name = "recorded"
 
-    def __init__(self, path=None, rms=None, band=None):
+    def __init__(self, path: str | os.PathLike[str] | None = None, rms: float | Sequence[float] | None = None,
+                 band: Sequence[float] | None = None) -> None:
         super().__init__()
         if path is None:
             raise ValueError("tremor 'recorded' needs tremor_kwargs={'path': 'file.csv'} (time, FE, RUD)")
@@ -224,10 +235,10 @@ class RecordedTremor(Tremor):
         # the recording repeats with period = its duration plus one sample interval
         self._period = self.times[-1] + float(np.median(np.diff(self.times)))
 
-    def start(self, rng, n_steps, dt):
+    def start(self, rng: np.random.Generator, n_steps: int, dt: float) -> None:
         self.n_steps, self.dt = int(n_steps), float(dt)
 
-    def block(self, start, stop):
+    def block(self, start: int, stop: int) -> np.ndarray:
         t = np.arange(start, stop) * self.dt
         torque = np.stack([np.interp(t, self.times, self.values[:, j], period=self._period) for j in range(2)],
                           axis=1)
@@ -256,8 +267,9 @@ class NarrowbandTremor(Tremor):
         "narrowband-essential": {"band": (4.0, 12.0), "centre_range": (6.0, 10.0), "rms": 0.24},
     }
 
-    def __init__(self, preset="narrowband-parkinsonian", band=None, centre_range=None, bandwidth=0.7, drift_hz=0.3,
-                 drift_time=4.0, rms=None):
+    def __init__(self, preset: str = "narrowband-parkinsonian", band: Sequence[float] | None = None,
+                 centre_range: Sequence[float] | None = None, bandwidth: float = 0.7, drift_hz: float = 0.3,
+                 drift_time: float = 4.0, rms: float | Sequence[float] | None = None) -> None:
         super().__init__()
         spec = self.PRESETS[preset]
         self.name = preset
@@ -271,7 +283,7 @@ class NarrowbandTremor(Tremor):
         self.drift_time = validation.number("drift_time", drift_time, low=0.0, low_open=True, unit="s")
         self.rms = _pair(spec["rms"] if rms is None else rms, "rms")
 
-    def start(self, rng, n_steps, dt):
+    def start(self, rng: np.random.Generator, n_steps: int, dt: float) -> None:
         self.n_steps, self.dt = int(n_steps), float(dt)
         self._whole = None
         self.rng = rng
@@ -309,7 +321,7 @@ class NarrowbandTremor(Tremor):
         self._chunks.append(torque)
         self._generated += n
 
-    def block(self, start, stop):
+    def block(self, start: int, stop: int) -> np.ndarray:
         if start < self._chunk_start:
             raise ValueError(f"narrow-band tremor blocks must be requested in order (start {start} < "
                              f"{self._chunk_start}); reset the episode to start again")
@@ -334,7 +346,7 @@ class OscillatorTremor(Tremor):
     name = "oscillator"
     stateful = True
 
-    def __init__(self, preset="parkinsonian", **options):
+    def __init__(self, preset: str = "parkinsonian", **options: dict[str, Any] | None) -> None:
         super().__init__()
         from .oscillator import PRESETS as OSCILLATOR_PRESETS, VanDerPolTremor
         if preset not in OSCILLATOR_PRESETS:
@@ -348,16 +360,16 @@ class OscillatorTremor(Tremor):
         self.oscillator = VanDerPolTremor.preset(preset, **options)
         self.band = tuple(self.oscillator.band)
 
-    def start(self, rng, n_steps, dt):
+    def start(self, rng: np.random.Generator, n_steps: int, dt: float) -> None:
         self.n_steps, self.dt = int(n_steps), float(dt)
         self._whole = None
         self.oscillator.reset(rng)
 
-    def step(self, dt, q, dq):
+    def step(self, dt: float, q: npt.ArrayLike, dq: npt.ArrayLike) -> np.ndarray:
         return self.oscillator.step(dt, q, dq)
 
 
-def make_tremor(name: str = "parkinsonian", **kwargs) -> Tremor:
+def make_tremor(name: str = "parkinsonian", **kwargs: Any) -> Tremor:
     """A tremor generator by preset name; kwargs as in the module docstring."""
     if name not in PRESETS:
         raise ValueError(f"unknown tremor {name!r}; valid tremors: {', '.join(PRESETS)}")

@@ -3,8 +3,14 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from typing import Any
+
+    import numpy.typing as npt
 
 
 def _describe(low, high, low_open, high_open):
@@ -24,7 +30,8 @@ def _in_range(x, low, high, low_open, high_open):
     return True
 
 
-def number(name, value, low=None, high=None, *, low_open=False, high_open=False, unit=""):
+def number(name: str, value: Any, low: float | None = None, high: float | None = None, *, low_open: bool = False,
+           high_open: bool = False, unit: str = "") -> float:
     """``float(value)`` if it is a finite real number in the range, else ValueError naming ``name``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.number)):
         raise ValueError(f"{name} must be a number{_unit(unit)}, got {value!r}")
@@ -36,7 +43,7 @@ def number(name, value, low=None, high=None, *, low_open=False, high_open=False,
     return x
 
 
-def integer(name, value, low=None, high=None):
+def integer(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
     """``int(value)`` for an integral number (int, or a float with no fraction) in [low, high]."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.number)) \
             or not math.isfinite(float(value)) or float(value) != int(value):
@@ -47,7 +54,8 @@ def integer(name, value, low=None, high=None):
     return x
 
 
-def array(name, value, shape, low=None, high=None, *, low_open=False, unit=""):
+def array(name: str, value: npt.ArrayLike, shape: tuple[int, ...], low: float | None = None, high: float | None = None,
+          *, low_open: bool = False, unit: str = "") -> np.ndarray:
     """A float array broadcast to ``shape``, every element finite and in range, else ValueError naming it."""
     try:
         values = np.array(np.broadcast_to(np.asarray(value, dtype=float), shape))
@@ -60,7 +68,7 @@ def array(name, value, shape, low=None, high=None, *, low_open=False, unit=""):
     return values
 
 
-def boolean(name, value):
+def boolean(name: str, value: Any) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name} must be True or False, got {value!r}")
     return bool(value)

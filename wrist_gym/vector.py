@@ -21,12 +21,20 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
 
 import gymnasium
 import mujoco
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+
+if TYPE_CHECKING:
+    from typing import Any
+
+    import numpy.typing as npt
+
+    from wrist_gym.envs.wrist_v0 import WristEnv
 
 
 def _default_threads():
@@ -41,7 +49,8 @@ class WristVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, *, env_class=None, threads: int | None = None, **kwargs):
+    def __init__(self, num_envs: int = 1, *, env_class: type[WristEnv] | str | None = None, threads: int | None = None,
+                 **kwargs: Any) -> None:
         from .envs.wrist_v0 import WristEnv
         env_class = WristEnv if env_class is None else env_class
         if isinstance(env_class, str):
@@ -67,7 +76,8 @@ class WristVectorEnv(VectorEnv):
         self._results = [None] * self.num_envs
 
     # --- Gymnasium VectorEnv API --------------------------------------------------------------------------
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -91,7 +101,7 @@ class WristVectorEnv(VectorEnv):
         self._autoreset[mask] = False
         return self._observations.copy(), _stack_infos(infos)
 
-    def step(self, actions):
+    def step(self, actions: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         actions = np.asarray(actions, dtype=float)
         if actions.shape != (self.num_envs, 2):
             raise ValueError(f"actions must have shape ({self.num_envs}, 2), got {actions.shape}")
@@ -122,38 +132,38 @@ class WristVectorEnv(VectorEnv):
             mujoco.mj_step(env._model, env._data, nstep=env.substeps)   # releases the GIL
             results[i] = env._finish_step(previous)
 
-    def render(self):
+    def render(self) -> tuple[Any, ...]:
         return tuple(env.render() for env in self.envs)
 
-    def close_extras(self, **kwargs):
+    def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:
             env.close()
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
 
-    def call(self, name, *args, **kwargs):
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         results = []
         for env in self.envs:
             attribute = getattr(env, name)
             results.append(attribute(*args, **kwargs) if callable(attribute) else attribute)
         return tuple(results)
 
-    def get_attr(self, name):
+    def get_attr(self, name: str) -> tuple[Any, ...]:
         return tuple(getattr(env, name) for env in self.envs)
 
-    def set_attr(self, name, values):
+    def set_attr(self, name: str, values: Any) -> None:
         if not isinstance(values, (list, tuple)):
             values = [values] * self.num_envs
         for env, value in zip(self.envs, values, strict=True):
             setattr(env, name, value)
 
     @property
-    def np_random_seed(self):
+    def np_random_seed(self) -> tuple[int, ...]:
         return self.get_attr("np_random_seed")
 
     @property
-    def np_random(self):
+    def np_random(self) -> tuple[np.random.Generator, ...]:
         return self.get_attr("np_random")
 
 
@@ -191,11 +201,11 @@ def _stack_infos(infos):
     return out
 
 
-def make_wrist_vector(num_envs: int = 1, **kwargs) -> WristVectorEnv:
+def make_wrist_vector(num_envs: int = 1, **kwargs: Any) -> WristVectorEnv:
     """Vector entry point of WristGym/Wrist-v0 and WristSuppress-v0."""
     return WristVectorEnv(num_envs, env_class="wrist_gym.envs.wrist_v0:WristEnv", **kwargs)
 
 
-def make_tawe_vector(num_envs: int = 1, **kwargs) -> WristVectorEnv:
+def make_tawe_vector(num_envs: int = 1, **kwargs: Any) -> WristVectorEnv:
     """Vector entry point of WristGym/TAWE-v0 and TAWESuppress-v0."""
     return WristVectorEnv(num_envs, env_class="wrist_gym.envs.tawe_v0:TaweEnv", **kwargs)

@@ -21,9 +21,17 @@ for one time, each (2,).
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import validation
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
+
+    import numpy.typing as npt
 
 REFERENCES = ("eq33", "quasiperiodic", "hold", "reach")
 
@@ -36,7 +44,7 @@ class Reference:
     def reset(self, rng: np.random.Generator) -> None:
         """Draw the random parts (if any) from the episode's generator."""
 
-    def evaluate(self, t):
+    def evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
     def __call__(self, t: float):
@@ -49,10 +57,10 @@ class Eq33Reference(Reference):
 
     name = "eq33"
 
-    def __init__(self):
+    def __init__(self) -> None:
         pass
 
-    def evaluate(self, t):
+    def evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.asarray(t, float)
         a, p = np.pi / 8.0, np.pi
         s1, c1 = np.sin(p * t), np.cos(p * t)
@@ -69,13 +77,13 @@ class HoldReference(Reference):
 
     name = "hold"
 
-    def __init__(self, posture=(0.0, 0.0)):
+    def __init__(self, posture: Sequence[float] = (0.0, 0.0)) -> None:
         self.posture = np.asarray(posture, float)
         if self.posture.shape != (2,) or not np.all(np.isfinite(self.posture)):
             raise ValueError(f"posture must be a finite (FE, RUD) pair in rad, got {posture!r}")
         self.rest = tuple(self.posture.tolist())
 
-    def evaluate(self, t):
+    def evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = np.size(t)
         return np.tile(self.posture, (n, 1)), np.zeros((n, 2)), np.zeros((n, 2))
 
@@ -85,7 +93,8 @@ class QuasiperiodicReference(Reference):
 
     name = "quasiperiodic"
 
-    def __init__(self, n_components=10, band=(0.2, 0.4), amplitude=0.4, rud_scale=0.5, centre=(0.0, 0.0)):
+    def __init__(self, n_components: int = 10, band: Sequence[float] = (0.2, 0.4), amplitude: float = 0.4,
+                 rud_scale: float = 0.5, centre: Sequence[float] = (0.0, 0.0)) -> None:
         n_components = validation.integer("n_components", n_components, low=1)
         try:
             band = (float(band[0]), float(band[1])) if len(band) == 2 else ()
@@ -100,13 +109,13 @@ class QuasiperiodicReference(Reference):
         self.rest = tuple(self.centre.tolist())
         self.reset(np.random.default_rng(0))
 
-    def reset(self, rng):
+    def reset(self, rng: np.random.Generator) -> None:
         shape = (self.n_components, 2)
         self.omega = 2 * np.pi * rng.uniform(*self.band, shape)
         self.phase = rng.uniform(-np.pi, np.pi, shape)
         self.gain = (self.amplitude / self.n_components) * np.array([1.0, self.rud_scale])
 
-    def evaluate(self, t):
+    def evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         arg = np.asarray(t, float).reshape(-1, 1, 1) * self.omega[None] + self.phase[None]   # (n, k, 2)
         s, c = np.sin(arg), np.cos(arg)
         rho = self.centre + self.gain * s.sum(axis=1)
@@ -130,7 +139,8 @@ class ReachReference(Reference):
 
     name = "reach"
 
-    def __init__(self, start=(0.0, 0.0), target=(0.5, 0.15), duration=0.6, dwell=0.9):
+    def __init__(self, start: Sequence[float] = (0.0, 0.0), target: Sequence[float] = (0.5, 0.15),
+                 duration: float = 0.6, dwell: float = 0.9) -> None:
         self.start, self.target = np.asarray(start, float), np.asarray(target, float)
         for label, value in (("start", self.start), ("target", self.target)):
             if value.shape != (2,) or not np.all(np.isfinite(value)):
@@ -140,7 +150,7 @@ class ReachReference(Reference):
         self.duration, self.dwell = float(duration), float(dwell)
         self.rest = tuple(self.start.tolist())
 
-    def evaluate(self, t):
+    def evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.atleast_1d(np.asarray(t, float))
         half = self.dwell + self.duration                     # one dwell and one movement
         phase = np.mod(t, 2 * half)
@@ -157,16 +167,16 @@ class ReachReference(Reference):
 class Onset(Reference):
     """``reference`` started from rest at its ``rest`` posture over ``onset`` seconds (minimum-jerk blend)."""
 
-    def __init__(self, reference: Reference, onset: float = 1.0):
+    def __init__(self, reference: Reference, onset: float = 1.0) -> None:
         if not (np.isfinite(onset) and onset >= 0):
             raise ValueError(f"intent_onset must be a non-negative time in s, got {onset!r}")
         self.inner, self.onset = reference, float(onset)
         self.name, self.rest = reference.name, reference.rest
 
-    def reset(self, rng):
+    def reset(self, rng: np.random.Generator) -> None:
         self.inner.reset(rng)
 
-    def evaluate(self, t):
+    def evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.atleast_1d(np.asarray(t, float))
         rho, drho, ddrho = self.inner.evaluate(t)
         if self.onset == 0:
@@ -177,7 +187,7 @@ class Onset(Reference):
         return (self.rest + s * offset, ds * offset + s * drho, dds * offset + 2 * ds * drho + s * ddrho)
 
 
-def make_reference(name: str = "hold", **kwargs) -> Reference:
+def make_reference(name: str = "hold", **kwargs: Any) -> Reference:
     classes = {"eq33": Eq33Reference, "quasiperiodic": QuasiperiodicReference, "hold": HoldReference,
                "reach": ReachReference}
     if name not in classes:

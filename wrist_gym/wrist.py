@@ -57,7 +57,7 @@ class Wrist:
 
     def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", *, exo: str | None = None,
                  timestep: float | None = None, integrator: str | None = None, armature: float | None = None,
-                 **params):
+                 **params: float) -> None:
         self.joint = kinematics.check_joint(joint)
         self.exo = check_exo(exo)
         self.params: WristParameters = make_parameters(hand, **params)

@@ -25,11 +25,15 @@ state where the torque was applied.
 from __future__ import annotations
 
 import itertools
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..wrist import Wrist
 from .wrist_v0 import WristEnv, torque_box
+
+if TYPE_CHECKING:
+    from typing import Any
 
 
 class TaweEnv(WristEnv):
@@ -79,6 +83,7 @@ class TaweEnv(WristEnv):
                                                  else self._device_torque.copy()))
         return info
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         self._input_jacobian = None
         return super().reset(seed=seed, options=options)

@@ -68,6 +68,7 @@ from __future__ import annotations
 import math
 
 from typing import Any
+from typing import TYPE_CHECKING
 
 import gymnasium
 import mujoco
@@ -81,6 +82,9 @@ from ..tasks import make_task
 from ..tremor import make_tremor
 from ..voluntary import Onset, make_reference
 from ..wrist import Wrist
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
 
 ROM_LOW = np.radians([-75.0, -45.0])        # flexion, ulnar (MPC paper)
 ROM_HIGH = np.radians([75.0, 25.0])         # extension, radial
@@ -99,7 +103,7 @@ DEFAULT_CAMERA_CONFIG = {"distance": 0.6, "azimuth": 90.0, "elevation": -15.0, "
 RESET_OPTIONS = ("angles", "velocities", "tremor_seed", "intent_seed")
 
 
-def torque_box(limits: dict | None):
+def torque_box(limits: dict | None) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) of the action box from magnitudes {flexion, extension, radial, ulnar} in N·m."""
     limits = dict(DEFAULT_TORQUE_LIMITS, **(limits or {}))
     unknown = sorted(set(limits) - set(DEFAULT_TORQUE_LIMITS))
@@ -136,13 +140,15 @@ class WristEnv(gymnasium.Env, EzPickle):
     def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", tremor: str = "parkinsonian",
                  tremor_kwargs: dict | None = None, reference: str = "hold", reference_kwargs: dict | None = None,
                  control_hz: float = 500.0, sim_dt: float = 0.001, episode_seconds: float = 10.0,
-                 torque_limits: dict | None = None, obs_noise=0.0,
-                 tracking_weights=(200.0, 1000.0, 0.1, 0.1), effort_weights=(0.4, 0.4),
-                 reset_noise_scale: float = 0.01, termination_margin: float = 0.2,
-                 render_mode: str | None = None, width: int = 640, height: int = 480,
-                 camera_name: str | None = "side", task: str = "assist", tremor_weights=(1000.0, 1000.0),
-                 resistance_weights=(4.0, 4.0), person_kwargs: dict | None = None, intent_onset: float = 1.0,
-                 sensors="ideal", actuator="ideal", cuff="ideal", camera_id: int | None = None,
+                 torque_limits: dict | None = None, obs_noise: float = 0.0,
+                 tracking_weights: Sequence[float] = (200.0, 1000.0, 0.1, 0.1),
+                 effort_weights: Sequence[float] = (0.4, 0.4), reset_noise_scale: float = 0.01,
+                 termination_margin: float = 0.2, render_mode: str | None = None, width: int = 640, height: int = 480,
+                 camera_name: str | None = "side", task: str = "assist",
+                 tremor_weights: Sequence[float] = (1000.0, 1000.0), resistance_weights: Sequence[float] = (4.0, 4.0),
+                 person_kwargs: dict | None = None, intent_onset: float = 1.0,
+                 sensors: str | Mapping[str, Any] | None = "ideal", actuator: str | Mapping[str, Any] | None = "ideal",
+                 cuff: str | Mapping[str, Any] | None = "ideal", camera_id: int | None = None,
                  default_camera_config: dict | None = None, **model_params: Any) -> None:
         EzPickle.__init__(self, joint=joint, hand=hand, tremor=tremor, tremor_kwargs=tremor_kwargs,
                           reference=reference, reference_kwargs=reference_kwargs, control_hz=control_hz,
@@ -479,7 +485,7 @@ class WristEnv(gymnasium.Env, EzPickle):
         self._device_torque[:] = self.cuff(delivered, self._state)
         self.wrist.apply_torque(self._device_torque[0], self._device_torque[1])
 
-    def sensed_state(self):
+    def sensed_state(self) -> np.ndarray:
         """The device's estimate of (q1, q2, q̇1, q̇2) now (the state itself with ideal sensors); call once per step."""
         return self.sensors.measure(self._state, self.wrist.exo_angles() if self.exo else None)
 
