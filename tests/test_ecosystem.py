@@ -167,6 +167,17 @@ def test_missing_extra_names_it(monkeypatch):
         controllers.make("sac", gymnasium.make("WristGym/Wrist-v0"))
 
 
+def test_readme_links_the_docs_and_shows_the_light_install():
+    import re
+    readme = (ROOT / "README.md").read_text()
+    assert "](docs/index.md)" in readme
+    assert re.search(r"^pip install wrist-gym\s+# light", readme, re.M)
+    links = re.findall(r"\]\(((?!https?:|#)[^)\s#]+)", readme)
+    assert len(links) > 10
+    broken = sorted({link for link in links if not (ROOT / link).exists()})
+    assert not broken, f"README links to missing files: {broken}"
+
+
 def test_license_and_py_typed():
     """(The sdist's and the wheel's members: tests/test_packaging.py builds both and lists what is missing.)"""
     assert (ROOT / "LICENSE").read_text().startswith("MIT License")
