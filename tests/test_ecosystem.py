@@ -167,6 +167,26 @@ def test_missing_extra_names_it(monkeypatch):
         controllers.make("sac", gymnasium.make("WristGym/Wrist-v0"))
 
 
+def test_ci_builds_the_docs_strictly(tmp_path):
+    """CI (.ci/run) runs `make test`, whose `docs` prerequisite builds the site with --strict; and that build
+    passes here (about 3 s)."""
+    import re
+    import shutil
+    assert "make test" in (ROOT / ".ci" / "run").read_text()
+    makefile = (ROOT / "Makefile").read_text()
+    assert re.search(r"^test:.*\bdocs\b", makefile, re.M)
+    docs_recipe = re.search(r"^docs:.*\n\t(.*)", makefile, re.M).group(1)
+    assert "mkdocs build --strict" in docs_recipe
+    mkdocs = shutil.which("mkdocs") or str(pathlib.Path(sys.executable).with_name("mkdocs"))
+    if not pathlib.Path(mkdocs).exists():
+        pytest.skip("mkdocs is not installed (the docs extra)")
+    result = subprocess.run([mkdocs, "build", "--strict", "--quiet", "-d", str(tmp_path / "site")], cwd=ROOT,
+                            env=dict(os.environ, NO_MKDOCS_2_WARNING="1"), capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert (tmp_path / "site" / "api" / "index.html").is_file()
+
+
 def test_readme_links_the_docs_and_shows_the_light_install():
     import re
     readme = (ROOT / "README.md").read_text()

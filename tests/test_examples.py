@@ -15,9 +15,32 @@ RUNS = {
 }
 
 
+SUITES = ("learned_hold.toml", "learned_hold_assist.toml")   # --suite files for the learned-policy tables
+
+
 def test_every_example_is_run_here():
     scripts = {p.name for p in (ROOT / "examples").glob("*.py")}
     assert scripts == set(RUNS) | {"my_controller.py"}           # my_controller.py: tests/test_open_benchmark.py
+    assert {p.name for p in (ROOT / "examples").glob("*.toml")} == set(SUITES)
+    assert {p.name for p in (ROOT / "examples").iterdir() if p.is_file()} == set(RUNS) | set(SUITES) | {
+        "my_controller.py"}
+
+
+@pytest.mark.parametrize("name", SUITES)
+def test_example_suite_is_valid(name):
+    """The suite files load, name registered controllers, and every scenario's env builds (an episode of each
+    runs in the README's commands, minutes: not here)."""
+    import gymnasium
+
+    from wrist_gym import controllers
+    from wrist_gym.benchmarks.suites import load_suite
+    suite = load_suite(ROOT / "examples" / name)
+    assert suite.scenarios and suite.controllers
+    for controller in suite.controllers:
+        assert controller in controllers.all_names(), controller
+    for scenario in suite.scenarios:
+        env_id, env_kwargs, _ = scenario.run_spec(suite.controllers[-1])
+        gymnasium.make(env_id, **env_kwargs).reset(seed=0)
 
 
 @pytest.mark.parametrize("script", sorted(RUNS))
