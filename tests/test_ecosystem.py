@@ -17,7 +17,11 @@ import wrist_gym
 from wrist_gym.envs.wrist_v0 import ROM_HIGH, ROM_LOW
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-IDS = list(wrist_gym.ENV_IDS)
+IDS = sorted(k for k in gymnasium.registry if k.startswith("WristGym/"))     # every registered id
+
+
+def test_every_registered_id_is_listed():
+    assert set(IDS) == set(wrist_gym.ENV_IDS) and len(IDS) == 6
 
 
 @pytest.mark.parametrize("env_id", IDS)
