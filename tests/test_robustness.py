@@ -449,11 +449,11 @@ def test_a_recorder_that_raised_fails_cleanly_before_stepping(tmp_path, monkeypa
     calls = [0]
     original = env.recording.log_step
 
-    def flaky(*args):
+    def flaky(*args, **kwargs):
         calls[0] += 1
         if calls[0] == 2:
             raise OSError("disk full")
-        return original(*args)
+        return original(*args, **kwargs)
 
     monkeypatch.setattr(env.recording, "log_step", flaky)
     env.step(np.zeros(2))
