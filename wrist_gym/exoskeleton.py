@@ -83,7 +83,7 @@ class TaweLoop:
     The last solved posture and its exo angles are kept (``solution``): closing the loop again starts from
     them (see :meth:`close`)."""
 
-    def __init__(self, wrist: Wrist):
+    def __init__(self, wrist: Wrist) -> None:
         m = wrist.model
         self.wrist = wrist
         self.index = np.array([int(m.jnt_qposadr[m.joint(n).id]) for n in EXO_JOINTS])   # qpos of J1..J6
