@@ -188,7 +188,10 @@ def test_ci_builds_the_docs_strictly(tmp_path):
                             env=dict(os.environ, NO_MKDOCS_2_WARNING="1"), capture_output=True, text=True,
                             timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert (tmp_path / "site" / "api" / "index.html").is_file()
+    api = (tmp_path / "site" / "api" / "index.html").read_text()
+    for documented in ("WristEnv", "SuppressTask", "TaweLoop", "MPCController", "DampingController", "band_power",
+                       "WristVectorEnv", "PolicyFrontEnd"):        # envs, tasks, controllers, metrics, RL
+        assert documented in api, f"the API reference lacks {documented}"
 
 
 def test_readme_links_the_docs_and_shows_the_light_install():
