@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import gc
 import time
+from typing import TYPE_CHECKING
 
 import gymnasium
 import numpy as np
@@ -26,6 +27,12 @@ import wrist_gym  # noqa: F401
 from wrist_gym import controllers
 
 from .metrics import FS_DEFAULT, band_power, tremor_band
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    import numpy.typing as npt
 
 CASES = [("none+gravity", "pd", {"kp": 0.0, "kd": 0.0}), ("pd", "pd", {}), ("pd-bmflc", "pd-bmflc", {}),
          ("computed-torque", "computed-torque", {}), ("smc", "smc", {}), ("mpc", "mpc", {}),
@@ -37,7 +44,8 @@ TREMOR = "parkinsonian"
 CLOCK = "wall"
 
 
-def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
+def episode(env_id: str, name: str, kwargs: Mapping[str, Any], seconds: float, seed: int,
+            **env_kwargs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     env = gymnasium.make(env_id, episode_seconds=seconds, **env_kwargs)
     ctrl = controllers.make(name, env, **kwargs)
     obs, info = env.reset(seed=seed)
@@ -53,43 +61,48 @@ def episode(env_id, name, kwargs, seconds, seed, **env_kwargs):
         errors.append(info["angles"] - info["reference"])
         if terminated or truncated:
             break
-    times = np.asarray(ctrl._times) if CLOCK == "wall" else np.asarray(cpu)
-    return np.array(angles), np.array(errors), times, terminated
+    wall, cpu = np.asarray(ctrl._times), np.asarray(cpu)
+    times, other = (wall, cpu) if CLOCK == "wall" else (cpu, wall)
+    return np.array(angles), np.array(errors), times, other, terminated
 
 
-def timing(times):
+def timing(times: npt.ArrayLike) -> tuple[float, float, float, float]:
     """(median, p99, p99.9, max) in ms."""
     t = 1e3 * np.asarray(times)
     return float(np.median(t)), float(np.percentile(t, 99)), float(np.percentile(t, 99.9)), float(t.max())
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--controllers", nargs="*", default=None, help="labels of CASES (default: all)")
     parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                        help="wall: perf_counter; cpu: thread CPU time (excludes preemption by other processes)")
+                        help="the main columns' clock (the other clock's tail is printed too): wall: perf_counter; "
+                             "cpu: thread CPU time (excludes preemption by other processes)")
     args = parser.parse_args(argv)
     global CLOCK
     CLOCK = args.clock
     cases = [c for c in CASES if args.controllers is None or c[0] in args.controllers or c[0] == "none+gravity"]
-    print("| env | controller | median ms | p99 ms | p99.9 ms | max ms | tremor-band power (rad²) | reduction dB "
-          "| Eq. 33 max err (rad) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    other = "wall" if CLOCK == "cpu" else "CPU"
+    print(f"| env | controller | median ms | p99 ms | p99.9 ms | max ms | {other} p99 / p99.9 / max ms "
+          "| tremor-band power (rad²) | reduction dB | Eq. 33 max err (rad) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     skip = int(FS_DEFAULT)
     for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0"):
         baseline = None
         for label, name, kwargs in cases:
-            angles, _, times, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor=TREMOR,
+            angles, _, times, other_times, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor=TREMOR,
                                           **wrist_gym.PASSIVE_IMPEDANCE)
+            _, other_p99, other_p999, other_max = timing(other_times)
             power = band_power(angles[skip:], FS_DEFAULT, tremor_band(TREMOR))
             baseline = power if baseline is None else baseline
-            _, track, track_times, terminated = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="none",
+            _, track, _, _, terminated = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="none",
                                                         reference="eq33", **wrist_gym.PASSIVE_IMPEDANCE)
             tracking = np.abs(track[skip:]).max() if not terminated else float("nan")
             median, p99, p999, worst = timing(times)
             print(f"| {env_id.split('/')[1]} | {label} | {median:.3f} | {p99:.3f} | {p999:.3f} | {worst:.3f} | "
+                  f"{other_p99:.3f} / {other_p999:.3f} / {other_max:.3f} | "
                   f"{power:.2e} | {10 * np.log10(baseline / power):.1f} | {tracking:.3f} |", flush=True)
 
 

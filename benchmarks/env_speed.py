@@ -23,12 +23,17 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from typing import TYPE_CHECKING
 
 import gymnasium
 import mujoco
 import numpy as np
 
 import wrist_gym  # noqa: F401  (registers the environments)
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
 
 
 def _best_rate(loop, steps, repeats):
@@ -40,7 +45,7 @@ def _best_rate(loop, steps, repeats):
     return best
 
 
-def measure(env_id="WristGym/Wrist-v0", steps=5000, repeats=3, **kwargs):
+def measure(env_id: str = "WristGym/Wrist-v0", steps: int = 5000, repeats: int = 3, **kwargs: Any) -> dict[str, Any]:
     wrapped = gymnasium.make(env_id, episode_seconds=steps / 500.0 + 1.0, **kwargs)
     env = wrapped.unwrapped
     action = np.zeros(env.action_space.shape)
@@ -66,7 +71,7 @@ def measure(env_id="WristGym/Wrist-v0", steps=5000, repeats=3, **kwargs):
             "ratio": unwrapped / raw, "made_ratio": made / raw}
 
 
-def gymnasium_rate(env_id, steps, repeats):
+def gymnasium_rate(env_id: str, steps: int, repeats: int) -> float:
     """Steps/s of one of Gymnasium's MuJoCo envs (gymnasium.make, zero action, reset when it ends)."""
     env = gymnasium.make(env_id)
     action = np.zeros(env.action_space.shape)
@@ -80,7 +85,8 @@ def gymnasium_rate(env_id, steps, repeats):
     return _best_rate(loop, steps, repeats)
 
 
-def vector_rates(env_id, num_envs, steps, repeats, threads=None, **kwargs):
+def vector_rates(env_id: str, num_envs: int, steps: int, repeats: int, threads: int | None = None,
+                 **kwargs: Any) -> dict[str, float]:
     """Total env steps/s of the batched vector env and of SyncVectorEnv, same env, kwargs and zero actions
     (best of ``repeats``; the two alternate, so that a change of machine load hits both)."""
     kwargs = dict(kwargs, episode_seconds=2.0)
@@ -108,12 +114,12 @@ def vector_rates(env_id, num_envs, steps, repeats, threads=None, **kwargs):
 VECTOR_IDS = ("WristGym/Wrist-v0", "WristGym/TAWE-v0", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0")
 
 
-def _load():
+def _load() -> str:
     one, five, _ = os.getloadavg()
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} CPUs"
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--repeats", type=int, default=3)
@@ -129,7 +135,7 @@ def main(argv=None):
     vector_table(args)
 
 
-def single_env_rates(args):
+def single_env_rates(args: argparse.Namespace) -> None:
     # tremor on, zero action, gravity off and the passive wrist impedance: the wrist stays in the ROM
     results = [measure(env_id, steps=args.steps, repeats=args.repeats, gravity=False, **wrist_gym.PASSIVE_IMPEDANCE)
                for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0")]
@@ -144,7 +150,7 @@ def single_env_rates(args):
               f"{results[0]['made_env_steps_per_s'] / rate:.2f}, TAWE-v0 / it: {results[1]['made_env_steps_per_s'] / rate:.2f}")
 
 
-def physics_scaling(threads, num_envs=64, steps=100, repeats=3):
+def physics_scaling(threads: int, num_envs: int = 64, steps: int = 100, repeats: int = 3) -> tuple[float, float]:
     """Control steps/s of raw ``mj_step`` cycling over ``num_envs`` Wrist-v0 envs on one thread and on ``threads``
     threads (each looping over its share). Their ratio is ~``threads`` when that many cores are free, ~1 when
     other jobs hold them: the ceiling of the vector env's gain from threads on this machine now; the one-thread
@@ -157,7 +163,7 @@ def physics_scaling(threads, num_envs=64, steps=100, repeats=3):
     bounds = np.linspace(0, num_envs, threads + 1).round().astype(int)
     chunks = [envs[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
-    def run(chunk):
+    def run(chunk: list) -> None:
         for _ in range(steps):
             for env in chunk:
                 mujoco.mj_step(env._model, env._data, nstep=env.substeps)
@@ -173,7 +179,7 @@ def physics_scaling(threads, num_envs=64, steps=100, repeats=3):
     return best[1] * num_envs, best[threads] * num_envs
 
 
-def vector_table(args):
+def vector_table(args: argparse.Namespace) -> None:
     from wrist_gym.vector import _default_threads
     threads = args.threads or _default_threads()
     if threads > 1:

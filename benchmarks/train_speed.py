@@ -16,11 +16,16 @@ import argparse
 import functools
 import os
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
 
-def _vec(config, mode, n_envs):
+
+def _vec(config: dict, mode: str, n_envs: int) -> Any:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from wrist_gym.learning import make_batched_training_env, make_training_env
@@ -30,7 +35,7 @@ def _vec(config, mode, n_envs):
     return SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
 
 
-def rates(name, steps, n_envs=None, repeats=2):
+def rates(name: str, steps: int, n_envs: int | None = None, repeats: int = 2) -> tuple[int, dict[str, list[float]]]:
     """{mode: (training policy steps/s, env-alone policy steps/s)}, best of ``repeats``; the modes alternate."""
     import torch
     from stable_baselines3 import SAC
@@ -63,7 +68,7 @@ def rates(name, steps, n_envs=None, repeats=2):
     return n_envs, best
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--configs", nargs="*", default=["assist-residual-sac", "suppress-residual-sac", "smoke"])
     parser.add_argument("--steps", type=int, default=1000)

@@ -1,12 +1,19 @@
 """PD with constant gravity feed-forward (the MPC paper's baseline), its BMFLC variant, and computed torque."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc
-from .computed_torque import computed_torque
 from .plant import NominalPlant, Refresh
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+    import gymnasium
 
 
 def _gain(value):
@@ -33,8 +40,10 @@ class PDController(Controller):
 
     name = "pd"
 
-    def __init__(self, env, kp=10.0, kd=0.5, gravity_feedforward=True, bmflc=None, bmflc_kwargs=None,
-                 relinearize_hz=100.0, model_params=None, spread=True):
+    def __init__(self, env: gymnasium.Env, kp: float | Sequence[float] = 10.0, kd: float | Sequence[float] = 0.5,
+                 gravity_feedforward: bool = True, bmflc: str | None = None,
+                 bmflc_kwargs: Mapping[str, Any] | None = None, relinearize_hz: float = 100.0,
+                 model_params: dict[str, Any] | None = None, spread: bool = True) -> None:
         super().__init__(env)
         self.kp, self.kd = _gain(kp), _gain(kd)
         self.gravity_feedforward = bool(gravity_feedforward)
@@ -101,7 +110,9 @@ class ComputedTorqueController(PDController):
 
     name = "computed-torque"
 
-    def __init__(self, env, kp=10.0, kd=0.5, model_params=None, relinearize_hz=100.0, spread=True):
+    def __init__(self, env: gymnasium.Env, kp: float | Sequence[float] = 10.0, kd: float | Sequence[float] = 0.5,
+                 model_params: dict[str, Any] | None = None, relinearize_hz: float = 100.0,
+                 spread: bool = True) -> None:
         super().__init__(env, kp=kp, kd=kd, relinearize_hz=relinearize_hz, model_params=model_params, spread=spread)
         self.name = "computed-torque"
 
@@ -114,5 +125,7 @@ class ComputedTorqueController(PDController):
     def _feedforward(self, obs, info):
         q, dq = obs[:2], obs[2:4]
         rho, drho, ddrho = self.env.reference(self.time)
-        law = computed_torque(self.plant.dynamics, q, dq, rho, drho, ddrho, kp=0.0, kd=0.0, gravity_compensation=False)
-        return law + self.plant.gravity
+        # Eq. 31's u_c: computed_torque(dynamics, ..., kp=0, kd=0, gravity_compensation=False) (J_u = I here:
+        # the plant's to_action applies J_u⁻ᵀ), written out without its generic gain/solve set-up (hot path)
+        dynamics = self.plant.dynamics
+        return dynamics.mass_matrix(q) @ ddrho - dynamics.coriolis_matrix(q, dq) @ drho + self.plant.gravity

@@ -17,7 +17,11 @@ import wrist_gym
 from wrist_gym.envs.wrist_v0 import ROM_HIGH, ROM_LOW
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-IDS = list(wrist_gym.ENV_IDS)
+IDS = sorted(k for k in gymnasium.registry if k.startswith("WristGym/"))     # every registered id
+
+
+def test_every_registered_id_is_listed():
+    assert set(IDS) == set(wrist_gym.ENV_IDS) and len(IDS) == 6
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -152,7 +156,8 @@ def test_info_lists_every_dependency(capsys):
     from wrist_gym.cli import main
     assert main(["info"]) == 0
     out = capsys.readouterr().out
-    for name in ("mujoco", "gymnasium", "osqp", "daqp", "rerun-sdk", "ray", "torch", "stable-baselines3"):
+    for name in ("mujoco", "gymnasium", "osqp", "daqp", "rerun-sdk", "rerun-loader-mjcf", "ray", "torch",
+                 "stable-baselines3"):
         assert f"\n{name} " in out
 
 
@@ -166,10 +171,42 @@ def test_missing_extra_names_it(monkeypatch):
         controllers.make("sac", gymnasium.make("WristGym/Wrist-v0"))
 
 
-def test_sdist_is_complete():
-    manifest = (ROOT / "MANIFEST.in").read_text()
-    for needed in ("LICENSE", "Makefile", "constraints.txt", "tests", "mkdocs.yml", "docs", "examples"):
-        assert needed in manifest
+def test_ci_builds_the_docs_strictly(tmp_path):
+    """CI (.ci/run) runs `make test`, whose `docs` prerequisite builds the site with --strict; and that build
+    passes here (about 3 s)."""
+    import re
+    import shutil
+    assert "make test" in (ROOT / ".ci" / "run").read_text()
+    makefile = (ROOT / "Makefile").read_text()
+    assert re.search(r"^test:.*\bdocs\b", makefile, re.M)
+    docs_recipe = re.search(r"^docs:.*\n\t(.*)", makefile, re.M).group(1)
+    assert "mkdocs build --strict" in docs_recipe
+    mkdocs = shutil.which("mkdocs") or str(pathlib.Path(sys.executable).with_name("mkdocs"))
+    if not pathlib.Path(mkdocs).exists():
+        pytest.skip("mkdocs is not installed (the docs extra)")
+    result = subprocess.run([mkdocs, "build", "--strict", "--quiet", "-d", str(tmp_path / "site")], cwd=ROOT,
+                            env=dict(os.environ, NO_MKDOCS_2_WARNING="1"), capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    api = (tmp_path / "site" / "api" / "index.html").read_text()
+    for documented in ("WristEnv", "SuppressTask", "TaweLoop", "MPCController", "DampingController", "band_power",
+                       "WristVectorEnv", "PolicyFrontEnd"):        # envs, tasks, controllers, metrics, RL
+        assert documented in api, f"the API reference lacks {documented}"
+
+
+def test_readme_links_the_docs_and_shows_the_light_install():
+    import re
+    readme = (ROOT / "README.md").read_text()
+    assert "](docs/index.md)" in readme
+    assert re.search(r"^pip install wrist-gym\s+# light", readme, re.M)
+    links = re.findall(r"\]\(((?!https?:|#)[^)\s#]+)", readme)
+    assert len(links) > 10
+    broken = sorted({link for link in links if not (ROOT / link).exists()})
+    assert not broken, f"README links to missing files: {broken}"
+
+
+def test_license_and_py_typed():
+    """(The sdist's and the wheel's members: tests/test_packaging.py builds both and lists what is missing.)"""
     assert (ROOT / "LICENSE").read_text().startswith("MIT License")
     assert (ROOT / "wrist_gym" / "py.typed").is_file()
 

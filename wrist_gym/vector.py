@@ -46,6 +46,7 @@ import itertools
 import operator
 import os
 from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
 
 import gymnasium
 import mujoco
@@ -55,6 +56,14 @@ from gymnasium.vector.utils import batch_space
 
 from .envs import wrist_v0 as _wrist_v0
 from .tasks import AssistTask
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
+
+    import numpy.typing as npt
+
+    from wrist_gym.envs.wrist_v0 import WristEnv
 
 
 def _default_threads():
@@ -75,7 +84,8 @@ class WristVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, *, env_class=None, threads: int | None = None, envs=None, **kwargs):
+    def __init__(self, num_envs: int = 1, *, env_class: type[WristEnv] | str | None = None, threads: int | None = None,
+                 envs: Sequence[gymnasium.Env] | None = None, **kwargs: Any) -> None:
         from .envs.wrist_v0 import WristEnv
         if envs is None:
             env_class = WristEnv if env_class is None else env_class
@@ -109,7 +119,7 @@ class WristVectorEnv(VectorEnv):
         self._init_batch()
 
     @classmethod
-    def from_envs(cls, envs, threads: int | None = None) -> "WristVectorEnv":
+    def from_envs(cls, envs: Sequence[gymnasium.Env], threads: int | None = None) -> WristVectorEnv:
         """A vector env over envs built elsewhere (of one id and kwargs; wrappers' ``reset`` is used)."""
         return cls(threads=threads, envs=envs)
 
@@ -120,7 +130,7 @@ class WristVectorEnv(VectorEnv):
         wrist = first.wrist
         self._tawe = first.exo == "tawe"
         if self._tawe:
-            self._motor_cols = list(wrist._exo_motor)
+            self._motor_cols = list(wrist.loop.motors)
         else:
             self._motor_cols = [wrist._motor_fe, wrist._motor_rud]
         self._muscle_cols = [wrist._muscle_fe, wrist._muscle_rud]
@@ -165,8 +175,7 @@ class WristVectorEnv(VectorEnv):
         if self._tawe:
             self._eq_jacobian = np.zeros((n, wrist._n_equality_rows, nv))
             self._tawe_fast = wrist._square_tangent
-            from .exoskeleton import EXO_JOINTS
-            self._exo_dofs = first._model.jnt_dofadr[[first._model.joint(name).id for name in EXO_JOINTS[:2]]]
+            self._exo_dofs = wrist.loop.dofs[:2]                    # J1, J2 (as TaweLoop.input_jacobian)
         self._views = [(env._model, env._data, env._data.ctrl, env._data.qpos, env._data.qvel,
                         env._warning_numbers, env._efc_pos) for env in self.envs]
 
@@ -187,7 +196,8 @@ class WristVectorEnv(VectorEnv):
         self._fast[i] = self._eligible(env)
 
     # --- Gymnasium VectorEnv API --------------------------------------------------------------------------
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -212,7 +222,7 @@ class WristVectorEnv(VectorEnv):
         self._autoreset[mask] = False
         return self._observations.copy(), _stack_infos(infos)
 
-    def step(self, actions):
+    def step(self, actions: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         return self._step(actions, None)
 
     def _step(self, actions, active, rows=False):
@@ -407,49 +417,50 @@ class WristVectorEnv(VectorEnv):
             self.envs[i]._input_jacobian = input_jacobians[row]
         return torque
 
-    def render(self):
+    def render(self) -> tuple[Any, ...]:
         return tuple(env.render() for env in self.envs)
 
-    def close_extras(self, **kwargs):
+    def close_extras(self, **kwargs: Any) -> None:
         for env in self._resetters:
             env.close()
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
 
-    def call(self, name, *args, **kwargs):
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         results = []
         for env in self.envs:
             attribute = getattr(env, name)
             results.append(attribute(*args, **kwargs) if callable(attribute) else attribute)
         return tuple(results)
 
-    def get_attr(self, name):
+    def get_attr(self, name: str) -> tuple[Any, ...]:
         return tuple(getattr(env, name) for env in self.envs)
 
-    def set_attr(self, name, values):
+    def set_attr(self, name: str, values: Any) -> None:
         if not isinstance(values, (list, tuple)):
             values = [values] * self.num_envs
         for env, value in zip(self.envs, values, strict=True):
             setattr(env, name, value)
 
     @property
-    def np_random_seed(self):
+    def np_random_seed(self) -> tuple[int, ...]:
         return self.get_attr("np_random_seed")
 
     @property
-    def np_random(self):
+    def np_random(self) -> tuple[np.random.Generator, ...]:
         return self.get_attr("np_random")
 
 
 class RowInfos:
     """One step's infos by env: ``row(i)`` is env i's info dict (as the single env's), or None if it has none."""
 
-    def __init__(self, fast, fast_info, row_infos):
+    def __init__(self, fast: list[int], fast_info: dict[str, np.ndarray] | None,
+                 row_infos: dict[int, dict[str, Any]]) -> None:
         self._position = {i: p for p, i in enumerate(fast)}
         self._fast_info, self._row_infos = fast_info, row_infos
 
-    def row(self, i, keys=None):
+    def row(self, i: int, keys: Sequence[str] | None = None) -> dict[str, Any] | None:
         info = self._row_infos.get(i)
         if info is not None:
             return dict(info) if keys is None else {k: info[k] for k in keys if k in info}
@@ -519,11 +530,11 @@ def _stack_infos(infos):
     return out
 
 
-def make_wrist_vector(num_envs: int = 1, **kwargs) -> WristVectorEnv:
+def make_wrist_vector(num_envs: int = 1, **kwargs: Any) -> WristVectorEnv:
     """Vector entry point of WristGym/Wrist-v0 and WristSuppress-v0."""
     return WristVectorEnv(num_envs, env_class="wrist_gym.envs.wrist_v0:WristEnv", **kwargs)
 
 
-def make_tawe_vector(num_envs: int = 1, **kwargs) -> WristVectorEnv:
+def make_tawe_vector(num_envs: int = 1, **kwargs: Any) -> WristVectorEnv:
     """Vector entry point of WristGym/TAWE-v0 and TAWESuppress-v0."""
     return WristVectorEnv(num_envs, env_class="wrist_gym.envs.tawe_v0:TaweEnv", **kwargs)
