@@ -200,8 +200,9 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
 
     from wrist_gym import controllers as registry
     from wrist_gym.controllers import POLICY_ALGOS, available_policies, controller_tasks
-    from wrist_gym.rl import has_shipped_policy
-    policies = available_policies() if suite.task == "assist" else ()
+    from wrist_gym.rl import has_shipped_policy, shipped_policy
+    # the shipped policies (sac, ppo) of the suite's task run by default, each on the envs it ships for
+    policies = tuple(a for a in available_policies() if suite.task in controller_tasks(a))
     names = tuple(controllers or (suite.controllers + policies))
     for name in names:                     # package.module:Class: say why it cannot be imported
         if ":" in name and not name.startswith("policy:"):
@@ -226,8 +227,11 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
         print(f"wrist-gym bench: {message}")
     done = set(store.report.records)
 
-    def runnable(scenario, name):          # a learned policy runs only on the env it was trained for
-        return name not in POLICY_ALGOS or has_shipped_policy(name, scenario.env_id)
+    def runnable(scenario, name):          # a learned policy runs only on the env and task it was trained for
+        if name not in POLICY_ALGOS:
+            return True
+        return (has_shipped_policy(name, scenario.env_id)
+                and shipped_policy(name, scenario.env_id)[1].get("task", "assist") == suite.task)
 
     def recorded(key):                     # --record-filter: only the matching episodes are recorded
         return record and (not record_filter or any(fnmatch.fnmatchcase(key, p) for p in record_filter))

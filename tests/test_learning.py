@@ -69,6 +69,26 @@ def test_residual_with_zero_action_is_the_base_controller():
     assert np.allclose(wrapped.front.torque(np.ones(2)) - wrapped.front._base_action, 0.5)
 
 
+def test_residual_highpass_removes_a_steady_correction_and_reset_clears_it():
+    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=2.0)
+    spec = FrontEndSpec(task="assist", history=0, residual="pd-bmflc", residual_limit=1.0, residual_highpass_hz=1.0)
+    wrapped = PolicyEnv(env, spec)
+    wrapped.reset(seed=0)
+    front = wrapped.front
+    dt = env.unwrapped.control_dt
+    alpha = (1 / (2 * np.pi)) / (1 / (2 * np.pi) + dt)
+    residuals = [front.torque(np.full(2, 0.5)) - front._base_action for _ in range(3)]
+    # a constant action steps in, then decays as a 1st-order high-pass: α·x, then α²·x, ...
+    assert np.allclose(residuals[0], 0.5 * alpha) and np.allclose(residuals[2], 0.5 * alpha ** 3)
+    for _ in range(int(3.0 / dt)):                    # 3 s of the same action: the steady part is gone
+        residual = front.torque(np.full(2, 0.5)) - front._base_action
+    assert np.all(np.abs(residual) < 1e-6)
+    wrapped.reset(seed=0)                              # reset clears the filter: the step again
+    assert np.allclose(front.torque(np.full(2, 0.5)) - front._base_action, 0.5 * alpha)
+    with pytest.raises(ValueError, match="residual_highpass_hz"):
+        PolicyEnv(gymnasium.make("WristGym/Wrist-v0"), FrontEndSpec(residual="pd", residual_highpass_hz=0.0))
+
+
 # --- randomisation without recompilation ---------------------------------------------------------------
 SETTINGS = {"tremor": "narrowband-essential", "tremor_kwargs": {"rms": 0.3}, "reference": "quasiperiodic",
             "hand_scale": 1.15, "stiffness": (1.3, 2.0), "damping": (0.05, 0.1), "obs_noise": 1e-3}

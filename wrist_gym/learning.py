@@ -70,6 +70,9 @@ class FrontEndSpec:
     residual_kwargs: dict = dataclasses.field(default_factory=dict)
     residual_limit: float = 1.0              # N·m of correction at |action| = 1
     action_repeat: int = 1
+    #: a causal 1st-order high-pass (Hz) on the residual torque (None: none): the correction keeps no steady
+    #: part, so a learned bias cannot offset the base controller's set point (tremor band: phase lead < 6°)
+    residual_highpass_hz: float | None = None
 
     def to_json(self):
         return dataclasses.asdict(self)
@@ -112,6 +115,13 @@ class PolicyFrontEnd:
             self.base = controllers.make(spec.residual, env, **dict(spec.residual_kwargs, **(controller_kwargs or {})))
         self._obs_scale = _obs_scale(self.obs_size)
         self._base_action = np.zeros(2)
+        self._hp_alpha = None
+        if spec.residual_highpass_hz is not None:
+            if not spec.residual_highpass_hz > 0:
+                raise ValueError(f"residual_highpass_hz must be > 0 Hz or None, got {spec.residual_highpass_hz!r}")
+            rc = 1.0 / (2 * math.pi * float(spec.residual_highpass_hz))
+            self._hp_alpha = rc / (rc + float(base.control_dt))
+        self._hp_in, self._hp_out = np.zeros(2), np.zeros(2)
         self.size = self.obs_size + (4 * spec.history if spec.history else 0) + (2 if self.base else 0)
 
     def reset(self, seed=None):
@@ -120,6 +130,8 @@ class PolicyFrontEnd:
         if self.base is not None:
             self.base.reset(seed=seed)
         self._base_action[:] = 0.0
+        self._hp_in[:] = 0.0
+        self._hp_out[:] = 0.0
 
     def sense(self, obs, info):
         """Call once per control step with the env's observation and (device) info: updates the window and
@@ -141,7 +153,12 @@ class PolicyFrontEnd:
     def torque(self, action) -> np.ndarray:
         action = np.clip(np.asarray(action, float), -1.0, 1.0)
         if self.base is not None:
-            torque = self._base_action + self.spec.residual_limit * action
+            residual = self.spec.residual_limit * action
+            if self._hp_alpha is not None:      # one call per control step: y_k = α (y_{k-1} + x_k − x_{k-1})
+                self._hp_out = self._hp_alpha * (self._hp_out + residual - self._hp_in)
+                self._hp_in = residual
+                residual = self._hp_out
+            torque = self._base_action + residual
         else:
             torque = action * self.scale
         return np.clip(torque, self.low, self.high)
@@ -376,6 +393,37 @@ CONFIGS = {
                       "residual_limit": 1.5, "action_repeat": 5},
         "ranges": "assist", "episode_seconds": 3.0, "reward_scale": 0.01,
         "steps": 60000, "wall_s": 720, "n_envs": 2, "eval_every": 4000,
+        "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
+                            "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
+        "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "tawe-suppress-residual-sac": {
+        "description": "SAC residual on bmflc (high-passed at 1 Hz: no steady push against slow motion), "
+                       "history window, TAWESuppress-v0 under the suppress suite's realism rule (realistic "
+                       "device, nominal model)",
+        "algo": "sac", "env_id": "WristGym/TAWESuppress-v0",
+        "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
+        "controller_kwargs": {"model": "nominal"},
+        "front_end": {"task": "suppress", "history": 20, "history_every": 10, "residual": "bmflc",
+                      "residual_limit": 0.5, "action_repeat": 5, "residual_highpass_hz": 1.0},
+        "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
+        "steps": 150000, "wall_s": 1200, "n_envs": 1, "eval_every": 4000,
+        "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
+                            "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "tawe-assist-residual-sac": {
+        "description": "SAC residual on pd-bmflc, history window, TAWE-v0 (assist)",
+        "algo": "sac", "env_id": "WristGym/TAWE-v0", "env_kwargs": {}, "controller_kwargs": {},
+        "front_end": {"task": "assist", "history": 20, "history_every": 10, "residual": "pd-bmflc",
+                      "residual_limit": 1.5, "action_repeat": 5},
+        # the assist ranges, the passive impedance from 0 (the default suite's TAWE-v0 has none) to 1.3x measured
+        "ranges": {"tremor": ["parkinsonian", "essential", "jbme", "narrowband-parkinsonian", "narrowband-essential"],
+                   "reference": ["hold", "quasiperiodic"], "hand_scale": {"low": 0.8, "high": 1.2},
+                   "stiffness_scale": {"low": 0.0, "high": 1.3}, "damping_scale": {"low": 0.0, "high": 1.3},
+                   "tremor_rms_scale": {"low": 0.7, "high": 1.3}},
+        "episode_seconds": 3.0, "reward_scale": 0.01,
+        "steps": 150000, "wall_s": 1200, "n_envs": 1, "eval_every": 4000,
         "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
