@@ -110,6 +110,16 @@ def test_every_shipped_policy_runs_a_short_episode():
         assert np.all(np.isfinite(obs))
 
 
+def test_the_suppress_suite_runs_the_shipped_suppress_policy_by_default(tmp_path):
+    from wrist_gym.rl import has_shipped_policy
+    if not has_shipped_policy("sac", "WristGym/WristSuppress-v0"):
+        pytest.skip("no suppress policy shipped")
+    run_suite("suppress-smoke", out=tmp_path, progress=False)
+    records = read_results(tmp_path / "results.jsonl")
+    sac = [r for r in records if r["controller"] == "sac"]
+    assert len(sac) == 1 and not sac[0]["terminated"] and not sac[0]["unstable"], sac
+
+
 def test_an_episode_that_ends_early_still_gets_metrics():
     from wrist_gym.benchmarks.metrics import episode_metrics
     n = 400                                                    # 0.8 s at 500 Hz: shorter than the 1 s skip
