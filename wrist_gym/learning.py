@@ -653,7 +653,9 @@ def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=
                          "command": f"wrist-gym train --config {name} --seed {seed}"},
             "versions": _versions(), "curve": state["curve"]}
     card = {"trained_on": f"{config['env_id']} ({config['front_end']['task']}), {config['description']}; "
-                          f"randomised per episode: {config['ranges']} ranges of wrist_gym.randomization",
+                          "randomised per episode: " + (f"the {config['ranges']} ranges of wrist_gym.randomization"
+                                                      if isinstance(config["ranges"], str)
+                                                      else f"the ranges {json.dumps(config['ranges'])}"),
             "evaluation": {"scenario": f"{config['eval']['reference']} + {config['eval']['tremor']}, "
                                        f"{config['eval']['seconds']} s, seeds {config['eval']['seeds']}",
                            **{k: final[k] for k in ("mean_return", "reduction_db", "ended_early")},
