@@ -217,3 +217,18 @@ def test_train_config_writes_a_safe_policy_curve_and_resumes(tmp_path):
             obs, *_, info = env.step(ctrl.act(obs, {"time": info["time"]}))
     finally:
         controllers.unregister(name)
+
+
+def test_a_recurrent_ppo_config_trains_and_evaluates_with_its_lstm_state(tmp_path):
+    pytest.importorskip("sb3_contrib")
+    from wrist_gym.learning import CONFIGS, train_config
+    config = json.loads(json.dumps(CONFIGS["suppress-recurrent-ppo"]))
+    config.update(episode_seconds=0.5, steps=128, wall_s=120, eval_every=64)
+    config["hyperparameters"].update(n_steps=64, batch_size=32, n_epochs=1, lstm_hidden_size=8, net_arch=[8])
+    config["eval"].update(seconds=1.5, seeds=[900])                # > the 1 s the reduction skips
+    (tmp_path / "rppo.json").write_text(json.dumps(config))
+    path = train_config(str(tmp_path / "rppo.json"), out=tmp_path / "out")
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert path.suffix == ".zip" and path.is_file() and (path.parent / "curve.png").is_file()
+    assert meta["training"]["steps"] >= 128 and len(meta["curve"]) >= 2
+    assert all(np.isfinite(c["reduction_db"]) for c in meta["curve"])

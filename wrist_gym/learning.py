@@ -428,6 +428,21 @@ CONFIGS = {
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
     },
+    "suppress-recurrent-ppo": {
+        "description": "RecurrentPPO (sb3-contrib, LSTM 64) residual on bmflc, no history window (the LSTM is the "
+                       "memory), WristSuppress-v0 under the realism rule; a comparison run, not shipped (an LSTM "
+                       "policy is not readable by the safe loader)",
+        "algo": "recurrent-ppo", "env_id": "WristGym/WristSuppress-v0",
+        "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
+        "controller_kwargs": {"model": "nominal"},
+        "front_end": {"task": "suppress", "history": 0, "history_every": 10, "residual": "bmflc",
+                      "residual_limit": 0.5, "action_repeat": 5},
+        "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
+        "steps": 200000, "wall_s": 600, "n_envs": 1, "eval_every": 4096,
+        "hyperparameters": {"n_steps": 1024, "batch_size": 128, "n_epochs": 5, "net_arch": [64], "gamma": 0.97,
+                            "learning_rate": 3e-4, "lstm_hidden_size": 64, "ent_coef": 0.0},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
     "smoke": {
         "description": "a few hundred steps to test the pipeline (CI)",
         "algo": "sac", "env_id": "WristGym/WristSuppress-v0", "env_kwargs": {}, "controller_kwargs": {},
@@ -515,6 +530,8 @@ def evaluate(config, predict, seeds=None) -> dict:
         def reset(seed):
             front.reset(seed)
             state["k"] = 0
+            if hasattr(predict, "reset"):          # a recurrent policy: a new episode clears its state
+                predict.reset()
 
         def act(obs, info):
             front.sense(obs, info)
@@ -587,7 +604,19 @@ def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=
     vec.seed(seed)
     hp = dict(config["hyperparameters"])
     net = hp.pop("net_arch")
-    algo = {"sac": SAC, "ppo": PPO}[config["algo"]]
+    policy_kwargs = {"net_arch": net}
+    recurrent = config["algo"] == "recurrent-ppo"
+    if recurrent:                                       # sb3-contrib (pip install sb3-contrib)
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError as error:
+            raise ImportError(f"config {name!r} (algo recurrent-ppo) needs sb3-contrib: "
+                              f"pip install \"wrist-gym[rl]\" (or pip install sb3-contrib)") from error
+        policy_kwargs["lstm_hidden_size"] = hp.pop("lstm_hidden_size", 64)
+    algos = {"sac": SAC, "ppo": PPO, **({"recurrent-ppo": RecurrentPPO} if recurrent else {})}
+    if config["algo"] not in algos:
+        raise ValueError(f"unknown algo {config['algo']!r} in config {name!r}; valid: sac, ppo, recurrent-ppo")
+    algo = algos[config["algo"]]
     checkpoint = folder / "checkpoint.zip"
     curve_path = folder / "curve.json"
     state = {"curve": [], "wall_before": 0.0}
@@ -598,14 +627,27 @@ def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=
         if curve_path.is_file():
             state.update(json.loads(curve_path.read_text()))
     else:
-        model = algo("MlpPolicy", vec, seed=seed, verbose=0, device="cpu", policy_kwargs={"net_arch": net}, **hp)
+        model = algo("MlpLstmPolicy" if recurrent else "MlpPolicy", vec, seed=seed, verbose=0, device="cpu",
+                     policy_kwargs=policy_kwargs, **hp)
     base_eval = None
     if config["front_end"].get("residual"):             # the base controller alone (policy action 0)
         base_eval = evaluate(config, lambda x: np.zeros(2))
 
-    def predict(x):
-        action, _ = model.predict(x, deterministic=True)
-        return action
+    class Predict:                                       # stateless for MLPs; carries the LSTM state otherwise
+        def __init__(self):
+            self.reset()
+
+        def reset(self):
+            self.lstm, self.start = None, np.ones(1, bool)
+
+        def __call__(self, x):
+            if not recurrent:
+                return model.predict(x, deterministic=True)[0]
+            action, self.lstm = model.predict(x, state=self.lstm, episode_start=self.start, deterministic=True)
+            self.start = np.zeros(1, bool)
+            return action
+
+    predict = Predict()
 
     start = time.perf_counter()
 
@@ -643,6 +685,14 @@ def train_config(name, out="out/train", steps=None, wall_s=None, seed=0, resume=
         record()
     vec.close()
     final = state["curve"][-1]
+    if recurrent:                                       # no safe file for an LSTM: the SB3 zip + the curve
+        path = folder / f"{name}.zip"
+        model.save(path)
+        path.with_suffix(".json").write_text(json.dumps(
+            {"name": name, "algo": config["algo"], "training": {"config": config, "seed": seed,
+             "steps": int(model.num_timesteps), "wall_s": final["wall_s"]}, "versions": _versions(),
+             "curve": state["curve"]}, indent=2, default=_json_default))
+        return path
     meta = {"name": name, "algo": config["algo"], "env_id": config["env_id"], "task": config["front_end"]["task"],
             "front_end": config["front_end"], "env_kwargs": config.get("env_kwargs", {}),
             "controller_kwargs": config.get("controller_kwargs", {}),
