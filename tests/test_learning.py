@@ -69,6 +69,26 @@ def test_residual_with_zero_action_is_the_base_controller():
     assert np.allclose(wrapped.front.torque(np.ones(2)) - wrapped.front._base_action, 0.5)
 
 
+def test_residual_highpass_removes_a_steady_correction_and_reset_clears_it():
+    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=2.0)
+    spec = FrontEndSpec(task="assist", history=0, residual="pd-bmflc", residual_limit=1.0, residual_highpass_hz=1.0)
+    wrapped = PolicyEnv(env, spec)
+    wrapped.reset(seed=0)
+    front = wrapped.front
+    dt = env.unwrapped.control_dt
+    alpha = (1 / (2 * np.pi)) / (1 / (2 * np.pi) + dt)
+    residuals = [front.torque(np.full(2, 0.5)) - front._base_action for _ in range(3)]
+    # a constant action steps in, then decays as a 1st-order high-pass: α·x, then α²·x, ...
+    assert np.allclose(residuals[0], 0.5 * alpha) and np.allclose(residuals[2], 0.5 * alpha ** 3)
+    for _ in range(int(3.0 / dt)):                    # 3 s of the same action: the steady part is gone
+        residual = front.torque(np.full(2, 0.5)) - front._base_action
+    assert np.all(np.abs(residual) < 1e-6)
+    wrapped.reset(seed=0)                              # reset clears the filter: the step again
+    assert np.allclose(front.torque(np.full(2, 0.5)) - front._base_action, 0.5 * alpha)
+    with pytest.raises(ValueError, match="residual_highpass_hz"):
+        PolicyEnv(gymnasium.make("WristGym/Wrist-v0"), FrontEndSpec(residual="pd", residual_highpass_hz=0.0))
+
+
 # --- randomisation without recompilation ---------------------------------------------------------------
 SETTINGS = {"tremor": "narrowband-essential", "tremor_kwargs": {"rms": 0.3}, "reference": "quasiperiodic",
             "hand_scale": 1.15, "stiffness": (1.3, 2.0), "damping": (0.05, 0.1), "obs_noise": 1e-3}
@@ -253,3 +273,18 @@ def test_train_config_with_subprocesses_and_a_bad_vec_is_refused(tmp_path):
     with pytest.raises(ValueError, match="unknown vec 'threads'; valid: batched, subproc"):
         train_config("smoke", out=tmp_path / "x", steps=60, vec="threads")
     assert not (tmp_path / "x").exists()
+
+
+def test_a_recurrent_ppo_config_trains_and_evaluates_with_its_lstm_state(tmp_path):
+    pytest.importorskip("sb3_contrib")
+    from wrist_gym.learning import CONFIGS, train_config
+    config = json.loads(json.dumps(CONFIGS["suppress-recurrent-ppo"]))
+    config.update(episode_seconds=0.5, steps=128, wall_s=120, eval_every=64)
+    config["hyperparameters"].update(n_steps=64, batch_size=32, n_epochs=1, lstm_hidden_size=8, net_arch=[8])
+    config["eval"].update(seconds=1.5, seeds=[900])                # > the 1 s the reduction skips
+    (tmp_path / "rppo.json").write_text(json.dumps(config))
+    path = train_config(str(tmp_path / "rppo.json"), out=tmp_path / "out")
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert path.suffix == ".zip" and path.is_file() and (path.parent / "curve.png").is_file()
+    assert meta["training"]["steps"] >= 128 and len(meta["curve"]) >= 2
+    assert all(np.isfinite(c["reduction_db"]) for c in meta["curve"])

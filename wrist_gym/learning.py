@@ -81,6 +81,9 @@ class FrontEndSpec:
     residual_kwargs: dict = dataclasses.field(default_factory=dict)
     residual_limit: float = 1.0              # N·m of correction at |action| = 1
     action_repeat: int = 1
+    #: a causal 1st-order high-pass (Hz) on the residual torque (None: none): the correction keeps no steady
+    #: part, so a learned bias cannot offset the base controller's set point (tremor band: phase lead < 6°)
+    residual_highpass_hz: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -124,6 +127,13 @@ class PolicyFrontEnd:
             self.base = controllers.make(spec.residual, env, **dict(spec.residual_kwargs, **(controller_kwargs or {})))
         self._obs_scale = _obs_scale(self.obs_size)
         self._base_action = np.zeros(2)
+        self._hp_alpha = None
+        if spec.residual_highpass_hz is not None:
+            if not spec.residual_highpass_hz > 0:
+                raise ValueError(f"residual_highpass_hz must be > 0 Hz or None, got {spec.residual_highpass_hz!r}")
+            rc = 1.0 / (2 * math.pi * float(spec.residual_highpass_hz))
+            self._hp_alpha = rc / (rc + float(base.control_dt))
+        self._hp_in, self._hp_out = np.zeros(2), np.zeros(2)
         self.size = self.obs_size + (4 * spec.history if spec.history else 0) + (2 if self.base else 0)
 
     def reset(self, seed: int | None = None) -> None:
@@ -132,6 +142,8 @@ class PolicyFrontEnd:
         if self.base is not None:
             self.base.reset(seed=seed)
         self._base_action[:] = 0.0
+        self._hp_in[:] = 0.0
+        self._hp_out[:] = 0.0
 
     def sense(self, obs: npt.ArrayLike, info: Mapping[str, Any] | None) -> None:
         """Call once per control step with the env's observation and (device) info: updates the window and
@@ -153,7 +165,12 @@ class PolicyFrontEnd:
     def torque(self, action: npt.ArrayLike) -> np.ndarray:
         action = np.clip(np.asarray(action, float), -1.0, 1.0)
         if self.base is not None:
-            torque = self._base_action + self.spec.residual_limit * action
+            residual = self.spec.residual_limit * action
+            if self._hp_alpha is not None:      # one call per control step: y_k = α (y_{k-1} + x_k − x_{k-1})
+                self._hp_out = self._hp_alpha * (self._hp_out + residual - self._hp_in)
+                self._hp_in = residual
+                residual = self._hp_out
+            torque = self._base_action + residual
         else:
             torque = action * self.scale
         return np.clip(torque, self.low, self.high)
@@ -395,6 +412,52 @@ CONFIGS = {
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
     },
+    "tawe-suppress-residual-sac": {
+        "description": "SAC residual on bmflc (high-passed at 1 Hz: no steady push against slow motion), "
+                       "history window, TAWESuppress-v0 under the suppress suite's realism rule (realistic "
+                       "device, nominal model)",
+        "algo": "sac", "env_id": "WristGym/TAWESuppress-v0",
+        "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
+        "controller_kwargs": {"model": "nominal"},
+        "front_end": {"task": "suppress", "history": 20, "history_every": 10, "residual": "bmflc",
+                      "residual_limit": 0.5, "action_repeat": 5, "residual_highpass_hz": 1.0},
+        "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
+        "steps": 150000, "wall_s": 1200, "n_envs": 1, "eval_every": 4000,
+        "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
+                            "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "tawe-assist-residual-sac": {
+        "description": "SAC residual on pd-bmflc, history window, TAWE-v0 (assist)",
+        "algo": "sac", "env_id": "WristGym/TAWE-v0", "env_kwargs": {}, "controller_kwargs": {},
+        "front_end": {"task": "assist", "history": 20, "history_every": 10, "residual": "pd-bmflc",
+                      "residual_limit": 1.5, "action_repeat": 5},
+        # the assist ranges, the passive impedance from 0 (the default suite's TAWE-v0 has none) to 1.3x measured
+        "ranges": {"tremor": ["parkinsonian", "essential", "jbme", "narrowband-parkinsonian", "narrowband-essential"],
+                   "reference": ["hold", "quasiperiodic"], "hand_scale": {"low": 0.8, "high": 1.2},
+                   "stiffness_scale": {"low": 0.0, "high": 1.3}, "damping_scale": {"low": 0.0, "high": 1.3},
+                   "tremor_rms_scale": {"low": 0.7, "high": 1.3}},
+        "episode_seconds": 3.0, "reward_scale": 0.01,
+        "steps": 150000, "wall_s": 1200, "n_envs": 1, "eval_every": 4000,
+        "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
+                            "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
+        "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "suppress-recurrent-ppo": {
+        "description": "RecurrentPPO (sb3-contrib, LSTM 64) residual on bmflc, no history window (the LSTM is the "
+                       "memory), WristSuppress-v0 under the realism rule; a comparison run, not shipped (an LSTM "
+                       "policy is not readable by the safe loader)",
+        "algo": "recurrent-ppo", "env_id": "WristGym/WristSuppress-v0",
+        "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
+        "controller_kwargs": {"model": "nominal"},
+        "front_end": {"task": "suppress", "history": 0, "history_every": 10, "residual": "bmflc",
+                      "residual_limit": 0.5, "action_repeat": 5},
+        "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
+        "steps": 200000, "wall_s": 600, "n_envs": 1, "eval_every": 4096,
+        "hyperparameters": {"n_steps": 1024, "batch_size": 128, "n_epochs": 5, "net_arch": [64], "gamma": 0.97,
+                            "learning_rate": 3e-4, "lstm_hidden_size": 64, "ent_coef": 0.0},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
     "smoke": {
         "description": "a few hundred steps to test the pipeline (CI)",
         "algo": "sac", "env_id": "WristGym/WristSuppress-v0", "env_kwargs": {}, "controller_kwargs": {},
@@ -627,6 +690,8 @@ def evaluate(config: Mapping[str, Any], predict: Callable[[np.ndarray], np.ndarr
         def reset(seed):
             front.reset(seed)
             state["k"] = 0
+            if hasattr(predict, "reset"):          # a recurrent policy: a new episode clears its state
+                predict.reset()
 
         def act(obs, info):
             front.sense(obs, info)
@@ -710,7 +775,19 @@ def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "ou
     vec.seed(seed)
     hp = dict(config["hyperparameters"])
     net = hp.pop("net_arch")
-    algo = {"sac": SAC, "ppo": PPO}[config["algo"]]
+    policy_kwargs = {"net_arch": net}
+    recurrent = config["algo"] == "recurrent-ppo"
+    if recurrent:                                       # sb3-contrib (pip install sb3-contrib)
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError as error:
+            raise ImportError(f"config {name!r} (algo recurrent-ppo) needs sb3-contrib: "
+                              f"pip install \"wrist-gym[rl]\" (or pip install sb3-contrib)") from error
+        policy_kwargs["lstm_hidden_size"] = hp.pop("lstm_hidden_size", 64)
+    algos = {"sac": SAC, "ppo": PPO, **({"recurrent-ppo": RecurrentPPO} if recurrent else {})}
+    if config["algo"] not in algos:
+        raise ValueError(f"unknown algo {config['algo']!r} in config {name!r}; valid: sac, ppo, recurrent-ppo")
+    algo = algos[config["algo"]]
     checkpoint = folder / "checkpoint.zip"
     curve_path = folder / "curve.json"
     state = {"curve": [], "wall_before": 0.0}
@@ -721,14 +798,27 @@ def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "ou
         if curve_path.is_file():
             state.update(json.loads(curve_path.read_text()))
     else:
-        model = algo("MlpPolicy", vec, seed=seed, verbose=0, device="cpu", policy_kwargs={"net_arch": net}, **hp)
+        model = algo("MlpLstmPolicy" if recurrent else "MlpPolicy", vec, seed=seed, verbose=0, device="cpu",
+                     policy_kwargs=policy_kwargs, **hp)
     base_eval = None
     if config["front_end"].get("residual"):             # the base controller alone (policy action 0)
         base_eval = evaluate(config, lambda x: np.zeros(2))
 
-    def predict(x):
-        action, _ = model.predict(x, deterministic=True)
-        return action
+    class Predict:                                       # stateless for MLPs; carries the LSTM state otherwise
+        def __init__(self):
+            self.reset()
+
+        def reset(self):
+            self.lstm, self.start = None, np.ones(1, bool)
+
+        def __call__(self, x):
+            if not recurrent:
+                return model.predict(x, deterministic=True)[0]
+            action, self.lstm = model.predict(x, state=self.lstm, episode_start=self.start, deterministic=True)
+            self.start = np.zeros(1, bool)
+            return action
+
+    predict = Predict()
 
     start = time.perf_counter()
 
@@ -766,6 +856,14 @@ def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "ou
         record()
     vec.close()
     final = state["curve"][-1]
+    if recurrent:                                       # no safe file for an LSTM: the SB3 zip + the curve
+        path = folder / f"{name}.zip"
+        model.save(path)
+        path.with_suffix(".json").write_text(json.dumps(
+            {"name": name, "algo": config["algo"], "training": {"config": config, "seed": seed,
+             "steps": int(model.num_timesteps), "wall_s": final["wall_s"]}, "versions": _versions(),
+             "curve": state["curve"]}, indent=2, default=_json_default))
+        return path
     meta = {"name": name, "algo": config["algo"], "env_id": config["env_id"], "task": config["front_end"]["task"],
             "front_end": config["front_end"], "env_kwargs": config.get("env_kwargs", {}),
             "controller_kwargs": config.get("controller_kwargs", {}),
@@ -776,7 +874,9 @@ def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "ou
                          "command": f"wrist-gym train --config {name} --seed {seed}"},
             "versions": _versions(), "curve": state["curve"]}
     card = {"trained_on": f"{config['env_id']} ({config['front_end']['task']}), {config['description']}; "
-                          f"randomised per episode: {config['ranges']} ranges of wrist_gym.randomization",
+                          "randomised per episode: " + (f"the {config['ranges']} ranges of wrist_gym.randomization"
+                                                      if isinstance(config["ranges"], str)
+                                                      else f"the ranges {json.dumps(config['ranges'])}"),
             "evaluation": {"scenario": f"{config['eval']['reference']} + {config['eval']['tremor']}, "
                                        f"{config['eval']['seconds']} s, seeds {config['eval']['seeds']}",
                            **{k: final[k] for k in ("mean_return", "reduction_db", "ended_early")},
