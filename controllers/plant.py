@@ -91,7 +91,8 @@ class NominalPlant:
         """The relinearisation as a generator, one yield per phase, results staged until :meth:`commit`:
 
         0. the MuJoCo configuration of the posture (closed-form kinematics); on TAWE then
-        1. the loop closure (Newton from the last solution);
+        1. the loop closure (Newton from the last solution; in the same phase as 0 except for ``"linear"``,
+           whose five phases fill the MPC's five steps per relinearisation);
         then the tangent map, J_u, the holding torque g and, with ``level="dynamics"``, the reduced mass matrix
         M = Gᵀ M_full G and its derivatives ∂M/∂q_k (MuJoCo's M at consistently perturbed postures: the
         Christoffel symbols); with ``level="linear"`` two more phases, the A columns, then B, B_d and c, by
@@ -112,7 +113,8 @@ class NominalPlant:
         d.qpos[:] = w.configuration(state[0], state[1])
         d.qvel[:] = 0.0
         if self.exo is not None:
-            yield
+            if level == "linear":      # the MPC's five phases fill its five steps; the others close the loop at once
+                yield
             w.loop.close(state[:2].copy())
         # one forward at zero velocity gives the tangent map (positions only) and the holding torque; one more
         # with the measured velocity and the action gives the state the finite differences start from
