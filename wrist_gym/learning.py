@@ -432,7 +432,7 @@ CONFIGS = {
         "algo": "sac", "env_id": "WristGym/TAWE-v0", "env_kwargs": {}, "controller_kwargs": {},
         "front_end": {"task": "assist", "history": 20, "history_every": 10, "residual": "pd-bmflc",
                       "residual_limit": 1.5, "action_repeat": 5},
-        # the assist ranges, the passive impedance from 0 (the default suite's TAWE-v0 has none) to 1.3x measured
+        # the assist ranges, the passive impedance from 0 to 1.3x measured (the suites use 1x: below 0.7x is outside them)
         "ranges": {"tremor": ["parkinsonian", "essential", "jbme", "narrowband-parkinsonian", "narrowband-essential"],
                    "reference": ["hold", "quasiperiodic"], "hand_scale": {"low": 0.8, "high": 1.2},
                    "stiffness_scale": {"low": 0.0, "high": 1.3}, "damping_scale": {"low": 0.0, "high": 1.3},
