@@ -648,12 +648,14 @@ def _eval_env(config):
     return gymnasium.make(config["env_id"], **kwargs)
 
 
-def tremor_power(angles: npt.ArrayLike, fs: float, skip_s: float = 1.0) -> float:
-    """Power of the angles above 2 Hz (causal-free: a zero-phase 2nd-order Butterworth), after ``skip_s``."""
-    from scipy.signal import butter, sosfiltfilt
-    sos = butter(2, 2.0 / (fs / 2), btype="high", output="sos")
-    x = np.asarray(angles, float)[int(skip_s * fs):]
-    return float(np.mean(sosfiltfilt(sos, x, axis=0) ** 2)) if len(x) > 12 else float("nan")
+def tremor_power(angles: npt.ArrayLike, fs: float, tremor: str, skip_s: float = 1.0) -> float:
+    """The benchmark's tremor-band power of the angles (:func:`wrist_gym.benchmarks.metrics.band_power` over
+    ``tremor_band(tremor)``, after ``skip_s`` or half the episode if it is shorter): training curves and
+    ``wrist-gym bench`` measure tremor with the same definition."""
+    from .benchmarks.metrics import band_power, tremor_band
+    x = np.asarray(angles, float)
+    skip = min(int(skip_s * fs), len(x) // 2)
+    return band_power(x[skip:], fs, tremor_band(tremor)) if len(x) - skip > 12 else float("nan")
 
 
 def run_controller(config: Mapping[str, Any],
@@ -672,7 +674,7 @@ def run_controller(config: Mapping[str, Any],
         done = terminated or truncated
     fs = 1.0 / env.unwrapped.control_dt
     env.close()
-    return total, tremor_power(angles, fs), bool(terminated or info.get("unstable", False))
+    return total, tremor_power(angles, fs, config["eval"]["tremor"]), bool(terminated or info.get("unstable", False))
 
 
 def evaluate(config: Mapping[str, Any], predict: Callable[[np.ndarray], np.ndarray] | None,
