@@ -412,6 +412,18 @@ CONFIGS = {
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
     },
+    "assist-residual-sac-hp": {
+        "description": "SAC residual on pd-bmflc, history window, the residual high-passed at 1 Hz in training "
+                       "(limit 1 N·m), Wrist-v0 (assist), 30 min on an idle 2-core machine",
+        "algo": "sac", "env_id": "WristGym/Wrist-v0", "env_kwargs": {}, "controller_kwargs": {},
+        "front_end": {"task": "assist", "history": 20, "history_every": 10, "residual": "pd-bmflc",
+                      "residual_limit": 1.0, "action_repeat": 5, "residual_highpass_hz": 1.0},
+        "ranges": "assist", "episode_seconds": 3.0, "reward_scale": 0.01,
+        "steps": 400000, "wall_s": 1800, "n_envs": 2, "eval_every": 10000,
+        "hyperparameters": {"learning_starts": 2000, "batch_size": 256, "buffer_size": 100000, "net_arch": [128, 128], "gamma": 0.97,
+                            "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
     "tawe-suppress-residual-sac": {
         "description": "SAC residual on bmflc (high-passed at 1 Hz: no steady push against slow motion), "
                        "history window, TAWESuppress-v0 under the suppress suite's realism rule (realistic "
