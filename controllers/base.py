@@ -48,6 +48,9 @@ class Controller:
         self.time = 0.0
         self.step_index = 0
         self._ready = True
+        plant = getattr(self, "plant", None)
+        if plant is not None and hasattr(plant, "reset"):
+            plant.reset()
         self._reset()
 
     def act(self, obs: npt.ArrayLike, info: Mapping[str, Any] | None = None) -> np.ndarray:

@@ -76,8 +76,19 @@ class NominalPlant:
         self._full_mass = np.zeros((m.nv, m.nv))
         if env.exo:
             self._exo_input_dofs = self.wrist.loop.dofs[:2]   # J1, J2 of the closed chain
+        d = self.wrist.data
+        self._initial_data = (d.qpos.copy(), d.qvel.copy(), d.ctrl.copy(), d.qacc_warmstart.copy())
+        self._initial_kinematics = self.wrist._kinematics_current
 
     LEVELS = ("kinematics", "dynamics", "linear")
+
+    def reset(self) -> None:
+        """Back to the MjData of construction (positions, velocities, controls, the solver's warm start, from
+        which the loop closure's Newton and the finite differences start): an episode after a reset repeats,
+        to the bit, the episode of a fresh controller, whatever ran before (ARS's paired rollouts need it)."""
+        d = self.wrist.data
+        d.qpos[:], d.qvel[:], d.ctrl[:], d.qacc_warmstart[:] = self._initial_data
+        self.wrist._kinematics_current = self._initial_kinematics
 
     def linearize(self, state: np.ndarray, action: np.ndarray) -> NominalPlant:
         """Relinearise about state (q1, q2, q̇1, q̇2) with the action held; updates A, B, B_d, c, J_u, g."""

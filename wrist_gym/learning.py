@@ -182,15 +182,50 @@ def controller_info(env: gymnasium.Env, info: dict[str, Any]) -> dict[str, Any]:
     return device_info(info) if env.unwrapped.task.name == "suppress" else info
 
 
+class TremorBandShaping:
+    """A training-only reward term for the assist task: ``−Σ W_i hp(q_i − ρ_i)²`` per control step, hp the
+    causal 2nd-order Butterworth high-pass at ``band_hz`` of the true tracking error (the tremor-band error;
+    the suppress task's ``reward_tremor`` on the assist error). Set by a config's ``"shaping"``.
+
+    Why: once a base controller cancels the tremor, the assist reward (the MPC paper's stage cost) is almost
+    all effort and voluntary lag; the tremor-band error that the benchmark measures is 1e-4 of it, so a
+    policy trained on it learns to track the voluntary motion (measured: docs/rl.md) and not to suppress."""
+
+    def __init__(self, weights: Sequence[float], band_hz: float, control_dt: float) -> None:
+        from .tasks import _Biquad, _weights
+        self.weights = _weights(weights, "shaping tremor_weights", 2).tolist()
+        self.filter = _Biquad(float(band_hz), 1.0 / control_dt, "high")
+
+    def reset(self) -> None:
+        self.filter.reset()
+
+    def __call__(self, angles: npt.ArrayLike, reference: npt.ArrayLike) -> float:
+        h1 = self.filter(0, float(angles[0]) - float(reference[0]))
+        h2 = self.filter(1, float(angles[1]) - float(reference[1]))
+        return -(self.weights[0] * h1 * h1 + self.weights[1] * h2 * h2)
+
+
+def make_shaping(config: Mapping[str, Any], env: gymnasium.Env) -> TremorBandShaping | None:
+    """The config's training-only reward term (``"shaping": {"tremor_weights": [..], "band_hz": 2.0}``), or None."""
+    shaping = config.get("shaping")
+    if not shaping:
+        return None
+    unknown = sorted(set(shaping) - {"tremor_weights", "band_hz"})
+    if unknown:
+        raise ValueError(f"unknown shaping field(s) {unknown}; valid: tremor_weights, band_hz")
+    return TremorBandShaping(shaping["tremor_weights"], shaping.get("band_hz", 2.0), env.unwrapped.control_dt)
+
+
 class PolicyEnv(gymnasium.Wrapper):
     """The env as the policy sees it in training: observations and actions through a :class:`PolicyFrontEnd`,
     ``action_repeat`` control steps per action (rewards summed), rewards × ``reward_scale``; ``info`` gains
     ``tremor_hp_power`` pieces for the evaluation (see :func:`evaluate`)."""
 
     def __init__(self, env: gymnasium.Env, spec: FrontEndSpec, reward_scale: float = 1.0,
-                 controller_kwargs: Mapping[str, Any] | None = None) -> None:
+                 controller_kwargs: Mapping[str, Any] | None = None, shaping: TremorBandShaping | None = None) -> None:
         super().__init__(env)
         self.front = PolicyFrontEnd(env, spec, controller_kwargs)
+        self.shaping = shaping
         self.reward_scale = float(reward_scale)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, shape=(self.front.size,), dtype=np.float32)
@@ -200,6 +235,8 @@ class PolicyEnv(gymnasium.Wrapper):
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
         self.front.reset(seed=seed)
+        if self.shaping is not None:
+            self.shaping.reset()
         self.front.sense(obs, controller_info(self.env, info))
         self._obs = obs
         return self.front.observation(obs), info
@@ -209,6 +246,8 @@ class PolicyEnv(gymnasium.Wrapper):
         for i in range(self.front.spec.action_repeat):
             obs, reward, terminated, truncated, info = self.env.step(self.front.torque(action))
             total += reward
+            if self.shaping is not None:
+                total += self.shaping(info["angles"], info["reference"])
             if terminated or truncated:
                 break
             self.front.sense(obs, controller_info(self.env, info))
@@ -227,7 +266,8 @@ def _layers_from_state(state, prefix):
 
 
 class Actor:
-    """The deterministic action of an MLP actor from its tensors (numpy): SAC tanh(mu(h)), PPO clip(mean)."""
+    """The deterministic action of an MLP actor from its tensors (numpy): SAC tanh(mu(h)), PPO clip(mean),
+    ARS clip(W x + b) (a linear policy)."""
 
     def __init__(self, state: dict, config: dict) -> None:
         self.algo = config["algo"]
@@ -241,8 +281,10 @@ class Actor:
             hidden, head = _layers_from_state(state, "latent_pi."), ("mu.weight", "mu.bias")
         elif self.algo == "ppo":
             hidden, head = _layers_from_state(state, "mlp_extractor.policy_net."), ("action_net.weight", "action_net.bias")
+        elif self.algo == "ars":                 # a linear policy (the observation normalisation folded in)
+            hidden, head = [], ("linear.weight", "linear.bias")
         else:
-            raise ValueError(f"unknown algorithm {self.algo!r}; valid: sac, ppo")
+            raise ValueError(f"unknown algorithm {self.algo!r}; valid: sac, ppo, ars")
         missing = [k for pair in hidden + [head] for k in pair if k not in state]
         if missing or not hidden and head[0] not in state:
             raise ValueError(f"the policy weights lack {missing or [head[0]]}")
@@ -271,10 +313,16 @@ def actor_state(model: BaseAlgorithm) -> dict:
 def save_policy(model: BaseAlgorithm, path: str | os.PathLike[str], config: dict,
                 card: dict | None = None) -> pathlib.Path:
     """``<path>.pt`` (the actor's state dict) + ``<path>.json`` (``config`` + ``model_card``)."""
+    return save_weights(actor_state(model), path, config, card)
+
+
+def save_weights(state: Mapping[str, Any], path: str | os.PathLike[str], config: dict,
+                 card: dict | None = None) -> pathlib.Path:
+    """``<path>.pt`` (a plain dict of named tensors) + ``<path>.json`` (``config`` + ``model_card``)."""
     import torch
     path = pathlib.Path(path).with_suffix(".pt")
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(actor_state(model), path)
+    torch.save(dict(state), path)
     meta = dict(config, format=SAFE_FORMAT, model_card=card or {})
     path.with_suffix(".json").write_text(json.dumps(meta, indent=2, default=_json_default))
     return path
@@ -455,6 +503,58 @@ CONFIGS = {
                             "train_freq": 1, "gradient_steps": 1, "learning_rate": 3e-4, "ent_coef": "auto_0.02"},
         "eval": {"reference": "hold", "tremor": "parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
     },
+    "assist-residual-ars": {
+        "description": "ARS (linear policy, paired rollouts) residual on pd-bmflc, history window, the residual "
+                       "high-passed at 1 Hz, Wrist-v0 (assist)",
+        "algo": "ars", "env_id": "WristGym/Wrist-v0", "controller_kwargs": {}, "env_kwargs": {},
+        "front_end": {"task": "assist", "history": 4, "history_every": 5, "residual": "pd-bmflc",
+                      "residual_limit": 0.5, "action_repeat": 1, "residual_highpass_hz": 1.0},
+        "ranges": "assist", "episode_seconds": 3.0, "reward_scale": 0.01,
+        "steps": 3000000, "wall_s": 900, "eval_every_iterations": 5,
+        "hyperparameters": {"directions": 8, "top": 8, "step_size": 0.2, "noise": 0.03, "normalize": False},
+        "shaping": {"tremor_weights": [1000000.0, 1000000.0], "band_hz": 2.0},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "tawe-assist-residual-ars": {
+        "description": "ARS (linear policy, paired rollouts) residual on pd-bmflc, history window, the residual "
+                       "high-passed at 1 Hz, TAWE-v0 (assist)",
+        "algo": "ars", "env_id": "WristGym/TAWE-v0", "controller_kwargs": {}, "env_kwargs": {},
+        "front_end": {"task": "assist", "history": 4, "history_every": 5, "residual": "pd-bmflc",
+                      "residual_limit": 0.5, "action_repeat": 1, "residual_highpass_hz": 1.0},
+        "ranges": "assist", "episode_seconds": 3.0, "reward_scale": 0.01,
+        "steps": 3000000, "wall_s": 900, "eval_every_iterations": 5,
+        "hyperparameters": {"directions": 8, "top": 8, "step_size": 0.2, "noise": 0.03, "normalize": False},
+        "shaping": {"tremor_weights": [1000000.0, 1000000.0], "band_hz": 2.0},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "suppress-residual-ars": {
+        "description": "ARS (linear policy, paired rollouts) residual on bmflc, history window, the residual "
+                       "high-passed at 1 Hz, WristSuppress-v0 under the suppress suite's realism rule "
+                       "(realistic device, nominal model)",
+        "algo": "ars", "env_id": "WristGym/WristSuppress-v0",
+        "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
+        "controller_kwargs": {"model": "nominal"},
+        "front_end": {"task": "suppress", "history": 4, "history_every": 5, "residual": "bmflc",
+                      "residual_limit": 0.5, "action_repeat": 1, "residual_highpass_hz": 1.0},
+        "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
+        "steps": 3000000, "wall_s": 900, "eval_every_iterations": 5,
+        "hyperparameters": {"directions": 8, "top": 8, "step_size": 0.2, "noise": 0.03, "normalize": False},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
+    "tawe-suppress-residual-ars": {
+        "description": "ARS (linear policy, paired rollouts) residual on bmflc, history window, the residual "
+                       "high-passed at 1 Hz, TAWESuppress-v0 under the suppress suite's realism rule "
+                       "(realistic device, nominal model)",
+        "algo": "ars", "env_id": "WristGym/TAWESuppress-v0",
+        "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
+        "controller_kwargs": {"model": "nominal"},
+        "front_end": {"task": "suppress", "history": 4, "history_every": 5, "residual": "bmflc",
+                      "residual_limit": 0.5, "action_repeat": 1, "residual_highpass_hz": 1.0},
+        "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
+        "steps": 3000000, "wall_s": 900, "eval_every_iterations": 5,
+        "hyperparameters": {"directions": 8, "top": 8, "step_size": 0.2, "noise": 0.03, "normalize": False},
+        "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
+    },
     "suppress-recurrent-ppo": {
         "description": "RecurrentPPO (sb3-contrib, LSTM 64) residual on bmflc, no history window (the LSTM is the "
                        "memory), WristSuppress-v0 under the realism rule; a comparison run, not shipped (an LSTM "
@@ -508,8 +608,9 @@ def _randomized_env(config: dict) -> gymnasium.Env:
 
 def make_training_env(config: dict, seed: int = 0) -> PolicyEnv:
     """Randomized(one compiled env) -> PolicyEnv: what one training worker steps (``vec="subproc"``)."""
-    return PolicyEnv(_randomized_env(config), FrontEndSpec.from_json(config["front_end"]), config["reward_scale"],
-                     config.get("controller_kwargs"))
+    env = _randomized_env(config)
+    return PolicyEnv(env, FrontEndSpec.from_json(config["front_end"]), config["reward_scale"],
+                     config.get("controller_kwargs"), make_shaping(config, env))
 
 
 #: how ``train_config`` steps its envs (``--vec``): one batched vector env in-process, or SB3 subprocesses
@@ -539,6 +640,7 @@ class BatchedTrainingEnv:
         self.vector = WristVectorEnv.from_envs(envs, threads=threads)
         self.spec = FrontEndSpec.from_json(config["front_end"])
         self.fronts = [PolicyFrontEnd(env, self.spec, config.get("controller_kwargs")) for env in envs]
+        self.shapings = [make_shaping(config, env) for env in envs]
         self.reward_scale = float(config["reward_scale"])
         self._gym_envs = envs
         self._info_keys = DEVICE_INFO_KEYS if envs[0].unwrapped.task.name == "suppress" else None
@@ -560,6 +662,13 @@ class BatchedTrainingEnv:
         else:
             self.fronts[i].sense(obs, infos.row(i, self._info_keys))
 
+    def reset_seeded(self, seeds: Sequence[int]) -> np.ndarray:
+        """:meth:`reset` with one seed per env (seeds may repeat: the same draw, for paired rollouts)."""
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"reset_seeded needs {self.num_envs} seeds (one per env), got {len(seeds)}")
+        self._seeds = [int(s) for s in seeds]
+        return self.reset()
+
     def reset(self) -> np.ndarray:
         seeds = list(self._seeds)
         options = [dict(o) for o in self._options]
@@ -569,6 +678,8 @@ class BatchedTrainingEnv:
         out = np.empty((self.num_envs, self.fronts[0].size), np.float32)
         for i, front in enumerate(self.fronts):
             front.reset(seed=seeds[i])
+            if self.shapings[i] is not None:
+                self.shapings[i].reset()
             self._sense(i, obs[i], infos)
             out[i] = front.observation(obs[i])
             self.reset_infos[i] = self._row(infos, i)
@@ -593,6 +704,9 @@ class BatchedTrainingEnv:
             obs, rewards, term, trunc, infos = self.vector._step(torques, active, rows=True)
             for i in indices:
                 total[i] += rewards[i]
+                if self.shapings[i] is not None:
+                    row = infos.row(i, ("angles", "reference"))
+                    total[i] += self.shapings[i](row["angles"], row["reference"])
                 last[i] = (obs[i], infos)
                 if term[i] or trunc[i]:
                     terminated[i], truncated[i], active[i] = term[i], trunc[i], False
@@ -613,6 +727,8 @@ class BatchedTrainingEnv:
             for i in np.flatnonzero(dones).tolist():
                 step_infos[i]["terminal_observation"] = out[i].copy()
                 self.fronts[i].reset(seed=None)
+                if self.shapings[i] is not None:
+                    self.shapings[i].reset()
                 self._sense(i, obs[i], infos)
                 out[i] = self.fronts[i].observation(obs[i])
                 self.reset_infos[i] = self._row(infos, i)
@@ -775,12 +891,17 @@ def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "ou
     name = config["name"]
     steps = int(steps or config["steps"])
     wall_s = float(wall_s or config["wall_s"])
-    n_envs = int(n_envs or config["n_envs"])
+    n_envs = int(n_envs or config.get("n_envs", 1))
     vec_mode = vec or config.get("vec", "batched")
     if vec_mode not in VEC_MODES:
         raise ValueError(f"unknown vec {vec_mode!r}; valid: {', '.join(VEC_MODES)}")
     folder = pathlib.Path(out) / name
     folder.mkdir(parents=True, exist_ok=True)
+    if config["algo"] == "ars":                         # random search, not stable-baselines3 (wrist_gym.ars)
+        if vec_mode != "batched":
+            raise ValueError(f"config {name!r} (algo ars) runs its rollouts in one batched env; vec must be batched")
+        from .ars import train_ars
+        return train_ars(config, folder, steps, wall_s, seed=seed, resume=resume, progress_bar=progress_bar)
     if vec_mode == "batched":
         vec = make_batched_training_env(config, n_envs)
     else:
@@ -800,7 +921,7 @@ def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "ou
         policy_kwargs["lstm_hidden_size"] = hp.pop("lstm_hidden_size", 64)
     algos = {"sac": SAC, "ppo": PPO, **({"recurrent-ppo": RecurrentPPO} if recurrent else {})}
     if config["algo"] not in algos:
-        raise ValueError(f"unknown algo {config['algo']!r} in config {name!r}; valid: sac, ppo, recurrent-ppo")
+        raise ValueError(f"unknown algo {config['algo']!r} in config {name!r}; valid: sac, ppo, recurrent-ppo, ars")
     algo = algos[config["algo"]]
     checkpoint = folder / "checkpoint.zip"
     curve_path = folder / "curve.json"
@@ -878,15 +999,27 @@ def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "ou
              "steps": int(model.num_timesteps), "wall_s": final["wall_s"]}, "versions": _versions(),
              "curve": state["curve"]}, indent=2, default=_json_default))
         return path
+    meta, card = policy_metadata(config, seed=seed, steps=int(model.num_timesteps), wall_s=final["wall_s"],
+                                 n_envs=n_envs, vec_mode=vec_mode, budget={"steps": steps, "wall_s": wall_s},
+                                 curve=state["curve"], base_eval=base_eval, final=final, net_arch=net)
+    return save_policy(model, folder / name, meta, card)
+
+
+def policy_metadata(config: Mapping[str, Any], *, seed: int, steps: int, wall_s: float, n_envs: int, vec_mode: str,
+                    budget: Mapping[str, float], curve: Sequence[Mapping[str, Any]], base_eval: Mapping[str, Any] | None,
+                    final: Mapping[str, Any], net_arch: Sequence[int]) -> tuple[dict, dict]:
+    """(metadata, model card) of a trained policy's JSON: its config, training budget and curve, versions."""
+    name = config["name"]
     meta = {"name": name, "algo": config["algo"], "env_id": config["env_id"], "task": config["front_end"]["task"],
             "front_end": config["front_end"], "env_kwargs": config.get("env_kwargs", {}),
-            "controller_kwargs": config.get("controller_kwargs", {}),
-            "activation": "relu" if config["algo"] == "sac" else "tanh", "net_arch": net,
-            "training": {"config": config, "seed": seed, "steps": int(model.num_timesteps),
-                         "control_steps": int(model.num_timesteps) * config["front_end"]["action_repeat"],
-                         "wall_s": final["wall_s"], "n_envs": n_envs, "vec": vec_mode, "budget": {"steps": steps, "wall_s": wall_s},
+            "controller_kwargs": config.get("controller_kwargs", {}), "net_arch": list(net_arch),
+            "training": {"config": config, "seed": seed, "steps": int(steps),
+                         "control_steps": int(steps) * config["front_end"]["action_repeat"],
+                         "wall_s": wall_s, "n_envs": n_envs, "vec": vec_mode, "budget": dict(budget),
                          "command": f"wrist-gym train --config {name} --seed {seed}"},
-            "versions": _versions(), "curve": state["curve"]}
+            "versions": _versions(), "curve": list(curve)}
+    if config["algo"] in ("sac", "ppo"):
+        meta["activation"] = "relu" if config["algo"] == "sac" else "tanh"
     card = {"trained_on": f"{config['env_id']} ({config['front_end']['task']}), {config['description']}; "
                           "randomised per episode: " + (f"the {config['ranges']} ranges of wrist_gym.randomization"
                                                       if isinstance(config["ranges"], str)
@@ -896,4 +1029,4 @@ def train_config(name: str | os.PathLike[str], out: str | os.PathLike[str] = "ou
                            **{k: final[k] for k in ("mean_return", "reduction_db", "ended_early")},
                            **({"base_controller_reduction_db": base_eval["reduction_db"]} if base_eval else {})},
             "fails": "not measured outside its training distribution (references hold and quasiperiodic only)"}
-    return save_policy(model, folder / name, meta, card)
+    return meta, card
