@@ -34,11 +34,11 @@ if TYPE_CHECKING:
 
 # --- controllers: order and colours ----------------------------------------------------------------------
 CANONICAL = ("no-device", "intent", "none", "damping", "bmflc", "pd-lowpass", "pd", "computed-torque", "mpc",
-             "mpc-bmflc", "pd-bmflc", "smc", "sac", "ppo")
+             "mpc-bmflc", "pd-bmflc", "smc", "sac", "ppo", "ars")
 COLOURS = {
     "no-device": "#000000", "intent": "#000000", "none": "#7F7F7F",
     "pd": "#0072B2", "computed-torque": "#E69F00", "mpc": "#009E73", "mpc-bmflc": "#D55E00",
-    "pd-bmflc": "#56B4E9", "smc": "#CC79A7", "sac": "#882255",
+    "pd-bmflc": "#56B4E9", "smc": "#CC79A7", "sac": "#882255", "ars": "#661100",
     "damping": "#332288", "bmflc": "#44AA99", "pd-lowpass": "#999933", "ppo": "#DDCC77",
 }
 #: for controllers of your own: the rest of Paul Tol's colour-blind-safe "muted" and "bright" schemes

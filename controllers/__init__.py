@@ -213,7 +213,7 @@ def controller_tasks(name: str) -> tuple:
         raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
                          f"(or package.module:Class, an entry point in group {ENTRY_POINT_GROUP!r}, --policy PATH)")
     return entry[1]
-POLICY_ALGOS = ("sac", "ppo")
+POLICY_ALGOS = ("sac", "ppo", "ars")
 
 
 def available_policies() -> tuple:

@@ -170,8 +170,12 @@ class BMFLCCanceller(SuppressController):
 
     def __init__(self, env: gymnasium.Env, bmflc: str = "parkinsonian", bmflc_kwargs: Mapping[str, Any] | None = None,
                  gain: float = 1.0, tremor_damping: float = 0.7696, damping: float = 0.0, estimate: str = "motion",
-                 highpass_hz: float = 1.5, **kwargs: Any) -> None:
+                 highpass_hz: float = 1.5, tremor_torque_limit: float | None = None, **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
+        if tremor_torque_limit is not None and not (math.isfinite(tremor_torque_limit) and tremor_torque_limit > 0):
+            raise ValueError(f"tremor_torque_limit must be a positive torque in N·m (or None: none), "
+                             f"got {tremor_torque_limit!r}")
+        self.tremor_torque_limit = None if tremor_torque_limit is None else float(tremor_torque_limit)
         if not (math.isfinite(highpass_hz) and highpass_hz >= 0):
             raise ValueError(f"highpass_hz must be a non-negative frequency in Hz (0: off), got {highpass_hz!r}")
         # first-order causal high-pass of the velocity before the BMFLC (0 = off): keeps the voluntary
@@ -224,6 +228,8 @@ class BMFLCCanceller(SuppressController):
         else:
             self.estimator.observe(t, state)
             tau = -self.gain * self.estimator.predict([t], "tremor")[0]
+        if self.tremor_torque_limit is not None:
+            tau = np.clip(tau, -self.tremor_torque_limit, self.tremor_torque_limit)
         action = self._to_action(tau - self.damping * state[2:])
         if self.estimate == "torque":
             self.estimator.remember(state, action)

@@ -198,7 +198,7 @@ def test_a_2x2_grid_gives_exactly_its_4_scenarios_times_seeds(tmp_path, monkeypa
     run_suite(str(path), seeds=1, out=out, jobs=2, progress=False)  # real (1 s) episodes
     records = read_results(out / "results.jsonl")
     from wrist_gym.rl import has_shipped_policy                # + the shipped suppress policy, run by default
-    policies = sum(has_shipped_policy(a, "WristGym/WristSuppress-v0") for a in ("sac", "ppo"))
+    policies = sum(has_shipped_policy(a, "WristGym/WristSuppress-v0") for a in ("sac", "ppo", "ars"))
     assert len(records) == 4 * (4 + policies) * 1            # 4 scenarios x (2 references + none + damping) x 1 seed
     assert len({r["scenario"] for r in records}) == 4
     assert all(r["suite_hash"] == suite.content_hash and r["params"] for r in records)

@@ -253,3 +253,51 @@ def test_lag_metric_recovers_a_known_delay():
     delayed = np.stack([0.3 * np.sin(2 * np.pi * 0.3 * (t - 0.06)), 0.1 * np.sin(2 * np.pi * 0.35 * (t - 0.06))], axis=1)
     assert voluntary_lag_ms(delayed, intended, FS) == pytest.approx(60.0, abs=2.0)
     assert voluntary_lag_ms(np.zeros_like(t)[:, None] + 0.1, np.zeros_like(t)[:, None], FS) is None
+
+
+def test_bmflc_tremor_torque_limit_bounds_its_torque_and_bad_values_are_refused():
+    env = gymnasium.make(BARE, reference="hold", tremor="parkinsonian", episode_seconds=1.5)
+    torques = {}
+    for limit in (None, 0.05):
+        ctrl = controllers.make("bmflc", env, tremor_torque_limit=limit)
+        obs, info = env.reset(seed=1)
+        ctrl.reset(seed=1)
+        out, done = [], False
+        while not done:
+            action = ctrl.act(obs, device_info(info))
+            out.append(action)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        torques[limit] = np.abs(np.asarray(out)).max()
+    assert torques[None] > 0.1 and torques[0.05] <= 0.05 + 1e-12          # the bare wrist: action = torque
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="tremor_torque_limit must be a positive torque"):
+            controllers.make("bmflc", env, tremor_torque_limit=bad)
+
+
+@pytest.mark.parametrize("name, env_id", [("pd-bmflc", "WristGym/Wrist-v0"), ("computed-torque", "WristGym/TAWE-v0"),
+                                          ("bmflc", TAWE), ("damping", TAWE)])
+def test_an_episode_after_reset_repeats_a_fresh_controller_to_the_bit(name, env_id):
+    """The nominal plant's MjData (its solver warm start, the loop closure's Newton start) goes back to its
+    construction state at reset: whatever ran before, an episode repeats bit for bit (the bases of the learned
+    residuals and the model-based controllers; the MPC's OSQP keeps its warm start and adapted ρ on purpose)."""
+    env = gymnasium.make(env_id, reference="hold", tremor="parkinsonian", episode_seconds=0.3)
+    ctrl = controllers.make(name, env)
+
+    def episode(seed, push=0.0):
+        obs, info = env.reset(seed=seed)
+        ctrl.reset(seed=seed)
+        out, done = [], False
+        while not done:
+            action = ctrl.act(obs, device_info(info) if "Suppress" in env_id else info) + push
+            out.append(action)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        return np.asarray(out)
+
+    first = episode(7)
+    episode(8, push=0.3)
+    if "TAWE" in env_id:        # the env's own reset closes the loop by Newton from the last solution (1e-14)
+        np.testing.assert_allclose(episode(7), first, rtol=0, atol=1e-9)
+    else:
+        np.testing.assert_array_equal(episode(7), first)

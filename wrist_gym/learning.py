@@ -528,13 +528,14 @@ CONFIGS = {
         "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
     },
     "suppress-residual-ars": {
-        "description": "ARS (linear policy, paired rollouts) residual on bmflc, history window, the residual "
+        "description": "ARS (linear policy, paired rollouts) residual on damping (bmflc drives the hand out of "
+                       "its range on eq33 + essential tremor on WristSuppress-v0), history window, the residual "
                        "high-passed at 1 Hz, WristSuppress-v0 under the suppress suite's realism rule "
                        "(realistic device, nominal model)",
         "algo": "ars", "env_id": "WristGym/WristSuppress-v0",
         "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
         "controller_kwargs": {"model": "nominal"},
-        "front_end": {"task": "suppress", "history": 4, "history_every": 5, "residual": "bmflc",
+        "front_end": {"task": "suppress", "history": 4, "history_every": 5, "residual": "damping",
                       "residual_limit": 0.5, "action_repeat": 1, "residual_highpass_hz": 1.0},
         "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
         "steps": 3000000, "wall_s": 900, "eval_every_iterations": 5,
@@ -542,13 +543,14 @@ CONFIGS = {
         "eval": {"reference": "hold", "tremor": "narrowband-parkinsonian", "seconds": 4.0, "seeds": [900, 901]},
     },
     "tawe-suppress-residual-ars": {
-        "description": "ARS (linear policy, paired rollouts) residual on bmflc, history window, the residual "
+        "description": "ARS (linear policy, paired rollouts) residual on damping (bmflc drives the hand out of "
+                       "its range on eq33 + essential tremor on WristSuppress-v0), history window, the residual "
                        "high-passed at 1 Hz, TAWESuppress-v0 under the suppress suite's realism rule "
                        "(realistic device, nominal model)",
         "algo": "ars", "env_id": "WristGym/TAWESuppress-v0",
         "env_kwargs": {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"},
         "controller_kwargs": {"model": "nominal"},
-        "front_end": {"task": "suppress", "history": 4, "history_every": 5, "residual": "bmflc",
+        "front_end": {"task": "suppress", "history": 4, "history_every": 5, "residual": "damping",
                       "residual_limit": 0.5, "action_repeat": 1, "residual_highpass_hz": 1.0},
         "ranges": "suppress", "episode_seconds": 3.0, "reward_scale": 1.0,
         "steps": 3000000, "wall_s": 900, "eval_every_iterations": 5,
