@@ -217,7 +217,7 @@ POLICY_ALGOS = ("sac", "ppo", "ars")
 
 
 def available_policies() -> tuple:
-    """The RL controller names (``sac``, ``ppo``) with at least one policy shipped in the package."""
+    """The RL controller names (``sac``, ``ppo``, ``ars``) with at least one policy shipped in the package."""
     import importlib.resources
     folder = importlib.resources.files("wrist_gym.policies")
     names = {p.name.split("_")[0] for p in folder.iterdir() if p.name.endswith(".pt")}
@@ -234,7 +234,7 @@ def _policy_tasks(algo) -> tuple:
 def make(name: str, env: gymnasium.Env, **kwargs: Any) -> Controller:
     """A controller by name for ``env`` (Wrist-v0 or TAWE-v0); kwargs go to its constructor.
 
-    ``"sac"`` and ``"ppo"`` load the policy shipped for that environment (``path=`` loads another one)."""
+    ``"sac"``, ``"ppo"`` and ``"ars"`` load the policy shipped for that environment (``path=`` loads another one)."""
     from .base import task_of
     task = task_of(env)
     model = kwargs.pop("model", "true")

@@ -1,4 +1,4 @@
-"""Learned policies as controllers (``sac``, ``ppo``, ``policy:<name>``), loaded safely.
+"""Learned policies as controllers (``sac``, ``ppo``, ``ars``, ``policy:<name>``), loaded safely.
 
 A policy is ``<name>.pt`` (the actor's tensors, read with ``torch.load(weights_only=True)``) + ``<name>.json``
 (its front end: history window, residual base controller, action repeat; see :mod:`wrist_gym.learning`). A
