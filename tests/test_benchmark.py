@@ -110,14 +110,17 @@ def test_every_shipped_policy_runs_a_short_episode():
         assert np.all(np.isfinite(obs))
 
 
-def test_the_suppress_suite_runs_the_shipped_suppress_policy_by_default(tmp_path):
+def test_the_suppress_suite_runs_the_shipped_suppress_policies_by_default(tmp_path):
+    from wrist_gym.controllers import POLICY_ALGOS
     from wrist_gym.rl import has_shipped_policy
-    if not has_shipped_policy("sac", "WristGym/WristSuppress-v0"):
+    shipped = [a for a in POLICY_ALGOS if has_shipped_policy(a, "WristGym/WristSuppress-v0")]
+    if not shipped:
         pytest.skip("no suppress policy shipped")
     run_suite("suppress-smoke", out=tmp_path, progress=False)
     records = read_results(tmp_path / "results.jsonl")
-    sac = [r for r in records if r["controller"] == "sac"]
-    assert len(sac) == 1 and not sac[0]["terminated"] and not sac[0]["unstable"], sac
+    for algo in shipped:
+        runs = [r for r in records if r["controller"] == algo]
+        assert len(runs) == 1 and not runs[0]["terminated"] and not runs[0]["unstable"], (algo, runs)
 
 
 def test_an_episode_that_ends_early_still_gets_metrics():
