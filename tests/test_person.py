@@ -1,5 +1,5 @@
 """The person in the loop: motor control, the suppress task, ground truth out of the controllers' reach."""
-import hashlib
+import pathlib
 
 import gymnasium
 import numpy as np
@@ -102,31 +102,35 @@ def test_bad_person_parameters_name_the_parameter():
 
 
 # --- assist stays what it was ------------------------------------------------------------------------
-GOLDEN = {  # sha256[:16] of 300 steps with seeded random actions, computed on the code before tasks existed
-    ("WristGym/Wrist-v0", "hold", "parkinsonian"): "8432630f9d380f22",
-    ("WristGym/Wrist-v0", "quasiperiodic", "essential"): "9da5cbec8019cd83",
-    ("WristGym/Wrist-v0", "eq33", "jbme"): "a6a80a568fbe1d46",
-    ("WristGym/TAWE-v0", "hold", "parkinsonian"): "71cc186806f7615b",
-}
+# The assist trajectories as they were: 300 steps (or until the episode ends) with seeded random actions, per
+# row (obs, reward, true tremor torque, angles). They replace sha256 digests of the same rows, which were
+# computed on the code before tasks existed and matched it bit for bit on the machine of that round; on
+# another CPU MuJoCo's last bits differ (the digests failed at the landed commit a299725, unchanged code),
+# so the file was written at a299725 on this round's machine and is compared to 1e-9.
+GOLDEN_FILE = pathlib.Path(__file__).parent / "data" / "assist_golden.npz"
+GOLDEN_KEYS = [("WristGym/Wrist-v0", "hold", "parkinsonian"), ("WristGym/Wrist-v0", "quasiperiodic", "essential"),
+               ("WristGym/Wrist-v0", "eq33", "jbme"), ("WristGym/TAWE-v0", "hold", "parkinsonian")]
 
 
-@pytest.mark.parametrize("key", sorted(GOLDEN))
-def test_assist_task_is_bit_identical_to_before(key):
+@pytest.mark.parametrize("key", GOLDEN_KEYS)
+def test_assist_task_is_identical_to_before(key):
     env_id, reference, tremor = key
+    golden = np.load(GOLDEN_FILE)["|".join(key)]
     # the multisine presets as they were: frequencies on the papers' grid (issue 12 made "random" the default)
     env = gymnasium.make(env_id, reference=reference, tremor=tremor, tremor_kwargs={"spacing": "grid"}, obs_noise=0.01,
                          stiffness=(0.992, 2.92), damping=(0.028, 0.082))
     obs, info = env.reset(seed=3)
     rng = np.random.default_rng(1003)
-    digest = hashlib.sha256(obs.tobytes())
+    rows = [np.concatenate([obs, [0.0], np.zeros(4)])]
     for _ in range(300):
         action = rng.uniform(env.action_space.low, env.action_space.high) * 0.3
         obs, reward, terminated, truncated, info = env.step(action)
-        digest.update(obs.tobytes()), digest.update(np.float64(reward).tobytes())
-        digest.update(info["tremor_torque"].tobytes()), digest.update(info["angles"].tobytes())
+        rows.append(np.concatenate([obs, [reward], info["tremor_torque"], info["angles"]]))
         if terminated or truncated:
             break
-    assert digest.hexdigest()[:16] == GOLDEN[key]
+    rows = np.asarray(rows)
+    assert rows.shape == golden.shape
+    np.testing.assert_allclose(rows, golden, rtol=0, atol=1e-9)
 
 
 # --- suppress: what the device sees ---------------------------------------------------------------------
