@@ -11,7 +11,7 @@ to ``--out``, which on a cluster must be a folder every node sees (a shared file
 * A worker lost mid-episode (killed, its node gone) is retried by Ray (``max_retries``); an episode that still
   cannot finish is reported as failed, not written, and rerun by the next resume, as with processes.
 * At most ``jobs`` episodes are in flight at once, in the order the process executor runs them.
-* The driver's ``sys.path`` goes to the workers (``PYTHONPATH``), so ``package.module:Class`` controllers found
+* The driver's ``sys.path`` (never its current folder) goes to the workers (``PYTHONPATH``), so ``package.module:Class`` controllers loaded
   by the driver are found there; controllers ``register``-ed in the driver are shipped with each task.
 
 Ray is an optional dependency: ``pip install 'wrist-gym[ray]'``.
@@ -56,7 +56,7 @@ class RayExecutor:
 
     def __enter__(self):
         ray = self.ray
-        path = os.pathsep.join(p for p in [os.getcwd(), *sys.path] if p)
+        path = os.pathsep.join(p for p in sys.path if p)     # the driver's path, never its current folder
         runtime_env = {"env_vars": {"PYTHONPATH": path, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}}
         if not ray.is_initialized():
             kwargs = dict(runtime_env=runtime_env, log_to_driver=False, configure_logging=False,

@@ -166,6 +166,9 @@ def run_suite(suite_name: str = "default", controllers: Sequence[str] | None = N
         raise ValueError(f"controller(s) given more than once: {', '.join(duplicated)}")
     suite = get_suite(suite_name)                           # an unknown suite fails before the folder is locked
     from wrist_gym import controllers as registry
+    # the caller's own package.module:Class names are imported here, explicitly (a suite file's never are)
+    if controllers:
+        controllers = [registry.load_plugin(n) if registry.is_plugin_spec(n) else n for n in controllers]
     policy_names = [registry.register_policy(path) for path in (policies or ())]
     if policy_names:
         controllers = list(controllers or ()) + [n for n in policy_names if n not in (controllers or ())]
@@ -217,9 +220,6 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
     # the shipped policies (sac, ppo) of the suite's task run by default, each on the envs it ships for
     policies = tuple(a for a in available_policies() if suite.task in controller_tasks(a))
     names = tuple(controllers or (suite.controllers + policies))
-    for name in names:                     # package.module:Class: say why it cannot be imported
-        if ":" in name and not name.startswith("policy:"):
-            controller_tasks(name)
     unknown = [n for n in names if not registry.known(n) and n not in suite.baselines]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; valid controllers: {', '.join(registry.all_names())} "

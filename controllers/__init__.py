@@ -16,9 +16,16 @@ Your own controllers (each then works everywhere a name does, ``wrist-gym bench 
       [project.entry-points."wrist_gym.controllers"]
       mine = "my_pkg.module:MyController"        # a Controller subclass or a factory(env, **kwargs)
 
-* ``"my_pkg.module:MyController"`` as the name itself (imported on use);
+* ``load_plugin("my_pkg.module:MyController")``, which imports that module (from ``sys.path``; on the CLI,
+  ``wrist-gym bench --controllers my_pkg.module:MyController --plugin-path DIR``) and registers the class under
+  that name;
 * ``register_policy(path)`` (``--policy path`` on the CLI): a saved policy (``.pt`` + ``.json`` from
   ``wrist-gym train --config``, or a stable-baselines3 ``.zip``), read without unpickling.
+
+**Names never import.** :func:`make` looks a name up in closed registries only: the built-in controllers, the
+registered ones and the installed entry points. A ``module:Class`` string is imported only by an explicit
+:func:`load_plugin` call (which ``run_suite`` makes for the controller names its caller passes); data files
+(policy cards, suite files) name controllers and never cause an import.
 
 A factory's tasks are its ``tasks`` attribute (``Controller.tasks``, default ``("assist",)``) unless given.
 A minimal controller is ``examples/my_controller.py``.
@@ -39,6 +46,10 @@ if TYPE_CHECKING:
     from wrist_gym.identification import IdentificationResult
 
 ENTRY_POINT_GROUP = "wrist_gym.controllers"
+#: what an unknown-name error suggests
+_UNKNOWN_HINT = ("(your own: controllers.register(name, cls), an entry point in group 'wrist_gym.controllers', "
+                 "controllers.load_plugin('package.module:Class') or --controllers package.module:Class "
+                 "--plugin-path DIR on the CLI; a saved policy: --policy PATH)")
 #: name -> (factory, tasks) registered in this process with register()
 _USER: dict = {}
 
@@ -71,19 +82,35 @@ def _tasks_of(factory, tasks=None) -> tuple:
     return tasks
 
 
-def _load_spec(spec: str):
-    """``package.module:Attribute`` -> the object (ValueError naming the spec if it cannot be imported)."""
+def load_plugin(spec: str, tasks: Sequence[str] | None = None) -> str:
+    """Import ``package.module:Attribute`` (a Controller class or a ``factory(env, **kwargs)``) and register it
+    under the name ``spec``; returns the name. The one place a controller name imports code: call it only for
+    names your own code or command line chose (never for a name read from a data file). Loading the same spec
+    again is a no-op."""
     import importlib
+    if not isinstance(spec, str) or spec.count(":") != 1 or spec.startswith("policy:"):
+        raise ValueError(f"controller plugin {spec!r}: expected 'package.module:Attribute'")
+    if spec in _USER:
+        return spec
     module, _, attr = spec.partition(":")
+    if not module or not attr or not all(p.isidentifier() for p in module.split(".") + attr.split(".")):
+        raise ValueError(f"controller plugin {spec!r}: expected 'package.module:Attribute' (dotted identifiers)")
     try:
         obj = importlib.import_module(module)
         for part in attr.split("."):
             obj = getattr(obj, part)
     except (ImportError, AttributeError) as error:
-        raise ValueError(f"controller {spec!r}: cannot import it ({type(error).__name__}: {error})") from None
+        raise ValueError(f"controller {spec!r}: cannot import it ({type(error).__name__}: {error}); the module "
+                         f"must be importable (an installed package, or a folder given with --plugin-path)") from None
     if not callable(obj):
         raise ValueError(f"controller {spec!r} is not callable (a Controller class or a factory(env, **kwargs))")
-    return obj
+    _USER[spec] = (obj, _tasks_of(obj, tasks))
+    return spec
+
+
+def is_plugin_spec(name: str) -> bool:
+    """Whether ``name`` has the form of a ``package.module:Attribute`` plugin (not a ``policy:`` name)."""
+    return isinstance(name, str) and ":" in name and not name.startswith("policy:")
 
 
 def _entry_points() -> dict:
@@ -96,12 +123,10 @@ def _entry_points() -> dict:
 
 
 def _plugin(name):
-    """(factory, tasks) of a user controller name, or None: registered, module:Class, entry point."""
+    """(factory, tasks) of a user controller name, or None: registered in this process, or an entry point.
+    Nothing is imported for a name that is neither (a ``module:Class`` string needs :func:`load_plugin`)."""
     if name in _USER:
         return _USER[name]
-    if ":" in name and not name.startswith("policy:"):
-        factory = _load_spec(name)
-        return factory, _tasks_of(factory)
     point = _entry_points().get(name)
     if point is not None:
         try:
@@ -146,6 +171,14 @@ def user_controllers() -> dict:
     return dict(_USER)
 
 
+def data_file_names() -> tuple:
+    """The controller names a data file (a policy card's base controller, a suite file) may use: the built-in
+    controllers, those registered in this process and the installed entry points, never a ``module:Class``
+    string (which would import code) nor a learned policy (whose card could name another policy)."""
+    names = tuple(_builtin()) + tuple(n for n in _USER if not n.startswith("policy:") and not is_plugin_spec(n))
+    return names + tuple(n for n in _entry_points() if n not in names)
+
+
 def _builtin():
     """name -> (factory, tasks it supports): the controllers that ship with wrist-gym."""
     from .base import NoControl
@@ -172,7 +205,7 @@ def _builtin():
 
 def _registry():
     """name -> (factory, tasks it supports): the built-in controllers and those registered in this process
-    (entry points and module:Class names are resolved by name, see :func:`make`)."""
+    (entry points are resolved by name, see :func:`make`)."""
     registry = _builtin()
     for name, entry in _USER.items():
         registry.setdefault(name, entry)
@@ -211,7 +244,7 @@ def controller_tasks(name: str) -> tuple:
     entry = _lookup(name)
     if entry is None:
         raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
-                         f"(or package.module:Class, an entry point in group {ENTRY_POINT_GROUP!r}, --policy PATH)")
+                         f"{_UNKNOWN_HINT}")
     return entry[1]
 POLICY_ALGOS = ("sac", "ppo", "ars")
 
@@ -252,7 +285,7 @@ def make(name: str, env: gymnasium.Env, **kwargs: Any) -> Controller:
     entry = _lookup(name)
     if entry is None:
         raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
-                         f"(or package.module:Class, an entry point in group {ENTRY_POINT_GROUP!r}, --policy PATH)")
+                         f"{_UNKNOWN_HINT}")
     factory, tasks = entry
     if task not in tasks:
         raise ValueError(f"controller {name!r} supports task(s) {', '.join(tasks)}, not {task!r}; controllers for "

@@ -1,6 +1,6 @@
 """A minimal wrist-gym controller: the template for putting your own method into ``wrist-gym bench``.
 
-    wrist-gym bench --suite suppress-smoke --controllers examples.my_controller:ViscousBrake   # from the repo root
+    wrist-gym bench --suite suppress-smoke --controllers examples.my_controller:ViscousBrake --plugin-path .
     # or, in your own code:  wrist_gym.controllers.register("brake", ViscousBrake)
     # or, in your package's pyproject.toml:
     #   [project.entry-points."wrist_gym.controllers"]

@@ -61,7 +61,7 @@ def user_bench(tmp_path_factory):
     out = base / "out"
     env = dict(os.environ, PYTHONPATH=str(plugins))
     result = _cli("bench", "--suite", "smoke", "--controllers", "brake-ep", "examples.my_controller:ViscousBrake",
-                  "--policy", str(policy), "--jobs", "2", "--out", str(out), env=env)
+                  "--plugin-path", str(ROOT), "--policy", str(policy), "--jobs", "2", "--out", str(out), env=env)
     assert result.returncode == 0, result.stderr[-3000:]
     return out, result.stdout, policy
 
@@ -94,8 +94,10 @@ def test_register_a_controller_in_process(tmp_path, monkeypatch):
         assert names == {"no-device", "intent", "brake-here"}
     finally:
         controllers.unregister("brake-here")
-    with pytest.raises(ValueError, match="cannot import"):
+    with pytest.raises(ValueError, match="unknown controller"):             # a name never imports
         controllers.controller_tasks("no_such_module:Thing")
+    with pytest.raises(ValueError, match="cannot import"):
+        controllers.load_plugin("no_such_module:Thing")
 
 
 def test_entry_points_are_discovered_by_make(monkeypatch):

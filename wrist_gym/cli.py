@@ -62,16 +62,26 @@ def _info(args):
         print("policy             none shipped")
 
 
-def _bench(args):
+def _add_plugin_paths(paths):
+    """``--plugin-path DIR``: the folders ``--controllers package.module:Class`` is imported from (the only way
+    the CLI adds to ``sys.path``; the current folder is never added)."""
     import os
+    for path in paths or ():
+        folder = os.path.abspath(os.path.expanduser(path))
+        if not os.path.isdir(folder):
+            raise ValueError(f"--plugin-path {path!r}: not a folder (the folder holding your controller's module)")
+        if folder not in sys.path:
+            sys.path.insert(0, folder)
+
+
+def _bench(args):
     from .extras import require
     if args.record or args.record_filter:
         require("replay", "wrist-gym bench --record")
     if args.executor == "ray":
         require("ray", "wrist-gym bench --executor ray")
     from .benchmarks.runner import run_suite
-    if os.getcwd() not in sys.path:          # --controllers package.module:Class from the current folder
-        sys.path.insert(0, os.getcwd())
+    _add_plugin_paths(args.plugin_path)
     run_suite(args.suite, controllers=args.controllers, seeds=args.seeds, jobs=args.jobs, out=args.out,
               record=args.record, executor=args.executor, address=args.address, record_filter=args.record_filter,
               policies=args.policy)
@@ -177,7 +187,11 @@ def build_parser() -> argparse.ArgumentParser:
                             "population; or a path to a suite file (.toml)")
     bench.add_argument("--controllers", nargs="+", default=None, action=_UniqueNames,
                        help="controller names, each once (default: the suite's): built-in, registered, an entry point "
-                            "of group wrist_gym.controllers, or package.module:Class")
+                            "of group wrist_gym.controllers, or package.module:Class (imported from an installed "
+                            "package or a --plugin-path folder; never from the current folder)")
+    bench.add_argument("--plugin-path", action="append", default=[], metavar="DIR",
+                       help="a folder to import --controllers package.module:Class from (repeatable); the current "
+                            "folder is not searched unless given here")
     bench.add_argument("--policy", action="append", default=[], metavar="PATH",
                        help="a saved policy (.pt + .json from wrist-gym train --config, or a stable-baselines3 "
                             ".zip; read without unpickling) to run as controller policy:<file stem>; repeatable")
@@ -279,5 +293,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def _drop_script_folder() -> None:
+    """``python -m wrist_gym.cli`` puts the current folder first on ``sys.path``; take it off, so that a
+    ``tqdm.py`` lying where a user runs the benchmark is never imported (``--plugin-path .`` adds it on purpose)."""
+    import os
+    if not sys.flags.safe_path and sys.path and sys.path[0] in ("", os.getcwd()):
+        del sys.path[0]
+
+
 if __name__ == "__main__":
+    _drop_script_folder()
     raise SystemExit(main())

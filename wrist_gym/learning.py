@@ -28,6 +28,8 @@ from typing import TYPE_CHECKING
 import gymnasium
 import numpy as np
 
+from wrist_gym import controllers
+
 if TYPE_CHECKING:
     import os
     from collections.abc import Callable, Mapping, Sequence
@@ -70,9 +72,57 @@ class HistoryWindow:
 
 
 # --- the front end ------------------------------------------------------------------------------------------
+#: bounds of a front end read from a file (a card is data from anywhere: its sizes are checked before use)
+MAX_HISTORY = 1000                # samples in the window
+MAX_HISTORY_EVERY = 1000          # control steps between two window samples
+MAX_WINDOW_STEPS = 100_000        # (history - 1) * history_every + 1: the window's buffer length
+MAX_ACTION_REPEAT = 1000          # control steps per policy decision
+MAX_RESIDUAL_LIMIT = 50.0         # N·m of correction at |action| = 1
+MAX_HIGHPASS_HZ = 100.0           # the residual high-pass corner
+TASKS = ("assist", "suppress")
+
+
+class PolicyFileError(ValueError):
+    """A policy file (card ``.json``, weights ``.pt``, SB3 ``.zip``) that cannot be used: names the file, the
+    field and what was expected."""
+
+    def __init__(self, file: Any, field: str | None, expected: str, got: Any = None, *, has_got: bool = True) -> None:
+        where = f"{file}: " if file is not None else ""
+        what = f"field {field!r}: " if field else ""
+        tail = f", got {_short(got)}" if has_got else ""
+        super().__init__(f"{where}{what}expected {expected}{tail}")
+        self.file, self.field, self.expected = file, field, expected
+
+
+def _short(value, limit=80):
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _is_int(value):
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _json_data(value):
+    """Whether ``value`` is plain JSON data (no object a constructor would interpret as code)."""
+    if value is None or isinstance(value, (bool, str)) or _is_number(value):
+        return True
+    if isinstance(value, list):
+        return all(_json_data(v) for v in value)
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _json_data(v) for k, v in value.items())
+    return False
+
+
 @dataclasses.dataclass
 class FrontEndSpec:
-    """What a policy sees and does (saved in its JSON)."""
+    """What a policy sees and does (saved in its JSON). Every field is checked at construction: a card is
+    data, so its base controller must be a name of the closed registry
+    (:func:`wrist_gym.controllers.data_file_names`) and its sizes lie within the ``MAX_*`` bounds above."""
 
     task: str = "assist"
     history: int = 20
@@ -85,16 +135,58 @@ class FrontEndSpec:
     #: part, so a learned bias cannot offset the base controller's set point (tremor band: phase lead < 6°)
     residual_highpass_hz: float | None = None
 
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self, file: Any = None) -> None:
+        """Raise :class:`PolicyFileError` (file, ``front_end.<field>``, expected) for the first invalid field."""
+        def bad(field, expected, got):
+            raise PolicyFileError(file, f"front_end.{field}", expected, got)
+        if self.task not in TASKS:
+            bad("task", f"one of {', '.join(TASKS)}", self.task)
+        if not _is_int(self.history) or not 0 <= self.history <= MAX_HISTORY:
+            bad("history", f"an integer in [0, {MAX_HISTORY}] (0: no window)", self.history)
+        if not _is_int(self.history_every) or not 1 <= self.history_every <= MAX_HISTORY_EVERY:
+            bad("history_every", f"an integer in [1, {MAX_HISTORY_EVERY}]", self.history_every)
+        if self.history and (self.history - 1) * self.history_every + 1 > MAX_WINDOW_STEPS:
+            bad("history", f"(history - 1) * history_every + 1 <= {MAX_WINDOW_STEPS} control steps",
+                [self.history, self.history_every])
+        if self.residual is not None:
+            valid = controllers.data_file_names()
+            if not isinstance(self.residual, str) or self.residual not in valid:
+                bad("residual", f"null or a controller name of the registry (a card names, it never imports): "
+                                f"{', '.join(valid)}", self.residual)
+        if not isinstance(self.residual_kwargs, dict) or not _json_data(self.residual_kwargs):
+            bad("residual_kwargs", "an object of plain JSON values (the base controller's keyword arguments)",
+                self.residual_kwargs)
+        if self.residual_kwargs and self.residual is None:
+            bad("residual_kwargs", "an empty object when residual is null", self.residual_kwargs)
+        if not _is_number(self.residual_limit) or not 0 < self.residual_limit <= MAX_RESIDUAL_LIMIT:
+            bad("residual_limit", f"a finite number in (0, {MAX_RESIDUAL_LIMIT:g}] N·m", self.residual_limit)
+        if not _is_int(self.action_repeat) or not 1 <= self.action_repeat <= MAX_ACTION_REPEAT:
+            bad("action_repeat", f"an integer in [1, {MAX_ACTION_REPEAT}]", self.action_repeat)
+        hp = self.residual_highpass_hz
+        if hp is not None and (not _is_number(hp) or not 0 < hp <= MAX_HIGHPASS_HZ):
+            bad("residual_highpass_hz", f"null or a finite number in (0, {MAX_HIGHPASS_HZ:g}] Hz", hp)
+
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> FrontEndSpec:
+    def from_json(cls, data: Mapping[str, Any], file: Any = None) -> FrontEndSpec:
+        if not isinstance(data, dict):
+            raise PolicyFileError(file, "front_end", "an object (or \"legacy\")", data)
         fields = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - fields)
         if unknown:
-            raise ValueError(f"unknown front-end field(s) {unknown}; valid: {', '.join(sorted(fields))}")
-        return cls(**data)
+            raise PolicyFileError(file, "front_end", f"only the fields {', '.join(sorted(fields))}",
+                                  f"unknown {unknown}")
+        spec = cls.__new__(cls)
+        for field in dataclasses.fields(cls):
+            default = field.default_factory() if field.default_factory is not dataclasses.MISSING else field.default
+            setattr(spec, field.name, data.get(field.name, default))
+        spec.validate(file)
+        return spec
 
 
 def action_scale(env: gymnasium.Env) -> np.ndarray:
@@ -123,7 +215,6 @@ class PolicyFrontEnd:
         self.window = HistoryWindow(spec.history, spec.history_every, 4) if spec.history else None
         self.base = None
         if spec.residual:
-            from wrist_gym import controllers
             self.base = controllers.make(spec.residual, env, **dict(spec.residual_kwargs, **(controller_kwargs or {})))
         self._obs_scale = _obs_scale(self.obs_size)
         self._base_action = np.zeros(2)
@@ -265,15 +356,26 @@ def _layers_from_state(state, prefix):
     return [(f"{prefix}{i}.weight", f"{prefix}{i}.bias") for i in indices]
 
 
+#: bounds of an actor read from a file
+MAX_INPUT_SIZE = 100_000
+MAX_PARAMETERS = 10_000_000
+MAX_CARD_BYTES = 4 * 2**20        # a policy card (.json)
+MAX_WEIGHTS_BYTES = 256 * 2**20   # a weights file (.pt) or an SB3 archive (.zip)
+ALGOS = ("sac", "ppo", "ars")
+
+
 class Actor:
     """The deterministic action of an MLP actor from its tensors (numpy): SAC tanh(mu(h)), PPO clip(mean),
-    ARS clip(W x + b) (a linear policy)."""
+    ARS clip(W x + b) (a linear policy). Shapes, sizes and values are checked here (:class:`PolicyFileError`):
+    each weight a 2-D matrix, each bias a vector of its rows, layers that chain, 2 outputs, finite values."""
 
-    def __init__(self, state: dict, config: dict) -> None:
-        self.algo = config["algo"]
+    def __init__(self, state: dict, config: dict, file: Any = None) -> None:
+        self.algo = config.get("algo")
+        if self.algo not in ALGOS:
+            raise PolicyFileError(file, "algo", f"one of {', '.join(ALGOS)}", self.algo)
         activation = config.get("activation", "relu" if self.algo == "sac" else "tanh")
         if activation not in ACTIVATIONS:
-            raise ValueError(f"unknown activation {activation!r}; valid: {', '.join(ACTIVATIONS)}")
+            raise PolicyFileError(file, "activation", f"one of {', '.join(ACTIVATIONS)}", activation)
         self._act = np.tanh if activation == "tanh" else (lambda x: np.maximum(x, 0.0))
         state = {k: np.asarray(v.detach().cpu().numpy() if hasattr(v, "detach") else v, np.float64)
                  for k, v in state.items()}
@@ -281,13 +383,31 @@ class Actor:
             hidden, head = _layers_from_state(state, "latent_pi."), ("mu.weight", "mu.bias")
         elif self.algo == "ppo":
             hidden, head = _layers_from_state(state, "mlp_extractor.policy_net."), ("action_net.weight", "action_net.bias")
-        elif self.algo == "ars":                 # a linear policy (the observation normalisation folded in)
+        else:                                    # ars: a linear policy (the observation normalisation folded in)
             hidden, head = [], ("linear.weight", "linear.bias")
-        else:
-            raise ValueError(f"unknown algorithm {self.algo!r}; valid: sac, ppo, ars")
         missing = [k for pair in hidden + [head] for k in pair if k not in state]
-        if missing or not hidden and head[0] not in state:
-            raise ValueError(f"the policy weights lack {missing or [head[0]]}")
+        if missing:
+            raise PolicyFileError(file, "weights", f"the {self.algo} tensors {', '.join(missing)}",
+                                  sorted(state)[:8])
+        size = None
+        total = 0
+        for w_key, b_key in hidden + [head]:
+            w, b = state[w_key], state[b_key]
+            if w.ndim != 2 or b.ndim != 1 or w.shape[0] != b.shape[0] or 0 in w.shape:
+                raise PolicyFileError(file, w_key, f"a non-empty (out, in) matrix with a bias {b_key} of shape "
+                                                   f"(out,)", f"shapes {w.shape} and {b.shape}")
+            if size is not None and w.shape[1] != size:
+                raise PolicyFileError(file, w_key, f"{size} inputs (the previous layer's outputs)", w.shape[1])
+            if size is None and w.shape[1] > MAX_INPUT_SIZE:
+                raise PolicyFileError(file, w_key, f"at most {MAX_INPUT_SIZE} inputs", w.shape[1])
+            total += w.size + b.size
+            if total > MAX_PARAMETERS:
+                raise PolicyFileError(file, "weights", f"at most {MAX_PARAMETERS} parameters", total)
+            if not (np.isfinite(w).all() and np.isfinite(b).all()):
+                raise PolicyFileError(file, w_key, "finite values", "NaN or inf", has_got=True)
+            size = w.shape[0]
+        if size != 2:
+            raise PolicyFileError(file, head[0], "2 outputs (the FE and RUD actions)", size)
         self.layers = [(state[w], state[b]) for w, b in hidden]
         self.head = (state[head[0]], state[head[1]])
         self.input_size = int((self.layers[0][0] if self.layers else self.head[0]).shape[1])
@@ -346,9 +466,12 @@ def load_weights(path_or_file: str | os.PathLike[str] | BinaryIO | Traversable) 
     import pickle
 
     import torch
+    if isinstance(path_or_file, (str, pathlib.Path)):
+        _check_size(path_or_file, MAX_WEIGHTS_BYTES, "policy weights")
     try:
         state = torch.load(path_or_file, map_location="cpu", weights_only=True)
-    except (pickle.UnpicklingError, RuntimeError, AttributeError, TypeError, EOFError) as error:
+    except (pickle.UnpicklingError, RuntimeError, AttributeError, TypeError, EOFError, ValueError, KeyError,
+            IndexError, OSError) as error:
         raise ValueError(f"refused to load policy weights from {path_or_file}: not a plain state dict of tensors "
                          f"({type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''})") from None
     if not isinstance(state, dict) or not all(isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()):
@@ -356,31 +479,71 @@ def load_weights(path_or_file: str | os.PathLike[str] | BinaryIO | Traversable) 
     return state
 
 
+def _check_size(path, limit, what):
+    size = pathlib.Path(path).stat().st_size
+    if size > limit:
+        raise PolicyFileError(path, None, f"{what} of at most {limit // 2**20} MiB", f"{size / 2**20:.1f} MiB")
+
+
+def _read_json(path, what="a policy card"):
+    """A JSON object from ``path`` (PolicyFileError naming the file otherwise)."""
+    _check_size(path, MAX_CARD_BYTES, what)
+    try:
+        data = json.loads(pathlib.Path(path).read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as error:
+        raise PolicyFileError(path, None, f"{what} in UTF-8 JSON", f"undecodable bytes ({error.reason})") from None
+    except json.JSONDecodeError as error:
+        raise PolicyFileError(path, None, f"{what} in JSON",
+                              f"invalid JSON at line {error.lineno} column {error.colno} ({error.msg})") from None
+    except RecursionError:
+        raise PolicyFileError(path, None, f"{what} in JSON", "nesting too deep") from None
+    if not isinstance(data, dict):
+        raise PolicyFileError(path, None, f"{what}: a JSON object", type(data).__name__)
+    return data
+
+
 def _sb3_zip(path):
     """(state dict, config) of a stable-baselines3 .zip, read without unpickling anything."""
     import io
     import zipfile
-    with zipfile.ZipFile(path) as archive:
-        names = archive.namelist()
-        if "policy.pth" not in names or "data" not in names:
-            raise ValueError(f"{path}: not a stable-baselines3 archive (no policy.pth and data)")
-        state = load_weights(io.BytesIO(archive.read("policy.pth")))
-        data = json.loads(archive.read("data").decode())
+    _check_size(path, MAX_WEIGHTS_BYTES, "a stable-baselines3 archive")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = archive.namelist()
+            if "policy.pth" not in names or "data" not in names:
+                raise PolicyFileError(path, None, "a stable-baselines3 archive (with policy.pth and data)",
+                                      sorted(names)[:8])
+            for name in ("policy.pth", "data"):
+                if archive.getinfo(name).file_size > MAX_WEIGHTS_BYTES:
+                    raise PolicyFileError(path, name, f"at most {MAX_WEIGHTS_BYTES // 2**20} MiB uncompressed",
+                                          archive.getinfo(name).file_size)
+            state = load_weights(io.BytesIO(archive.read("policy.pth")))
+            raw = archive.read("data")
+    except zipfile.BadZipFile as error:
+        raise PolicyFileError(path, None, "a stable-baselines3 .zip archive", f"not a zip file ({error})") from None
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as error:
+        raise PolicyFileError(path, "data", "JSON text", f"{type(error).__name__}") from None
+    if not isinstance(data, dict):
+        raise PolicyFileError(path, "data", "a JSON object", type(data).__name__)
     if any(k.startswith("actor.latent_pi.") for k in state):
         algo = "sac"
         state = {k[len("actor."):]: v for k, v in state.items() if k.startswith(("actor.latent_pi.", "actor.mu."))}
     elif any(k.startswith("action_net.") for k in state):
         algo = "ppo"
     else:
-        raise ValueError(f"{path}: neither a SAC actor nor a PPO policy in policy.pth")
+        raise PolicyFileError(path, "policy.pth", "a SAC actor or a PPO policy", sorted(state)[:8])
     kwargs = data.get("policy_kwargs", {}) or {}
     activation = "relu" if algo == "sac" else "tanh"
     text = json.dumps(kwargs).lower()
     if "activation_fn" in text:
         activation = "relu" if "relu" in text else "tanh" if "tanh" in text else activation
-    shape = (data.get("observation_space") or {}).get("_shape") or (data.get("observation_space") or {}).get("shape")
+    space = data.get("observation_space")
+    space = space if isinstance(space, dict) else {}
+    shape = space.get("_shape") or space.get("shape")
     config = {"algo": algo, "activation": activation, "front_end": "legacy",
-              "observation_shape": list(shape) if shape else None}
+              "observation_shape": list(shape) if isinstance(shape, (list, tuple)) else None}
     return state, config
 
 
@@ -389,36 +552,68 @@ class LoadedPolicy:
     actor: Actor
     config: dict
     path: pathlib.Path
+    front_end: FrontEndSpec | None = None
 
     @property
     def legacy(self) -> bool:
         return self.config.get("front_end") == "legacy"
 
     def spec(self) -> FrontEndSpec | None:
-        front = self.config.get("front_end")
-        return None if front in (None, "legacy") else FrontEndSpec.from_json(front)
+        return self.front_end
+
+
+def check_card(config: Mapping[str, Any], file: Any = None) -> FrontEndSpec | None:
+    """Check a policy card's own fields (``algo``, ``activation``, ``front_end``, ``task``); the front end it
+    describes (None: a legacy policy). Raises :class:`PolicyFileError` naming the file and the field."""
+    if not isinstance(config, dict):
+        raise PolicyFileError(file, None, "a policy card: a JSON object", type(config).__name__)
+    if "algo" not in config:
+        raise PolicyFileError(file, "algo", f"one of {', '.join(ALGOS)}", None, has_got=False)
+    if config["algo"] not in ALGOS:
+        raise PolicyFileError(file, "algo", f"one of {', '.join(ALGOS)}", config["algo"])
+    if config.get("activation", "tanh") not in ACTIVATIONS:
+        raise PolicyFileError(file, "activation", f"one of {', '.join(ACTIVATIONS)}", config.get("activation"))
+    front = config.get("front_end")
+    spec = None if front in (None, "legacy") else FrontEndSpec.from_json(front, file)
+    task = config.get("task")
+    if task is not None and task not in TASKS:
+        raise PolicyFileError(file, "task", f"one of {', '.join(TASKS)}", task)
+    if task is not None and spec is not None and task != spec.task:
+        raise PolicyFileError(file, "task", f"the front end's task {spec.task!r}", task)
+    return spec
 
 
 def load_policy(path: str | os.PathLike[str] | Traversable) -> LoadedPolicy:
-    """A policy from ``<name>.pt`` + ``<name>.json`` (or a stable-baselines3 ``.zip``), never unpickling."""
+    """A policy from ``<name>.pt`` + ``<name>.json`` (or a stable-baselines3 ``.zip``), never unpickling and never
+    importing: every field of the card and every tensor is checked here, so a broken or hostile file fails at
+    load with a :class:`PolicyFileError` naming the file, the field and what was expected."""
     import importlib.resources
     with importlib.resources.as_file(path) if not isinstance(path, (str, pathlib.Path)) else _Same(path) as real:
         real = pathlib.Path(real)
+        if not real.is_file():
+            raise PolicyFileError(real, None, "an existing policy file (<name>.pt + <name>.json, or an SB3 .zip)",
+                                  None, has_got=False)
         if real.suffix == ".zip":
             state, config = _sb3_zip(real)
             meta = real.with_suffix(".json")
             if meta.is_file():                                     # wrist-gym train's metadata beside it
-                extra = json.loads(meta.read_text())
-                config["metadata"] = extra
-        else:
+                config["metadata"] = _read_json(meta, "the policy's metadata")
+            card = real
+        elif real.suffix == ".pt":
             meta = real.with_suffix(".json")
             if not meta.is_file():
-                raise ValueError(f"{real}: its config {meta.name} is missing (a policy is <name>.pt + <name>.json)")
-            config = json.loads(meta.read_text())
+                raise PolicyFileError(real, None, f"its card {meta.name} beside it (a policy is <name>.pt + "
+                                                  f"<name>.json)", None, has_got=False)
+            config = _read_json(meta)
             if config.get("format") != SAFE_FORMAT:
-                raise ValueError(f"{meta}: format {config.get('format')!r}, expected {SAFE_FORMAT!r}")
+                raise PolicyFileError(meta, "format", repr(SAFE_FORMAT), config.get("format"))
+            card = meta
             state = load_weights(real)
-        return LoadedPolicy(Actor(state, config), config, real)
+        else:
+            raise PolicyFileError(real, None, "a .pt (with its .json card) or a stable-baselines3 .zip",
+                                  real.suffix or "no suffix")
+        spec = check_card(config, card)
+        return LoadedPolicy(Actor(state, config, real), config, real, spec)
 
 
 class _Same:
