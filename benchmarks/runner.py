@@ -79,7 +79,7 @@ def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
         from wrist_gym.recorder import RerunRecorder
         path = _recording_path(out, episode_key(suite, scenario, controller_name, seed))
         env = RerunRecorder(env, path, properties={"suite": suite.name, "scenario": scenario.name,
-                                                   "controller": controller_name, "seed": seed})
+                                                   "controller": controller_name, "seed": seed}, overwrite=True)
     ctrl = controllers.make(runs, env, **(scenario.controller_kwargs(runs) if runs != "none" else {}))
     if record:
         env.attach_controller(ctrl)                  # its tremor estimate and QP iterations in the recording

@@ -5,20 +5,30 @@ import os
 import pathlib
 import shutil
 import subprocess
+import warnings
 
 
 def summary(path: str | os.PathLike[str]) -> str:
-    """Entities, rows, time range and recording properties of an .rrd file."""
+    """Entities, rows, time range and recording properties of an .rrd file (a ``.partial`` one too: marked
+    unfinished); a file it cannot read (torn by a kill mid-write) raises ValueError naming it."""
     import pyarrow  # noqa: F401  (rerun's chunks are Arrow record batches)
     from rerun.chunk import RrdReader
 
     path = pathlib.Path(path)
     if not path.is_file():
         raise ValueError(f"no such recording: {path}")
-    reader = RrdReader(str(path))
-    lines = [f"{path}: {', '.join(f'{e.application_id} ({e.kind})' for e in reader.recordings())}"]
+    with warnings.catch_warnings(record=True) as caught:      # no footer: a .partial still written or killed
+        warnings.simplefilter("always")
+        reader = RrdReader(str(path))
+    unfinished = any("no footer" in str(w.message) for w in caught)
+    try:
+        lines = [f"{path}: {', '.join(f'{e.application_id} ({e.kind})' for e in reader.recordings())}"
+                 + (" (unfinished: no footer)" if unfinished else "")]
+        chunks = list(reader.stream().to_chunks())
+    except RuntimeError as error:
+        raise ValueError(f"cannot read the recording {path}: {error}") from None
     rows, times, properties = {}, [], {}
-    for chunk in reader.stream().to_chunks():
+    for chunk in chunks:
         entity = str(chunk.entity_path)
         batch = chunk.to_record_batch()
         if entity.startswith("/__properties/"):
