@@ -203,3 +203,15 @@ def test_bench_rerun_rerecords_a_missing_recording_over_a_stale_partial(tmp_path
     run_suite("smoke", controllers=["pd"], out=tmp_path, record=True, progress=False)
     assert sorted((tmp_path / "recordings").iterdir()) == [first, second]
     assert read(first)[1]["status"] == "complete" and second.read_bytes() == kept
+
+
+def test_a_forked_child_leaves_its_parents_recording_alone(tmp_path):
+    path = tmp_path / "fork.rrd"
+    code = script(5, "pid = os.fork()\n    if pid == 0:\n        sys.exit(0)\n    os.waitpid(pid, 0)\n"
+                     "    assert os.path.exists(sys.argv[1] + '.partial')\n"
+                     "    env.step(np.zeros(2))\n    env.close()").replace("import sys", "import os, sys")
+    result = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "could not finish" not in result.stderr                   # the child did not try to close it
+    _, properties = read(path)
+    assert properties["status"] == "complete" and properties["steps"] == "7"

@@ -201,6 +201,7 @@ class EpisodeRecording:
         self.geometry_logged = False
         self.rows = 0                               # rows written so far
         self._clear()
+        self._pid = os.getpid()                      # a forked child leaves its parent's recording alone
         self.closed = False
         _LIVE[self._key] = self
         _register_exit_hook()
@@ -325,6 +326,8 @@ class EpisodeRecording:
         return self.path
 
     def _close_quietly(self, status: str) -> None:
+        if os.getpid() != self._pid:
+            return
         try:
             self.close(status)
         except Exception as error:                  # at exit or in the garbage collector: report, go on
