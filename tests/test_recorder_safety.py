@@ -215,3 +215,12 @@ def test_a_forked_child_leaves_its_parents_recording_alone(tmp_path):
     assert "could not finish" not in result.stderr                   # the child did not try to close it
     _, properties = read(path)
     assert properties["status"] == "complete" and properties["steps"] == "7"
+
+
+def test_a_torn_recording_raises_naming_the_file(tmp_path):
+    """A kill during a write can tear the last message: rerun cannot read the file, and summary() says which."""
+    whole = record(tmp_path / "whole.rrd", steps=20).read_bytes()
+    torn = tmp_path / "torn.rrd"
+    torn.write_bytes(whole[:len(whole) // 2])
+    with pytest.raises(ValueError, match="cannot read the recording .*torn.rrd"):
+        summary(torn)
