@@ -28,7 +28,7 @@ import numpy as np
 from . import report as results_report
 from . import store as results_store
 from .metrics import episode_metrics, suppress_metrics
-from .suites import INTENT, NO_DEVICE, get_suite
+from .suites import INTENT, MAX_EPISODES, NO_DEVICE, check_max_episodes, check_run, get_suite
 
 if TYPE_CHECKING:
     import os
@@ -147,14 +147,17 @@ def run_suite(suite_name: str = "default", controllers: Sequence[str] | None = N
               seeds: Sequence[int] | int | None = None, jobs: int = 1, out: str | os.PathLike[str] = "out/bench",
               record: dict[str, Any] = False, progress: bool = True, executor: str = "process",
               address: str | None = None, record_filter: str | Sequence[str] | None = None,
-              policies: Sequence[str | os.PathLike[str]] = (), ray_options: Mapping[str, Any] | None = None) -> str:
+              policies: Sequence[str | os.PathLike[str]] = (), ray_options: Mapping[str, Any] | None = None,
+              max_episodes: int = MAX_EPISODES) -> str:
     """Run (or resume) a suite; returns the summary markdown. Holds the lock on ``out`` while it runs.
 
     ``suite_name``: a shipped suite, a path to a suite file (``.toml``) or a :class:`Suite`. ``executor``:
     ``"process"`` (``jobs`` worker processes) or ``"ray"`` (``jobs`` Ray workers, a local Ray instance unless
     ``address`` names a cluster). ``record_filter``: glob patterns over the episode keys
     (``suite@v1|scenario|controller|seed``); only matching episodes are recorded (implies ``record``).
-    ``policies``: paths of saved SB3 policies, run as controllers ``policy:<file stem>``."""
+    ``policies``: paths of saved SB3 policies, run as controllers ``policy:<file stem>``. ``max_episodes``: the
+    most episodes the run may have (:data:`.suites.MAX_EPISODES` unless raised); the suite file is checked, its
+    episodes counted and every env built once before the folder is locked (:func:`.suites.check_run`)."""
     if seeds is not None and not (isinstance(seeds, int) and seeds >= 1):
         raise ValueError(f"seeds must be an integer >= 1, got {seeds!r}")
     if not (isinstance(jobs, int) and jobs >= 1):
@@ -164,11 +167,14 @@ def run_suite(suite_name: str = "default", controllers: Sequence[str] | None = N
     duplicated = sorted({n for n in (controllers or ()) if list(controllers).count(n) > 1})
     if duplicated:
         raise ValueError(f"controller(s) given more than once: {', '.join(duplicated)}")
-    suite = get_suite(suite_name)                           # an unknown suite fails before the folder is locked
+    check_max_episodes(max_episodes)
+    # an unknown or invalid suite fails before the folder is locked
+    suite = get_suite(suite_name, max_episodes=max_episodes, controllers=controllers, seeds=seeds)
     from wrist_gym import controllers as registry
     policy_names = [registry.register_policy(path) for path in (policies or ())]
     if policy_names:
         controllers = list(controllers or ()) + [n for n in policy_names if n not in (controllers or ())]
+    check_run(suite, controllers, seeds, max_episodes)      # the episodes counted, every env built once
     if isinstance(record_filter, str):
         record_filter = [record_filter]
     record = bool(record or record_filter)

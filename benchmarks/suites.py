@@ -42,6 +42,23 @@ A suite's **content hash** (``Suite.content_hash``) is taken over the file's par
 ``description``, ``controllers`` and ``seeds`` (which choose what runs, not what an episode is); every record
 stores it and a bench refuses an ``--out`` holding records of the same name and version with another hash,
 so a changed file never mixes with old results: bump ``version`` (or use another ``--out``).
+
+**Validation before the first episode.** A file is checked against a typed schema (the keys above, their
+types and ranges): an unknown key at any level (the top, ``[scenarios]``, ``[env_kwargs]`` (checked against
+the env's keyword arguments), ``[grid]``, ``[grid.params]`` and a range's options) is refused, and every
+error (:class:`SuiteError`, a ``ValueError``) names the file, the key path and the valid keys or values.
+The number of episodes, scenarios (envs × tasks × grid points) × runs (controllers and reference runs) ×
+seeds, is computed from the file before anything is expanded and refused above :data:`MAX_EPISODES`
+(100 000) unless raised explicitly (``run_suite(..., max_episodes=N)``, ``wrist-gym bench --max-episodes N``);
+``episode_seconds`` is at most :data:`MAX_EPISODE_SECONDS`. ``[env_kwargs]`` and grid parameters may not set
+what the suite's own fields set (``episode_seconds``, ``tremor``, ``reference``, ``task``; the device models
+``sensors``, ``actuator``, ``cuff``, which ``device`` sets: with ``device = "realistic"`` a table of options
+on top of the realistic preset is allowed, e.g. ``"cuff.stiffness" = 40.0``), nor the same kwarg twice
+(``hand_mass`` sets ``m``). ``tremor_hz`` shifts the preset's band (and a narrow-band preset's centre range)
+to the given centre, so it needs a preset with a band and a centre above half the band's width. Before the
+first episode :func:`check_envs` builds and resets every distinct env of the suite once (up to
+:data:`MAX_CHECKED_ENVS`; beyond, a scenario with each value of each grid parameter, per env and task), so an
+impossible combination fails at the start with its scenario named.
 """
 from __future__ import annotations
 
@@ -50,11 +67,13 @@ import hashlib
 import importlib.resources
 import itertools
 import json
+import math
 import pathlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     import os
+    from collections.abc import Sequence
     from importlib.abc import Traversable
     from typing import Any
 
@@ -91,21 +110,59 @@ LEGACY_HASHES = {("default", 1): "e305dd5f9d115a6a", ("smoke", 1): "ae144675bf65
                  ("suppress", 1): "d8f9f861dac311b5", ("suppress-smoke", 1): "545c242f26c15211"}
 
 
+#: the env kwargs each patient parameter writes (key paths; a grid may not write one twice)
+PATIENT_PATHS = {"hand_mass": ("m",), "hand_inertia": ("phi0",), "tremor_rms": ("tremor_kwargs.rms",),
+                 "tremor_hz": ("tremor_kwargs.band", "tremor_kwargs.centre_range"),
+                 "stiffness_scale": ("stiffness",), "damping_scale": ("damping",)}
+#: the most episodes (scenarios × runs × seeds) a suite may have unless raised explicitly
+#: (``run_suite(..., max_episodes=N)``, ``wrist-gym bench --max-episodes N``)
+MAX_EPISODES = 100_000
+#: the longest episode of a suite, s (an episode's log is held in memory until it is written)
+MAX_EPISODE_SECONDS = 600.0
+#: the most distinct envs :func:`check_envs` builds before the first episode
+MAX_CHECKED_ENVS = 200
+#: env kwargs the suite's own fields set: [env_kwargs] and grid parameters may not set them
+SUITE_FIELD_KWARGS = {"episode_seconds": "[scenarios] episode_seconds", "tremor": "the tremor of [scenarios] tasks",
+                      "reference": "the reference of [scenarios] tasks", "task": "the suite's task (and env id)"}
+#: the device models, set by the suite's ``device`` field
+DEVICE_KWARGS = ("sensors", "actuator", "cuff")
+#: env kwargs whose value is a table (a dotted key, ``tremor_kwargs.rms``, sets one of its entries)
+DICT_KWARGS = ("tremor_kwargs", "reference_kwargs", "person_kwargs", "torque_limits", "sensors", "actuator", "cuff",
+               "default_camera_config")
+
+TOP_KEYS = {"name": "a string without | @ /", "version": "an integer >= 1", "description": "a string",
+            "task": "'assist' or 'suppress'", "device": "'ideal' or 'realistic'", "model": "'true' or 'nominal'",
+            "seeds": "an integer >= 1", "controllers": "a list of controller names", "scenarios": "a table",
+            "env_kwargs": "a table of env kwargs", "grid": "a table"}
+SCENARIO_KEYS = {"envs": "a list of registered env ids", "tasks": "a list of [reference, tremor] pairs",
+                 "episode_seconds": f"a number of s in (0, {MAX_EPISODE_SECONDS:g}]"}
+GRID_KEYS = {"mode": "'cross' or 'sample'", "n": "sample only: an integer >= 1", "seed": "sample only: an integer",
+             "params": "a table of grid parameters"}
+RANGE_KEYS = {"range": "[low, high], finite numbers", "num": "cross only: an integer >= 1", "log": "true or false"}
+
+
+class SuiteError(ValueError):
+    """A suite that cannot run as written; the message names the file, the key path and what is valid."""
+
+
+class _FrozenDict(tuple):
+    """A table frozen as ((key, value), ...) so that a Scenario stays hashable; thawed back into a dict."""
+
+    __slots__ = ()
+
+
 def _freeze(value):
     if isinstance(value, dict):
-        return tuple((k, _freeze(v)) for k, v in value.items())
+        return _FrozenDict((k, _freeze(v)) for k, v in value.items())
     if isinstance(value, (list, tuple)):
         return tuple(_freeze(v) for v in value)
     return value
 
 
-def _thaw_kwargs(pairs):
-    return {k: (_thaw_kwargs(v) if _is_pairs(v) else (list(v) if isinstance(v, tuple) else v)) for k, v in pairs}
-
-
-def _is_pairs(value):
-    return isinstance(value, tuple) and value and all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str)
-                                                      for p in value)
+def _thaw(value):
+    if isinstance(value, _FrozenDict):
+        return {k: _thaw(v) for k, v in value}
+    return list(_thaw(v) for v in value) if isinstance(value, tuple) else value
 
 
 def _set_path(kwargs, path, value):
@@ -118,6 +175,24 @@ def _set_path(kwargs, path, value):
     target[keys[-1]] = value
 
 
+def _tremor_band(tremor):
+    """(band, centre_range or None) of a tremor preset that has a band; SuiteError for the others."""
+    from wrist_gym.tremor import _MULTISINE_PRESETS, NarrowbandTremor
+    if tremor in NarrowbandTremor.PRESETS:
+        spec = NarrowbandTremor.PRESETS[tremor]
+        return tuple(spec["band"]), tuple(spec["centre_range"])
+    if tremor in _MULTISINE_PRESETS:
+        return tuple(_MULTISINE_PRESETS[tremor].band), None
+    banded = ", ".join([*_MULTISINE_PRESETS, *NarrowbandTremor.PRESETS])
+    raise SuiteError(f"grid parameter 'tremor_hz' needs a tremor preset with a band ({banded}), got tremor {tremor!r}")
+
+
+def tremor_hz_range(tremor: str) -> tuple[float, float]:
+    """The open range of ``tremor_hz`` (Hz) for a preset: the band, shifted to the centre, stays above 0 Hz."""
+    (low, high), _ = _tremor_band(tremor)
+    return (high - low) / 2, math.inf
+
+
 def apply_param(kwargs: dict, name: str, value: Any, tremor: str) -> None:
     """Set one grid parameter (a patient parameter or a dotted env kwarg) in an env's kwargs."""
     if name == "hand_mass":
@@ -127,10 +202,15 @@ def apply_param(kwargs: dict, name: str, value: Any, tremor: str) -> None:
     elif name == "tremor_rms":
         _set_path(kwargs, "tremor_kwargs.rms", float(value))
     elif name == "tremor_hz":
-        from wrist_gym.tremor import make_tremor
-        low, high = make_tremor(tremor).band
-        half = (high - low) / 2
-        _set_path(kwargs, "tremor_kwargs.band", [float(value) - half, float(value) + half])
+        (low, high), centre = _tremor_band(tremor)
+        half, hz = (high - low) / 2, float(value)
+        if not hz > half:
+            raise SuiteError(f"grid parameter 'tremor_hz' = {value!r} Hz: the band of tremor {tremor!r} is "
+                             f"{high - low:g} Hz wide, so its centre must be > {half:g} Hz")
+        _set_path(kwargs, "tremor_kwargs.band", [hz - half, hz + half])
+        if centre is not None:            # a narrow-band preset's centre range moves with its band
+            shift = hz - (low + high) / 2
+            _set_path(kwargs, "tremor_kwargs.centre_range", [centre[0] + shift, centre[1] + shift])
     elif name in ("stiffness_scale", "damping_scale"):
         key = name.split("_")[0]
         kwargs[key] = [float(value) * v for v in PASSIVE_IMPEDANCE[key]]
@@ -166,8 +246,9 @@ class Scenario:
             _set_path(kwargs, name, _thaw(value))
         for name, value in self.params:
             apply_param(kwargs, name, _thaw(value), self.tremor)
-        if self.device != "ideal":
-            kwargs.update(sensors=self.device, actuator=self.device, cuff=self.device)
+        if self.device != "ideal":           # a table of options given for one: on top of the realistic preset
+            for key in DEVICE_KWARGS:
+                kwargs.setdefault(key, self.device)
         return kwargs
 
     def controller_kwargs(self, controller: str) -> dict:
@@ -203,8 +284,15 @@ class Scenario:
         return self.env_id, kwargs, controller
 
 
-def _thaw(value):
-    return list(_thaw(v) for v in value) if isinstance(value, tuple) else value
+#: suites rebuilt from their file's content in a worker process, by (content, source)
+_REBUILT: dict = {}
+
+
+def _rebuild_suite(text: str, source: str) -> Suite:
+    key = (text, source)
+    if key not in _REBUILT:
+        _REBUILT[key] = suite_from_dict(json.loads(text), source, max_episodes=None)
+    return _REBUILT[key]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -232,6 +320,14 @@ class Suite:
             return LEGACY_HASHES.get((self.name, self.version)) == self.content_hash
         return stored == self.content_hash
 
+    def __reduce_ex__(self, protocol):
+        # a suite read from a file travels (to a worker, with every episode) as that file's content, rebuilt
+        # once per process, not as its scenarios (a 100 000-point grid pickles to tens of MB)
+        spec = self.__dict__.get("_spec")
+        if spec is not None:
+            return _rebuild_suite, spec
+        return super().__reduce_ex__(protocol)
+
 
 def content_hash(data: dict) -> str:
     content = {k: v for k, v in data.items() if k not in ("description", "controllers", "seeds")}
@@ -239,29 +335,133 @@ def content_hash(data: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+# --- the schema -----------------------------------------------------------------------------------------------
+def _where(source):
+    return f"suite file {source}" if source else "suite"
+
+
+def _valid(schema):
+    return ", ".join(f"{k} ({t})" for k, t in schema.items())
+
+
+def _table(where, path, value, schema):
+    if not isinstance(value, dict):
+        raise SuiteError(f"{where}: {path or 'the file'} must be a table, got {value!r}")
+    unknown = sorted(set(value) - set(schema))
+    if unknown:
+        prefix = f"{path}." if path else ""
+        raise SuiteError(f"{where}: unknown key(s) {', '.join(prefix + k for k in unknown)}; valid keys"
+                         f"{f' of [{path}]' if path else ''}: {_valid(schema)}")
+    return value
+
+
+def _integer(where, path, value, low=None):
+    if isinstance(value, bool) or not isinstance(value, int) or (low is not None and value < low):
+        raise SuiteError(f"{where}: {path} must be an integer{f' >= {low}' if low is not None else ''}, "
+                         f"got {value!r}")
+    return value
+
+
+def _number(where, path, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SuiteError(f"{where}: {path} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _choice(where, path, value, valid):
+    if not isinstance(value, str) or value not in valid:
+        raise SuiteError(f"{where}: {path} must be one of {', '.join(map(repr, valid))}, got {value!r}")
+    return value
+
+
+def _strings(where, path, value, what):
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        raise SuiteError(f"{where}: {path} must be a non-empty list of {what} (strings), got {value!r}")
+    twice = sorted({v for v in value if value.count(v) > 1})
+    if twice:
+        raise SuiteError(f"{where}: {path} lists {', '.join(map(repr, twice))} more than once")
+    return value
+
+
+def _plain(where, path, value):
+    """TOML values that are env kwargs: strings, numbers, booleans, and lists and tables of them."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _plain(where, f"{path}.{k}", v)
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _plain(where, f"{path}[{i}]", v)
+    elif not isinstance(value, (str, int, float, bool)):
+        raise SuiteError(f"{where}: {path} must be a string, number, boolean, list or table, got {value!r}")
+
+
+def env_kwarg_names() -> tuple:
+    """The keyword arguments of the wrist-gym envs: the env's own, then the plant's (:mod:`wrist_gym.wrist`)."""
+    import inspect
+
+    from wrist_gym.envs.wrist_v0 import WristEnv
+    from wrist_gym.parameters import paper_hand, tawe_hand
+    own = [n for n, p in inspect.signature(WristEnv.__init__).parameters.items()
+           if n != "self" and p.kind is not p.VAR_KEYWORD]
+    plant = (set(inspect.signature(paper_hand).parameters) | set(inspect.signature(tawe_hand).parameters)
+             | {"com", "inertia", "stiffness", "damping", "integrator", "armature"})
+    return tuple(own) + tuple(sorted(plant - set(own)))
+
+
+def _kwarg_key(where, path, key, names, device, patient=False):
+    """Check one [env_kwargs] key or grid parameter name (a dotted env kwarg); returns it."""
+    parts = key.split(".")
+    top = parts[0]
+    if not all(parts):
+        raise SuiteError(f"{where}: {path}: {key!r} has an empty part between its dots")
+    if top in SUITE_FIELD_KWARGS:
+        raise SuiteError(f"{where}: {path} sets {top!r}, which {SUITE_FIELD_KWARGS[top]} sets; set it there "
+                         f"(an env kwarg may not contradict the suite's own fields)")
+    if top in DEVICE_KWARGS and device == "ideal":
+        raise SuiteError(f"{where}: {path} sets {top!r}, but device = 'ideal' (no device models); set "
+                         f"device = 'realistic' and give {top!r} a table of options on top of the realistic preset")
+    if names is not None and top not in names:
+        valid = (f"the patient parameters {', '.join(PATIENT_PARAMS)} or " if patient else "") + "the env kwargs "
+        raise SuiteError(f"{where}: {path}: {top!r} is not a keyword argument of the env; valid: {valid}"
+                         f"{', '.join(names)} (a table kwarg's entry dotted: tremor_kwargs.rms)")
+    if len(parts) > 1 and top not in DICT_KWARGS:
+        raise SuiteError(f"{where}: {path}: {top!r} is not a table kwarg, so {key!r} cannot set an entry of it; "
+                         f"dotted keys go into: {', '.join(DICT_KWARGS)}")
+    return key
+
+
+def _device_value(where, path, key, value, device):
+    """With device = 'realistic' a device kwarg is a table of options: a preset name would contradict it."""
+    if key in DEVICE_KWARGS and not isinstance(value, dict):
+        raise SuiteError(f"{where}: {path} = {value!r} contradicts device = {device!r} (which sets {key!r}); "
+                         f"give a table of options on top of the {device} preset, e.g. {key}.<option> = value")
+
+
+def _leaves(key, value):
+    if isinstance(value, dict) and value:
+        return [leaf for k, v in value.items() for leaf in _leaves(f"{key}.{k}", v)]
+    return [key]
+
+
+def _check_overlaps(where, writes):
+    """writes: [(env kwarg path, the file's key that writes it)]; no path may be written twice."""
+    for i, (a, origin_a) in enumerate(writes):
+        for b, origin_b in writes[i + 1:]:
+            if a == b or b.startswith(a + ".") or a.startswith(b + "."):
+                raise SuiteError(f"{where}: {origin_a} and {origin_b} both set the env kwarg {min(a, b, key=len)!r}; "
+                                 f"keep one")
+
+
 def _values(name, spec, mode):
-    """The crossed values of a grid parameter, or a sampler (rng -> value)."""
+    """The crossed values of a (checked) grid parameter, or a sampler (rng -> value)."""
     if isinstance(spec, list):
-        if not spec:
-            raise ValueError(f"grid parameter {name!r}: an empty list")
         if mode == "cross":
             return spec
         return lambda rng: spec[int(rng.integers(len(spec)))]
-    if not isinstance(spec, dict) or "range" not in spec:
-        raise ValueError(f"grid parameter {name!r} must be a list of values or {{range = [low, high], num = n}}, "
-                         f"got {spec!r}")
-    unknown = set(spec) - {"range", "num", "log"}
-    if unknown:
-        raise ValueError(f"grid parameter {name!r}: unknown option(s) {sorted(unknown)}; valid: range, num, log")
     low, high = (float(v) for v in spec["range"])
     log = bool(spec.get("log", False))
-    if not (np.isfinite(low) and np.isfinite(high) and low <= high) or (log and low <= 0):
-        raise ValueError(f"grid parameter {name!r}: range must be finite [low <= high] (positive if log), "
-                         f"got {spec['range']!r}")
     if mode == "cross":
-        num = spec.get("num")
-        if not (isinstance(num, int) and num >= 1):
-            raise ValueError(f"grid parameter {name!r}: a crossed range needs num >= 1, got {num!r}")
+        num = spec["num"]
         points = np.geomspace(low, high, num) if log else np.linspace(low, high, num)
         return [float(p) for p in points]
     if log:
@@ -269,25 +469,67 @@ def _values(name, spec, mode):
     return lambda rng: float(rng.uniform(low, high))
 
 
+def _check_param(where, name, spec, mode):
+    """Check a [grid.params] entry; returns its number of crossed points (1 when sampled)."""
+    path = f"grid.params.{name}"
+    numeric = name in PATIENT_PARAMS
+    if isinstance(spec, list):
+        if not spec:
+            raise SuiteError(f"{where}: {path}: an empty list; give one value or more")
+        for i, value in enumerate(spec):
+            (_number if numeric else _plain)(where, f"{path}[{i}]", value)
+        return len(spec) if mode == "cross" else 1
+    if not isinstance(spec, dict) or "range" not in spec:
+        raise SuiteError(f"{where}: {path} must be a list of values or a table {{range = [low, high], num = n}}, "
+                         f"got {spec!r}")
+    _table(where, path, spec, RANGE_KEYS)
+    bounds = spec["range"]
+    if not isinstance(bounds, list) or len(bounds) != 2:
+        raise SuiteError(f"{where}: {path}.range must be [low, high], got {bounds!r}")
+    low, high = (_number(where, f"{path}.range[{i}]", v) for i, v in enumerate(bounds))
+    log = spec.get("log", False)
+    if not isinstance(log, bool):
+        raise SuiteError(f"{where}: {path}.log must be true or false, got {log!r}")
+    if not low <= high or (log and low <= 0):
+        raise SuiteError(f"{where}: {path}.range must be [low, high] with low <= high (and low > 0 if log), "
+                         f"got {bounds!r}")
+    if mode == "sample":
+        if "num" in spec:
+            raise SuiteError(f"{where}: {path}.num applies to mode = 'cross' (a sampled range draws uniformly); "
+                             f"remove it")
+        return 1
+    return _integer(where, f"{path}.num", spec.get("num"), low=1)
+
+
+def _check_tremor_hz(where, spec, tremors):
+    values = spec["range"] if isinstance(spec, dict) else spec
+    for tremor in tremors:
+        try:
+            half, _ = tremor_hz_range(tremor)
+        except SuiteError as error:
+            raise SuiteError(f"{where}: grid.params.tremor_hz: {error}") from None
+        low = min(float(v) for v in values)
+        if not low > half:
+            raise SuiteError(f"{where}: grid.params.tremor_hz = {low:g} Hz is impossible for tremor {tremor!r}: "
+                             f"its band is {2 * half:g} Hz wide, so tremor_hz must be > {half:g} Hz")
+
+
 def _fmt_value(value):
     if isinstance(value, float):
         return f"{value:.4g}"
     if isinstance(value, list):
         return "(" + ",".join(_fmt_value(v) for v in value) + ")"
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{k}={_fmt_value(v)}" for k, v in value.items()) + "}"
     return str(value)
 
 
 def _combinations(grid: dict):
-    """[(suffix, ((name, value), ...)), ...] of a [grid] table; [("", ())] without one."""
+    """[(suffix, ((name, value), ...)), ...] of a checked [grid] table; [("", ())] without one."""
     if not grid:
         return [("", ())], "none"
-    unknown = set(grid) - {"mode", "n", "seed", "params"}
-    if unknown:
-        raise ValueError(f"[grid]: unknown key(s) {sorted(unknown)}; valid: mode, n, seed, params")
     mode = grid.get("mode", "cross")
-    params = grid.get("params", {})
-    if mode not in ("cross", "sample") or not params:
-        raise ValueError(f"[grid] needs mode = 'cross' or 'sample' and a [grid.params] table, got mode={mode!r}")
+    params = grid["params"]
     names = list(params)
     values = [_values(n, params[n], mode) for n in names]
     if mode == "cross":
@@ -296,43 +538,139 @@ def _combinations(grid: dict):
             pairs = tuple(zip(names, (_freeze(v) for v in combo)))
             out.append(("[" + ",".join(f"{n}={_fmt_value(v)}" for n, v in zip(names, combo)) + "]", pairs))
         return out, mode
-    n, seed = grid.get("n"), grid.get("seed", 0)
-    if not (isinstance(n, int) and n >= 1) or not isinstance(seed, int):
-        raise ValueError(f"[grid] mode = 'sample' needs n >= 1 and an integer seed, got n={n!r}, seed={seed!r}")
+    n, seed = grid["n"], grid.get("seed", 0)
     rng = np.random.default_rng(seed)
     width = len(str(n - 1))
     return [(f"#p{i:0{width}d}", tuple((name, _freeze(draw(rng))) for name, draw in zip(names, values)))
             for i in range(n)], mode
 
 
-def suite_from_dict(data: dict, source: str = "") -> Suite:
-    """A suite from a parsed TOML file (see the module docstring for the format)."""
-    where = f" in {source}" if source else ""
-    unknown = set(data) - {"name", "version", "task", "seeds", "controllers", "description", "scenarios",
-                           "env_kwargs", "grid", "device", "model"}
-    if unknown:
-        raise ValueError(f"suite file{where}: unknown key(s) {sorted(unknown)}; valid: name, version, task, seeds, "
-                         f"controllers, description, scenarios, env_kwargs, grid, device, model")
-    device, model = data.get("device", "ideal"), data.get("model", "true")
-    if device not in ("ideal", "realistic"):
-        raise ValueError(f"suite file{where}: device must be 'ideal' or 'realistic', got {device!r}")
-    if model not in ("true", "nominal"):
-        raise ValueError(f"suite file{where}: model must be 'true' or 'nominal', got {model!r}")
+def _check_grid(where, grid, tremors, names, device, writes):
+    """Check the [grid] table; returns its number of points (computed, nothing expanded)."""
+    _table(where, "grid", grid, GRID_KEYS)
+    mode = _choice(where, "grid.mode", grid.get("mode", "cross"), ("cross", "sample"))
+    params = grid.get("params")
+    if not isinstance(params, dict) or not params:
+        raise SuiteError(f"{where}: [grid] needs a non-empty [grid.params] table (name = [values] or "
+                         f"{{range = [low, high], ...}}), got {params!r}")
+    if mode == "cross":
+        for key in ("n", "seed"):
+            if key in grid:
+                raise SuiteError(f"{where}: grid.{key} applies to mode = 'sample'; remove it or set mode = 'sample'")
+    points = 1
+    for name, spec in params.items():
+        path = f"grid.params.{name}"
+        if name not in PATIENT_PARAMS:
+            _kwarg_key(where, path, name, names, device, patient=True)
+            if name in DEVICE_KWARGS:
+                for value in (spec if isinstance(spec, list) else [spec]):
+                    _device_value(where, path, name, value, device)
+        points *= _check_param(where, name, spec, mode)
+        if name == "tremor_hz":
+            _check_tremor_hz(where, spec, tremors)
+        writes.extend((p, f"{path}" + (f" (which sets {p!r})" if name in PATIENT_PATHS else ""))
+                      for p in PATIENT_PATHS.get(name, (name,)))
+    if mode == "sample":
+        _integer(where, "grid.n", grid.get("n"), low=1)
+        _integer(where, "grid.seed", grid.get("seed", 0))
+        points = grid["n"]
+    return points
+
+
+def episode_count(suite: Suite, controllers: Sequence[str] | None = None, seeds: int | None = None) -> int:
+    """Scenarios × runs (the controllers and the task's reference runs) × seeds of a suite."""
+    runs = dict.fromkeys(tuple(suite.baselines) + tuple(controllers or suite.controllers))
+    return len(suite.scenarios) * len(runs) * int(seeds or suite.seeds)
+
+
+def _check_count(where, episodes, detail, max_episodes):
+    if max_episodes is not None and episodes > max_episodes:
+        raise SuiteError(f"{where}: {episodes:,} episodes ({detail}) exceed the limit of {max_episodes:,}; "
+                         f"shrink the grid or the seeds, or raise the limit explicitly: "
+                         f"run_suite(..., max_episodes=N), wrist-gym bench --max-episodes N")
+
+
+def check_max_episodes(max_episodes: Any) -> int:
+    if isinstance(max_episodes, bool) or not isinstance(max_episodes, int) or max_episodes < 1:
+        raise ValueError(f"max_episodes must be an integer >= 1, got {max_episodes!r}")
+    return max_episodes
+
+
+def suite_from_dict(data: dict, source: str = "", *, max_episodes: int | None = MAX_EPISODES,
+                    controllers: Sequence[str] | None = None, seeds: int | None = None) -> Suite:
+    """A suite from a parsed TOML file (see the module docstring for the format), checked against the schema.
+
+    ``controllers`` and ``seeds`` (those a run overrides) count towards ``max_episodes`` instead of the
+    file's; the count is computed before the grid is expanded (``None``: no limit)."""
+    import gymnasium
+    import wrist_gym
+    from wrist_gym.tremor import PRESETS
+    from wrist_gym.voluntary import REFERENCES
+    where = _where(source)
+    _table(where, "", data, TOP_KEYS)
     name = data.get("name")
     if not isinstance(name, str) or not name or any(c in name for c in "|@/"):
-        raise ValueError(f"suite file{where}: name must be a non-empty string without | @ /, got {name!r}")
-    version, seeds, task = data.get("version", 1), data.get("seeds", 1), data.get("task", "assist")
-    if not (isinstance(version, int) and version >= 1) or not (isinstance(seeds, int) and seeds >= 1):
-        raise ValueError(f"suite file{where}: version and seeds must be integers >= 1")
-    if task not in ("assist", "suppress"):
-        raise ValueError(f"suite file{where}: task must be 'assist' or 'suppress', got {task!r}")
-    spec = data.get("scenarios") or {}
-    envs, tasks = spec.get("envs"), spec.get("tasks")
-    if not envs or not tasks or any(len(t) != 2 for t in tasks):
-        raise ValueError(f"suite file{where}: [scenarios] needs envs = [...] and tasks = [[reference, tremor], ...]")
-    seconds = float(spec.get("episode_seconds", 5.0))
-    overrides = tuple((k, _freeze(v)) for k, v in (data.get("env_kwargs") or {}).items())
-    combos, mode = _combinations(data.get("grid") or {})
+        raise SuiteError(f"{where}: name must be a non-empty string without | @ /, got {name!r}")
+    version = _integer(where, "version", data.get("version", 1), low=1)
+    file_seeds = _integer(where, "seeds", data.get("seeds", 1), low=1)
+    task = _choice(where, "task", data.get("task", "assist"), ("assist", "suppress"))
+    device = _choice(where, "device", data.get("device", "ideal"), ("ideal", "realistic"))
+    model = _choice(where, "model", data.get("model", "true"), ("true", "nominal"))
+    if not isinstance(data.get("description", ""), str):
+        raise SuiteError(f"{where}: description must be a string, got {data['description']!r}")
+    file_controllers = tuple(_strings(where, "controllers", data["controllers"], "controller names")
+                             if "controllers" in data else ("none",))
+    if "scenarios" not in data:
+        raise SuiteError(f"{where}: needs a [scenarios] table with envs = [...] and tasks = [[reference, tremor], ...]")
+    spec = _table(where, "scenarios", data["scenarios"], SCENARIO_KEYS)
+    for key in ("envs", "tasks"):
+        if key not in spec:
+            raise SuiteError(f"{where}: [scenarios] needs {key} ({SCENARIO_KEYS[key]})")
+    envs = _strings(where, "scenarios.envs", spec["envs"], "env ids")
+    unknown = [e for e in envs if e not in gymnasium.registry]
+    if unknown:
+        raise SuiteError(f"{where}: scenarios.envs: unknown env id(s) {unknown}; valid: "
+                         f"{', '.join(wrist_gym.ENV_IDS)} (or an id registered with gymnasium)")
+    tasks = spec["tasks"]
+    if not isinstance(tasks, list) or not tasks:
+        raise SuiteError(f"{where}: scenarios.tasks must be a non-empty list of [reference, tremor] pairs, got "
+                         f"{tasks!r}")
+    for i, pair in enumerate(tasks):
+        if not (isinstance(pair, list) and len(pair) == 2):
+            raise SuiteError(f"{where}: scenarios.tasks[{i}] must be a [reference, tremor] pair, got {pair!r}")
+        _choice(where, f"scenarios.tasks[{i}][0] (the reference)", pair[0], REFERENCES)
+        _choice(where, f"scenarios.tasks[{i}][1] (the tremor)", pair[1], PRESETS)
+        if tasks.index(pair) != i:
+            raise SuiteError(f"{where}: scenarios.tasks lists {pair!r} more than once")
+    seconds = _number(where, "scenarios.episode_seconds", spec.get("episode_seconds", 5.0))
+    if not 0 < seconds <= MAX_EPISODE_SECONDS:
+        raise SuiteError(f"{where}: scenarios.episode_seconds must be in (0, {MAX_EPISODE_SECONDS:g}] s, got "
+                         f"{seconds!r}")
+    # [env_kwargs]: the envs' keyword arguments (wrist-gym envs: checked by name), never the suite's own fields
+    names = env_kwarg_names() if all(e in wrist_gym.ENV_IDS for e in envs) else None
+    fixed = data.get("env_kwargs") or {}
+    if not isinstance(fixed, dict):
+        raise SuiteError(f"{where}: env_kwargs must be a table, got {fixed!r}")
+    writes = []
+    for key, value in fixed.items():
+        path = f"env_kwargs.{key}"
+        _kwarg_key(where, path, key, names, device)
+        _plain(where, path, value)
+        if key in DEVICE_KWARGS:
+            _device_value(where, path, key, value, device)
+        writes.extend((leaf, path) for leaf in _leaves(key, value))
+    grid = data.get("grid") or {}
+    points = _check_grid(where, grid, {t for _, t in tasks}, names, device, writes) if grid else 1
+    _check_overlaps(where, writes)
+    # the episodes, counted before anything is expanded
+    baselines = (NO_DEVICE, INTENT) if task == "suppress" else ("none",)
+    runs = len(dict.fromkeys(baselines + tuple(controllers or file_controllers)))
+    run_seeds = int(seeds or file_seeds)
+    episodes = len(envs) * len(tasks) * points * runs * run_seeds
+    _check_count(where, episodes, f"{len(envs)} env(s) × {len(tasks)} task(s) × {points:,} grid point(s) × {runs} "
+                                  f"run(s) (controllers and reference runs) × {run_seeds} seed(s)", max_episodes)
+    overrides = tuple((k, _freeze(v)) for k, v in fixed.items())
+    combos, mode = _combinations(grid)
     scenarios = []
     for env in envs:
         for reference, tremor in tasks:
@@ -341,19 +679,119 @@ def suite_from_dict(data: dict, source: str = "") -> Suite:
                 scenario = Scenario(group + suffix, env, tremor, reference, seconds, task, params, overrides, group,
                                     mode, device, model)
                 if "|" in scenario.name:
-                    raise ValueError(f"suite file{where}: scenario name {scenario.name!r} may not contain '|'")
+                    raise SuiteError(f"{where}: scenario name {scenario.name!r} may not contain '|'")
                 scenarios.append(scenario)
-    controllers = tuple(data.get("controllers") or ("none",))
-    return Suite(name, version, tuple(scenarios), controllers, seeds, task, content_hash(data), source)
+    if len({s.name for s in scenarios}) != len(scenarios):
+        seen, twice = set(), []
+        for s in scenarios:
+            (twice.append(s.name) if s.name in seen else seen.add(s.name))
+        raise SuiteError(f"{where}: the grid gives scenario {twice[0]!r} more than once (equal values, or values "
+                         f"equal to 4 significant digits); make the grid's values distinct")
+    suite = Suite(name, version, tuple(scenarios), file_controllers, file_seeds, task, content_hash(data), source)
+    object.__setattr__(suite, "_spec", (json.dumps(data), source))
+    return suite
 
 
-def load_suite(path: str | os.PathLike[str]) -> Suite:
+def load_suite(path: str | os.PathLike[str], *, max_episodes: int | None = MAX_EPISODES,
+               controllers: Sequence[str] | None = None, seeds: int | None = None) -> Suite:
     path = pathlib.Path(path)
     try:
         data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as error:
-        raise ValueError(f"cannot read suite file {path}: {error}") from None
-    return suite_from_dict(data, str(path))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise SuiteError(f"cannot read suite file {path}: {error}") from None
+    return suite_from_dict(data, str(path), max_episodes=max_episodes, controllers=controllers, seeds=seeds)
+
+
+def _describe_run(run):
+    return f", reference run {run!r}" if run in (NO_DEVICE, INTENT) else ""
+
+
+def _covering(scenarios):
+    """Scenarios that together hold every value of every crossed grid parameter (a sampled parameter's lowest
+    and highest draw) of each env and task, interleaved across the groups."""
+    groups = {}
+    for i, scenario in enumerate(scenarios):
+        groups.setdefault(scenario.group or scenario.name, []).append(i)
+    lists = []
+    for indices in groups.values():
+        chosen = {indices[0]: None}
+        first = scenarios[indices[0]]
+        for j in range(len(first.params)):
+            values = [(scenarios[i].params[j][1], i) for i in indices]
+            numbers = [(v, i) for v, i in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
+            if first.grid == "sample" and len(numbers) == len(values):
+                chosen.update({min(numbers)[1]: None, max(numbers)[1]: None})
+            else:
+                by_value = {}
+                for value, i in values:
+                    by_value.setdefault(repr(value), i)
+                chosen.update(dict.fromkeys(by_value.values()))
+        lists.append(list(chosen))
+    order = [i for column in itertools.zip_longest(*lists) for i in column if i is not None]
+    return [scenarios[i] for i in order]
+
+
+def _try_env(env_id, kwargs, task):
+    import warnings
+
+    import gymnasium
+    try:
+        with warnings.catch_warnings():          # (the v0 ids' deprecation notice shows in the episodes)
+            warnings.simplefilter("ignore", DeprecationWarning)
+            env = gymnasium.make(env_id, **kwargs)
+        try:
+            runs = getattr(getattr(env.unwrapped, "task", None), "name", task)
+            if runs != task:
+                return f"{env_id} runs the {runs!r} task, the suite's task is {task!r}"
+            env.reset(seed=0)
+        finally:
+            env.close()
+    except Exception as error:                  # any error of the env: reported with its scenario
+        return f"{type(error).__name__}: {error}"
+    return None
+
+
+def check_envs(suite: Suite, limit: int = MAX_CHECKED_ENVS) -> int:
+    """Build and reset (seed 0) once every distinct env the suite's episodes run (controllers' and reference
+    runs'), then close it; raise :class:`SuiteError` naming every scenario whose env fails. Beyond ``limit``
+    distinct envs, a covering subset (:func:`_covering`) up to ``limit``. Returns the number of envs built."""
+    import wrist_gym  # noqa: F401  (registers the environments)
+    runs = tuple(suite.baselines) + ("controller",)      # every controller shares one env
+    chosen = suite.scenarios if len(suite.scenarios) * len(runs) <= limit else _covering(suite.scenarios)
+    built, failures = {}, []
+    for scenario in chosen:
+        for run in runs:
+            env_id, kwargs, _ = scenario.run_spec(run)
+            key = (env_id, json.dumps(kwargs, sort_keys=True, default=repr))
+            if key not in built:
+                if len(built) >= limit:
+                    continue
+                built[key] = _try_env(env_id, kwargs, "suppress" if run in (NO_DEVICE, INTENT) else scenario.task)
+            if built[key] is not None:
+                failures.append(f"{scenario.name} ({env_id}{_describe_run(run)}): {built[key]}")
+    if failures:
+        shown = "\n  ".join(failures[:10]) + (f"\n  ... and {len(failures) - 10} more" if len(failures) > 10 else "")
+        raise SuiteError(f"{_where(suite.source or suite.name)}: {len(failures)} scenario run(s) cannot start (their "
+                         f"env fails to build or reset, checked before the first episode):\n  {shown}")
+    return len(built)
+
+
+def check_run(suite: Suite, controllers: Sequence[str] | None = None, seeds: int | None = None,
+              max_episodes: int = MAX_EPISODES) -> int:
+    """What ``run_suite`` checks before it locks its folder: the number of episodes (the controllers given, else
+    the suite's and the shipped policies of its task) against ``max_episodes``, then every env
+    (:func:`check_envs`). Returns the number of episodes."""
+    names = tuple(controllers or ())
+    if not names:
+        from wrist_gym.controllers import available_policies, controller_tasks
+        names = tuple(suite.controllers) + tuple(a for a in available_policies() if suite.task in controller_tasks(a))
+    episodes = episode_count(suite, names, seeds)
+    runs = len(dict.fromkeys(tuple(suite.baselines) + names))
+    _check_count(_where(suite.source or suite.name), episodes,
+                 f"{len(suite.scenarios):,} scenario(s) × {runs} run(s) × {int(seeds or suite.seeds)} seed(s)",
+                 max_episodes)
+    check_envs(suite)
+    return episodes
 
 
 def shipped_suite_path(name: str) -> Traversable:
@@ -390,13 +828,15 @@ class _Suites(dict):
 SUITES = _Suites()
 
 
-def get_suite(name: str) -> Suite:
-    """A shipped suite by name, or a suite file by path (``*.toml``)."""
+def get_suite(name: str | Suite, *, max_episodes: int | None = MAX_EPISODES, controllers: Sequence[str] | None = None,
+              seeds: int | None = None) -> Suite:
+    """A shipped suite by name, or a suite file by path (``*.toml``); a file's episodes (with the
+    ``controllers`` and ``seeds`` a run gives instead of the file's) counted against ``max_episodes``."""
     if isinstance(name, Suite):
         return name
     text = str(name)
     if text.endswith(".toml") or "/" in text:
-        return load_suite(text)
+        return load_suite(text, max_episodes=max_episodes, controllers=controllers, seeds=seeds)
     if text not in SUITES:
         raise ValueError(f"unknown suite {text!r}; valid suites: {', '.join(SUITES)} (or a path to a .toml file)")
     return SUITES[text]

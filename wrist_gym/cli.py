@@ -74,7 +74,7 @@ def _bench(args):
         sys.path.insert(0, os.getcwd())
     run_suite(args.suite, controllers=args.controllers, seeds=args.seeds, jobs=args.jobs, out=args.out,
               record=args.record, executor=args.executor, address=args.address, record_filter=args.record_filter,
-              policies=args.policy)
+              policies=args.policy, **({} if args.max_episodes is None else {"max_episodes": args.max_episodes}))
 
 
 def _report(args):
@@ -193,6 +193,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--address", default=None,
                        help="with --executor ray: an existing Ray cluster ('auto', 'ray://host:10001'); "
                             "default: a local Ray instance")
+    bench.add_argument("--max-episodes", type=_integer(1), default=None, metavar="N",
+                       help="the most episodes (scenarios x runs x seeds) the run may have, checked before any runs "
+                            "(default 100000)")
     bench.set_defaults(func=_bench)
     report = sub.add_parser("report", help="rebuild summary, tables and figures of a bench folder from its results")
     report.add_argument("out", help="a wrist-gym bench output folder (with results.jsonl)")
