@@ -37,6 +37,14 @@ coordinates, between a motor-side inertia and the hand: τ_hand = k(θ_m − q) 
 J θ̈_m = τ_device − τ_hand (realistic: k = 20 N·m/rad, b = 0.2 N·m·s/rad, J = 2e-4 kg·m² reflected; soft
 tissue under a cuff is 1–10 kN/m, i.e. 10–60 N·m/rad about the wrist at 5–8 cm lever arms). On TAWE-v0 the
 exoskeleton's links stay on the hand side of the spring (the weld is kept; documented simplification).
+
+Bounds, checked at construction (a ``ValueError`` names the option, its value and the valid range): every
+option is a finite number >= 0; ``latency_steps`` and ``delay_steps`` are integers in 0..``MAX_DELAY_STEPS``
+(1000 control periods, 2 s at 500 Hz: each is a buffer entry), ``substeps`` an integer in
+1..``MAX_CUFF_SUBSTEPS`` (1000), ``forward_kinematics`` 0 or 1, the cuff's ``inertia`` > 0 (it divides), and
+the cuff's integration must be stable at the control period (h²k/J + 2hb/J < 4 with h = dt/substeps; the error
+gives the substeps needed); ``kind`` is ``"imu"`` or ``"encoder"`` (a dict with ``kind`` starts from that
+kind's realistic preset).
 """
 from __future__ import annotations
 
@@ -59,23 +67,49 @@ SENSOR_PRESETS = {
 ACTUATOR_PRESETS = {"ideal": None, "realistic": {"delay_steps": 1, "rate_limit": 200.0, "time_constant": 0.005}}
 CUFF_PRESETS = {"ideal": None, "realistic": {"stiffness": 20.0, "damping": 0.2, "inertia": 2e-4, "substeps": 8}}
 PRESET_NAMES = ("ideal", "realistic")
+SENSOR_KINDS = ("imu", "encoder")
+#: the longest sensor latency (``latency_steps``) and actuator transport delay (``delay_steps``), in control
+#: periods (2 s at 500 Hz); each period is an entry of a buffer
+MAX_DELAY_STEPS = 1000
+#: the most cuff integration steps per control period (``substeps``)
+MAX_CUFF_SUBSTEPS = 1000
+#: integer options: name -> (low, high)
+_INTEGER_OPTIONS = {"latency_steps": (0, MAX_DELAY_STEPS), "delay_steps": (0, MAX_DELAY_STEPS),
+                    "substeps": (1, MAX_CUFF_SUBSTEPS), "forward_kinematics": (0, 1)}
+#: options that divide: finite and > 0
+_POSITIVE_OPTIONS = ("inertia",)
 
 
 def _spec(value, presets, name, default_realistic):
-    """None for ideal, else a dict of the realistic preset updated with the user's values."""
+    """None for ideal, else a dict of the realistic preset updated with the user's values (checked)."""
     if value is None or value == "ideal":
         return None
     if value == "realistic":
         return dict(presets[default_realistic])
     if isinstance(value, dict):
+        if "kind" in value:                       # the sensors' kind: start from that kind's preset
+            if value["kind"] not in SENSOR_KINDS:
+                raise ValueError(f"{name} option 'kind' must be one of {', '.join(SENSOR_KINDS)}, got "
+                                 f"{value['kind']!r}")
+            default_realistic = f"realistic-{value['kind']}"
         spec = dict(presets[default_realistic])
         unknown = sorted(set(value) - set(spec))
         if unknown:
             raise ValueError(f"unknown {name} option(s) {unknown}; valid: {', '.join(sorted(spec))}")
         spec.update(value)
         for key, v in spec.items():
-            if key != "kind" and not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
+            if key == "kind":
+                continue
+            if key in _INTEGER_OPTIONS:
+                low, high = _INTEGER_OPTIONS[key]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v != int(v) \
+                        or not low <= v <= high:
+                    raise ValueError(f"{name} option {key!r} must be an integer in {low}..{high}, got {v!r}")
+                spec[key] = int(v)
+            elif not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} option {key!r} must be a non-negative finite number, got {v!r}")
+            elif key in _POSITIVE_OPTIONS and not v > 0:
+                raise ValueError(f"{name} option {key!r} must be finite and > 0 (it divides), got {v!r}")
         return spec
     raise ValueError(f"{name} must be one of {', '.join(PRESET_NAMES)} or a dict of options, got {value!r}")
 
@@ -187,6 +221,23 @@ class Cuff:
         self.spec = _spec(value, CUFF_PRESETS, "cuff", "realistic")
         self.dt = float(dt)
         self.ideal = self.spec is None
+        if not self.ideal:
+            self._check_stable()
+
+    def _check_stable(self):
+        """Semi-implicit Euler on the spring–damper–inertia is stable iff h²k/J + 2hb/J < 4 (h = dt/substeps)."""
+        s = self.spec
+        k, b, inertia, n = s["stiffness"], s["damping"], s["inertia"], s["substeps"]
+        h = self.dt / n
+        if h * h * k / inertia + 2 * h * b / inertia < 4:
+            return
+        # the largest stable step: k h² + 2 b h − 4 J < 0
+        h_max = ((-2 * b + math.sqrt(4 * b * b + 16 * k * inertia)) / (2 * k)) if k > 0 else 2 * inertia / b
+        needed = math.floor(self.dt / h_max) + 1
+        raise ValueError(f"cuff options inertia={inertia!r}, stiffness={k!r}, damping={b!r}, substeps={n!r} make "
+                         f"its integration unstable at the control period {self.dt:g} s (needs h²k/J + 2hb/J < 4, "
+                         f"h = dt/substeps): raise 'substeps' to >= {needed}"
+                         f"{f' (at most {MAX_CUFF_SUBSTEPS})' if needed <= MAX_CUFF_SUBSTEPS else ''} or 'inertia'")
 
     def reset(self, state: np.ndarray) -> None:
         if self.ideal:
@@ -201,7 +252,7 @@ class Cuff:
             return device_torque
         s = self.spec
         k, b, inertia = s["stiffness"], s["damping"], s["inertia"]
-        n = max(1, int(s["substeps"]))
+        n = s["substeps"]
         h = self.dt / n
         q, dq = np.asarray(state[:2], float), np.asarray(state[2:], float)
         torque_sum = np.zeros(2)

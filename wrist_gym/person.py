@@ -39,6 +39,10 @@ our choice (no single published value exists for a wrist in a tremor task): tota
 3 N·m/rad (wrist stiffness during posture is 1–10 N·m/rad, several times the passive 1–3 N·m/rad),
 damping 0.05 N·m·s/rad, chosen as the stiffest loop that stays well damped with the delays (the hold test's
 step response); the integral gain gives a 1 s correction time constant.
+
+Bounds (checked when the parameters are made): the three delays in [0, ``MAX_DELAY``] = [0, 2] s (the history
+kept is delay/dt control steps), the activation and deactivation times and the knot spacing in
+(0, ``MAX_TIME``] = (0, 10] s, the lead in [0, 10] s, gains non-negative, strengths positive.
 """
 from __future__ import annotations
 
@@ -56,10 +60,18 @@ if TYPE_CHECKING:
     from wrist_gym.voluntary import Reference
 
 DEFAULT_STRENGTH = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
+#: the longest reflex or voluntary delay, s (the person keeps a history of delay/dt control steps; a
+#: voluntary reaction is 150–200 ms, a long-latency reflex 50–80 ms)
+MAX_DELAY = 2.0
+#: the longest time constant, lead and feed-forward knot spacing, s
+MAX_TIME = 10.0
 
 
 def _pair(value, name, positive=False):
-    pair = np.broadcast_to(np.asarray(value, dtype=float), (2,)).astype(float)
+    try:
+        pair = np.broadcast_to(np.asarray(value, dtype=float), (2,)).astype(float)
+    except (TypeError, ValueError):
+        raise ValueError(f"person parameter {name!r} must be a number or an (FE, RUD) pair, got {value!r}") from None
     if not np.all(np.isfinite(pair)) or np.any(pair < 0) or (positive and np.any(pair <= 0)):
         raise ValueError(f"person parameter {name!r} must be {'positive' if positive else 'non-negative'} and "
                          f"finite (a number or an (FE, RUD) pair), got {value!r}")
@@ -85,26 +97,33 @@ class PersonParameters:
     strength: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_STRENGTH))
 
     def __post_init__(self):
+        def real(value):
+            return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
         for name in ("activation_time", "deactivation_time", "feedforward_knot"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"person parameter {name!r} must be a positive time in s, got {value!r}")
+            if not (real(value) and 0 < value <= MAX_TIME):
+                raise ValueError(f"person parameter {name!r} must be a time in s in (0, {MAX_TIME:g}], got {value!r}")
         for name in ("short_latency_delay", "long_latency_delay", "voluntary_delay"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"person parameter {name!r} must be a non-negative delay in s, got {value!r}")
+            if not (real(value) and 0 <= value <= MAX_DELAY):
+                raise ValueError(f"person parameter {name!r} must be a delay in s in [0, {MAX_DELAY:g}], got {value!r}")
         lead = self.feedforward_lead
-        if lead is not None and not (isinstance(lead, (int, float)) and math.isfinite(lead) and lead >= 0):
-            raise ValueError(f"person parameter 'feedforward_lead' must be a non-negative time in s, got {lead!r}")
+        if lead is not None and not (real(lead) and 0 <= lead <= MAX_TIME):
+            raise ValueError(f"person parameter 'feedforward_lead' must be a time in s in [0, {MAX_TIME:g}], got "
+                             f"{lead!r}")
         for name in ("short_latency_stiffness", "short_latency_damping", "long_latency_stiffness",
                      "voluntary_integral_gain"):
             object.__setattr__(self, name, _pair(getattr(self, name), name))
+        if self.strength is not None and not isinstance(self.strength, dict):
+            raise ValueError(f"person parameter 'strength' must be a dict of {', '.join(DEFAULT_STRENGTH)} (N·m), got "
+                             f"{self.strength!r}")
         strength = dict(DEFAULT_STRENGTH, **(self.strength or {}))
         unknown = sorted(set(strength) - set(DEFAULT_STRENGTH))
         if unknown:
             raise ValueError(f"unknown strength key(s) {unknown}; valid: {', '.join(DEFAULT_STRENGTH)}")
         for key, value in strength.items():
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (real(value) and value > 0):
                 raise ValueError(f"person strength {key!r} must be a positive torque in N·m, got {value!r}")
         object.__setattr__(self, "strength", strength)
 
@@ -114,6 +133,8 @@ class PersonParameters:
 
 
 def make_person_parameters(**kwargs: Any) -> PersonParameters:
+    """The person's constants with overrides; every delay at most :data:`MAX_DELAY` s, every other time at most
+    :data:`MAX_TIME` s (ValueError naming the parameter otherwise)."""
     valid = {f.name for f in dataclasses.fields(PersonParameters)}
     unknown = sorted(set(kwargs) - valid)
     if unknown:

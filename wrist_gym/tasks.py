@@ -50,7 +50,10 @@ def check_task(task: str) -> str:
 
 
 def _weights(value, name, n):
-    w = np.broadcast_to(np.asarray(value, float), (n,)).astype(float)
+    try:
+        w = np.broadcast_to(np.asarray(value, float), (n,)).astype(float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} non-negative finite weights, got {value!r}") from None
     if not np.all(np.isfinite(w)) or np.any(w < 0):
         raise ValueError(f"{name} must be {n} non-negative finite weights, got {value!r}")
     return w
@@ -151,7 +154,8 @@ class SuppressTask:
         self.tremor_weights = _weights(tremor_weights, "tremor_weights", 2)
         self.resistance_weights = _weights(resistance_weights, "resistance_weights", 2)
         self.person_params = make_person_parameters(**(person_kwargs or {}))
-        if not (math.isfinite(band_split_hz) and band_split_hz > 0):
+        if isinstance(band_split_hz, bool) or not isinstance(band_split_hz, (int, float)) \
+                or not (math.isfinite(band_split_hz) and band_split_hz > 0):
             raise ValueError(f"band_split_hz must be a positive frequency in Hz, got {band_split_hz!r}")
         self.band_split_hz = float(band_split_hz)
         self._effort_w = self.effort_weights.tolist()
@@ -166,6 +170,9 @@ class SuppressTask:
         """Build the person for this env (their internal model is their own wrist, without any device)."""
         self.person = Person(env.wrist.reference_model(), env.control_dt, self.person_params)
         fs = 1.0 / env.control_dt
+        if not self.band_split_hz < fs / 2:
+            raise ValueError(f"band_split_hz must be below the control rate's Nyquist frequency {fs / 2:g} Hz, got "
+                             f"{self.band_split_hz!r}")
         self._high = _Biquad(self.band_split_hz, fs, "high")
         self._low = _Biquad(self.band_split_hz, fs, "low")
         self._muscle = np.zeros(2)

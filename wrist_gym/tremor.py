@@ -32,7 +32,8 @@ drawn amplitudes), ``rud_ratio`` (RUD/FE RMS ratio, applied after ``rms``), ``am
 (slow amplitude modulation 1 + depth·sin(2π f t + φ)), ``drift_hz`` and ``drift_period`` (the modal
 frequency wanders sinusoidally by ± drift_hz, about ±1.5 Hz in patients), ``spacing`` (``"random"``, the
 default: the component frequencies are drawn in the band every episode, so no estimator's grid matches them;
-``"grid"``: linspace(band, n) as in the papers and as before).
+``"grid"``: linspace(band, n) as in the papers and as before). ``n_components`` is at most
+``MAX_COMPONENTS`` (200).
 """
 from __future__ import annotations
 
@@ -57,6 +58,8 @@ PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded", "oscillator"
 #: component frequencies of the multisine presets: "random" in the band every episode (default: no estimator's
 #: grid matches them), or "grid" = linspace(band, n) as in the papers (the generator before issue 12)
 SPACINGS = ("random", "grid")
+#: the most sine components of a multisine tremor (a block evaluates blocks × components × 2 sines)
+MAX_COMPONENTS = 200
 
 
 @dataclasses.dataclass(frozen=True)
@@ -148,7 +151,8 @@ class MultisineTremor(Tremor):
         self.name = preset
         self.band = _band(band if band is not None else spec.band)
         self.n_components = validation.integer(
-            "n_components", n_components if n_components is not None else spec.n_components, low=1)
+            "tremor option n_components", n_components if n_components is not None else spec.n_components, low=1,
+            high=MAX_COMPONENTS)
         self.style, self.scale = spec.style, spec.scale
         self.rms = None if rms is None else _pair(rms, "rms")
         self.rud_ratio = None if rud_ratio is None else validation.number("rud_ratio", rud_ratio, low=0.0)
@@ -274,9 +278,14 @@ class NarrowbandTremor(Tremor):
         spec = self.PRESETS[preset]
         self.name = preset
         self.band = _band(band if band is not None else spec["band"])
-        centre = tuple(float(v) for v in (centre_range if centre_range is not None else spec["centre_range"]))
+        try:
+            centre = tuple(float(v) for v in (centre_range if centre_range is not None else spec["centre_range"]))
+        except (TypeError, ValueError):
+            centre = ()
         if not (len(centre) == 2 and self.band[0] <= centre[0] <= centre[1] <= self.band[1]):
-            raise ValueError(f"centre_range must be (low, high) Hz inside the band {self.band}, got {centre_range!r}")
+            given = (f"{centre_range!r}" if centre_range is not None
+                     else f"the preset's {tuple(spec['centre_range'])} (give centre_range with the band)")
+            raise ValueError(f"centre_range must be (low, high) Hz inside the band {self.band}, got {given}")
         self.centre_range = centre
         self.bandwidth = validation.number("bandwidth", bandwidth, low=0.0, low_open=True, unit="Hz")
         self.drift_hz = validation.number("drift_hz", drift_hz, low=0.0, unit="Hz")

@@ -17,7 +17,7 @@ name               motion
 person's intent is ρ_rest + s(t)(ρ(t) − ρ_rest), s a minimum-jerk ramp from 0 to 1 over ``onset`` seconds.
 
 ``evaluate(t)`` takes an array of times (s) and returns (ρ, ρ̇, ρ̈), each (len(t), 2); ``ref(t)`` is the same
-for one time, each (2,).
+for one time, each (2,). ``n_components`` is at most ``MAX_COMPONENTS`` (200).
 """
 from __future__ import annotations
 
@@ -34,6 +34,8 @@ if TYPE_CHECKING:
     import numpy.typing as npt
 
 REFERENCES = ("eq33", "quasiperiodic", "hold", "reach")
+#: the most components of the quasiperiodic motion (a block evaluates steps × components × 2 sines)
+MAX_COMPONENTS = 200
 
 
 class Reference:
@@ -95,7 +97,7 @@ class QuasiperiodicReference(Reference):
 
     def __init__(self, n_components: int = 10, band: Sequence[float] = (0.2, 0.4), amplitude: float = 0.4,
                  rud_scale: float = 0.5, centre: Sequence[float] = (0.0, 0.0)) -> None:
-        n_components = validation.integer("n_components", n_components, low=1)
+        n_components = validation.integer("reference option n_components", n_components, low=1, high=MAX_COMPONENTS)
         try:
             band = (float(band[0]), float(band[1])) if len(band) == 2 else ()
         except (TypeError, ValueError):
@@ -145,7 +147,8 @@ class ReachReference(Reference):
         for label, value in (("start", self.start), ("target", self.target)):
             if value.shape != (2,) or not np.all(np.isfinite(value)):
                 raise ValueError(f"{label} must be a finite (FE, RUD) pair in rad, got {value!r}")
-        if not (np.isfinite(duration) and duration > 0 and np.isfinite(dwell) and dwell >= 0):
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (duration, dwell)) or \
+                not (np.isfinite(duration) and duration > 0 and np.isfinite(dwell) and dwell >= 0):
             raise ValueError(f"duration must be > 0 and dwell >= 0 (s), got duration={duration!r}, dwell={dwell!r}")
         self.duration, self.dwell = float(duration), float(dwell)
         self.rest = tuple(self.start.tolist())
@@ -168,7 +171,7 @@ class Onset(Reference):
     """``reference`` started from rest at its ``rest`` posture over ``onset`` seconds (minimum-jerk blend)."""
 
     def __init__(self, reference: Reference, onset: float = 1.0) -> None:
-        if not (np.isfinite(onset) and onset >= 0):
+        if isinstance(onset, bool) or not isinstance(onset, (int, float)) or not (np.isfinite(onset) and onset >= 0):
             raise ValueError(f"intent_onset must be a non-negative time in s, got {onset!r}")
         self.inner, self.onset = reference, float(onset)
         self.name, self.rest = reference.name, reference.rest

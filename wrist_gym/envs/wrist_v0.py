@@ -58,7 +58,10 @@ above 1 mm) truncates with ``info["unstable"] = True``.
 (angle, velocity)), ``tracking_weights``, ``effort_weights``, ``reset_noise_scale`` (uniform noise on the initial
 angles, rad), ``termination_margin``, ``render_mode``, ``width``, ``height``, ``camera_name``.
 
-Every numeric setting is checked at construction (finite, in range; the ``ValueError`` names it).
+Every numeric setting is checked at construction (finite, in range; the ``ValueError`` names it), and every
+size is bounded: at most ``MAX_FRAME_SKIP`` = 1000 physics steps per control step, ``width`` and ``height`` at
+most ``MAX_RENDER_SIZE`` = 8192, and the bounds of the device models (:mod:`wrist_gym.devices`), the person
+(:mod:`wrist_gym.person`), tremor and reference (``n_components``).
 Tremor and reference are evaluated in blocks of ``BLOCK_STEPS`` control steps as the episode runs, so reset
 time and memory do not depend on ``episode_seconds``. The env survives ``copy.deepcopy`` and pickling
 (views into MjData are re-bound), e.g. ``SubprocVecEnv([lambda: env])`` with a pre-built env.
@@ -99,6 +102,10 @@ BLOCK_STEPS = 8192
 FIRST_BLOCK_STEPS = 64
 #: the free camera's view when ``camera_name=None`` and ``camera_id=None`` (Gymnasium v5's default_camera_config)
 DEFAULT_CAMERA_CONFIG = {"distance": 0.6, "azimuth": 90.0, "elevation": -15.0, "lookat": np.array([0.0, 0.0, 0.06])}
+#: the most physics steps per control step (``1 / (control_hz · sim_dt)``)
+MAX_FRAME_SKIP = 1000
+#: the largest render ``width`` and ``height``, pixels
+MAX_RENDER_SIZE = 8192
 #: keys of ``reset(options=...)``; the seeds are the suppress task's
 RESET_OPTIONS = ("angles", "velocities", "tremor_seed", "intent_seed")
 
@@ -168,12 +175,16 @@ class WristEnv(gymnasium.Env, EzPickle):
         substeps = round(1.0 / (control_hz * sim_dt))
         if substeps < 1 or abs(substeps * sim_dt * control_hz - 1.0) > 1e-9:
             raise ValueError(f"sim_dt={sim_dt} s must divide the control period 1/control_hz={1 / control_hz} s")
+        if substeps > MAX_FRAME_SKIP:
+            raise ValueError(f"sim_dt={sim_dt} s gives {substeps} physics steps per control period "
+                             f"1/control_hz={1 / control_hz:g} s; at most {MAX_FRAME_SKIP} (MAX_FRAME_SKIP): raise "
+                             f"sim_dt or control_hz")
         validation.number("episode_seconds", episode_seconds, low=0.0, low_open=True, unit="s")
         if round(episode_seconds * control_hz) < 1:
             raise ValueError(f"episode_seconds={episode_seconds!r} is shorter than one control step "
                              f"(1/control_hz = {1 / control_hz:g} s); valid: episode_seconds >= {1 / control_hz:g}")
         for name, value in (("width", width), ("height", height)):
-            validation.integer(name, value, low=1)
+            validation.integer(name, value, low=1, high=MAX_RENDER_SIZE)
         tracking_weights = validation.array("tracking_weights", tracking_weights, (4,), low=0.0)
         effort_weights = validation.array("effort_weights", effort_weights, (2,), low=0.0)
         obs_noise = validation.array("obs_noise", obs_noise, (2,), low=0.0, unit="std: angle rad, velocity rad/s")
