@@ -769,6 +769,7 @@ def check_envs(suite: Suite, limit: int = MAX_CHECKED_ENVS) -> int:
                 built[key] = _try_env(env_id, kwargs, "suppress" if run in (NO_DEVICE, INTENT) else scenario.task)
             if built[key] is not None:
                 failures.append(f"{scenario.name} ({env_id}{_describe_run(run)}): {built[key]}")
+    failures = list(dict.fromkeys(failures))          # (the controllers' run and a baseline can be one env)
     if failures:
         shown = "\n  ".join(failures[:10]) + (f"\n  ... and {len(failures) - 10} more" if len(failures) > 10 else "")
         raise SuiteError(f"{_where(suite.source or suite.name)}: {len(failures)} scenario run(s) cannot start (their "
