@@ -208,7 +208,7 @@ def test_a_2x2_grid_gives_exactly_its_4_scenarios_times_seeds(tmp_path, monkeypa
 
 
 def test_sampled_grids_are_seeded_and_a_changed_file_never_mixes(tmp_path, monkeypatch):
-    sampled = GRID.replace('mode = "cross"', 'mode = "sample"\nn = 5\nseed = 7')
+    sampled = GRID.replace('mode = "cross"', 'mode = "sample"\nn = 5\nseed = 7').replace(", num = 2", "")
     one, two = tmp_path / "a.toml", tmp_path / "b.toml"
     one.write_text(sampled)
     two.write_text(sampled.replace("seed = 7", "seed = 8"))
