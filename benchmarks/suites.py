@@ -99,7 +99,8 @@ PATIENT_PARAMS = {
     "hand_mass": ("kg", "the hand's mass m (paper hand)"),
     "hand_inertia": ("kg·m²", "the hand's principal inertia phi0 (paper hand; the axial one is kphi·phi0)"),
     "tremor_rms": ("N·m", "the tremor's RMS per axis (tremor_kwargs.rms)"),
-    "tremor_hz": ("Hz", "the centre of the tremor band, the preset's width kept (tremor_kwargs.band)"),
+    "tremor_hz": ("Hz", "the centre of the tremor band, the preset's width kept (tremor_kwargs.band; a narrow-band "
+                        "preset's centre_range moves with it)"),
     "stiffness_scale": ("×", "the passive stiffness, × the Charles-lab values"),
     "damping_scale": ("×", "the passive damping, × the Charles-lab values"),
 }

@@ -104,15 +104,20 @@ def test_the_limit_is_raised_only_explicitly(tmp_path, monkeypatch):
     (lambda t: t + "[env_kwargs]\n'obs_noise.angle' = 0.01\n", ["'obs_noise' is not a table kwarg"]),
     (lambda t: t + "[grid]\nmode = 'cross'\nsize = 3\n[grid.params]\nhand_mass = [1.0]\n",
      ["grid.size", "valid keys of [grid]: mode"]),
-    (lambda t: t + "[grid]\nmode = 'cross'\nn = 3\n[grid.params]\nhand_mass = [1.0]\n", ["grid.n applies to mode = 'sample'"]),
-    (lambda t: t + "[grid]\nmode = 'crossed'\n[grid.params]\nhand_mass = [1.0]\n", ["grid.mode must be one of 'cross'"]),
-    (lambda t: t + "[grid]\n[grid.params]\nhand_mas = [1.0]\n", ["grid.params.hand_mas", "the patient parameters hand_mass"]),
+    (lambda t: t + "[grid]\nmode = 'cross'\nn = 3\n[grid.params]\nhand_mass = [1.0]\n",
+     ["grid.n applies to mode = 'sample'"]),
+    (lambda t: t + "[grid]\nmode = 'crossed'\n[grid.params]\nhand_mass = [1.0]\n",
+     ["grid.mode must be one of 'cross'"]),
+    (lambda t: t + "[grid]\n[grid.params]\nhand_mas = [1.0]\n",
+     ["grid.params.hand_mas", "the patient parameters hand_mass"]),
     (lambda t: t + "[grid]\n[grid.params]\nhand_mass = {range = [0.5, 1], nun = 3}\n",
      ["grid.params.hand_mass.nun", "valid keys of [grid.params.hand_mass]: range"]),
-    (lambda t: t + "[grid]\n[grid.params]\nhand_mass = {range = [0.5, 1]}\n", ["grid.params.hand_mass.num must be an integer"]),
+    (lambda t: t + "[grid]\n[grid.params]\nhand_mass = {range = [0.5, 1]}\n",
+     ["grid.params.hand_mass.num must be an integer"]),
     (lambda t: t + "[grid]\nmode = 'sample'\nn = 3\n[grid.params]\nhand_mass = {range = [0.5, 1], num = 3}\n",
      ["grid.params.hand_mass.num applies to mode = 'cross'"]),
-    (lambda t: t + "[grid]\n[grid.params]\nhand_mass = ['heavy']\n", ["grid.params.hand_mass[0] must be a finite number"]),
+    (lambda t: t + "[grid]\n[grid.params]\nhand_mass = ['heavy']\n",
+     ["grid.params.hand_mass[0] must be a finite number"]),
     (lambda t: t + "[grid]\n[grid.params]\nhand_mass = [1.0, 1.0]\n", ["more than once"]),
 ])
 def test_every_level_of_the_schema_refuses_unknown_keys_and_wrong_types(tmp_path, edit, patterns):
@@ -182,7 +187,8 @@ def test_tremor_hz_moves_a_narrow_band_presets_centre_range_with_its_band(tmp_pa
              "must be > 4 Hz")
     ok = suites.load_suite(_write(tmp_path, essential.replace("3.5, 4, ", ""), "essential.toml"))
     assert suites.check_envs(ok) == len(TREMOR_HZ) - 2
-    _refused(tmp_path, text.replace("narrowband-parkinsonian", "oscillator"), "tremor_hz", "needs a tremor preset with a band")
+    _refused(tmp_path, text.replace("narrowband-parkinsonian", "oscillator"), "tremor_hz",
+             "needs a tremor preset with a band")
 
 
 def test_an_impossible_combination_is_refused_before_the_first_episode_with_its_scenario_named(tmp_path, monkeypatch):
@@ -220,7 +226,8 @@ def test_a_large_grid_checks_a_covering_subset(tmp_path):
 
 # --- a task is compact, however large the suite --------------------------------------------------------------
 def test_a_suite_travels_as_its_file_not_its_scenarios(tmp_path):
-    grid = "[grid]\n[grid.params]\nhand_mass = {range = [0.6, 1.4], num = 200}\ntremor_rms = {range = [0.05, 0.2], num = 100}\n"
+    grid = ("[grid]\n[grid.params]\nhand_mass = {range = [0.6, 1.4], num = 200}\n"
+            "tremor_rms = {range = [0.05, 0.2], num = 100}\n")
     suite = suites.load_suite(_write(tmp_path, BASE + grid))
     assert len(suite.scenarios) == 20_000
     task = (suite, suite.scenarios[-1], "pd", 0, str(tmp_path), False)
