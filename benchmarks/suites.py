@@ -292,7 +292,7 @@ _REBUILT: dict = {}
 def _rebuild_suite(text: str, source: str) -> Suite:
     key = (text, source)
     if key not in _REBUILT:
-        _REBUILT[key] = suite_from_dict(json.loads(text), source, max_episodes=None)
+        _REBUILT[key] = suite_from_dict(json.loads(text), source, max_episodes=None, rebuilt=True)
     return _REBUILT[key]
 
 
@@ -598,11 +598,14 @@ def check_max_episodes(max_episodes: Any) -> int:
 
 
 def suite_from_dict(data: dict, source: str = "", *, max_episodes: int | None = MAX_EPISODES,
-                    controllers: Sequence[str] | None = None, seeds: int | None = None) -> Suite:
+                    controllers: Sequence[str] | None = None, seeds: int | None = None,
+                    rebuilt: bool = False) -> Suite:
     """A suite from a parsed TOML file (see the module docstring for the format), checked against the schema.
 
     ``controllers`` and ``seeds`` (those a run overrides) count towards ``max_episodes`` instead of the
-    file's; the count is computed before the grid is expanded (``None``: no limit)."""
+    file's; the count is computed before the grid is expanded (``None``: no limit). ``rebuilt``: the content
+    of a suite already checked in the driver, rebuilt in a worker (whose gymnasium registry may lack the
+    driver's own env ids: they are not looked up)."""
     import gymnasium
     import wrist_gym
     from wrist_gym.tremor import PRESETS
@@ -628,7 +631,7 @@ def suite_from_dict(data: dict, source: str = "", *, max_episodes: int | None = 
         if key not in spec:
             raise SuiteError(f"{where}: [scenarios] needs {key} ({SCENARIO_KEYS[key]})")
     envs = _strings(where, "scenarios.envs", spec["envs"], "env ids")
-    unknown = [e for e in envs if e not in gymnasium.registry]
+    unknown = [] if rebuilt else [e for e in envs if e not in gymnasium.registry]
     if unknown:
         raise SuiteError(f"{where}: scenarios.envs: unknown env id(s) {unknown}; valid: "
                          f"{', '.join(wrist_gym.ENV_IDS)} (or an id registered with gymnasium)")
