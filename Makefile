@@ -1,6 +1,7 @@
 # Two commands do everything on a fresh machine (see README.md):
 #   make bench  -- create/update .venv from the lock file, then run the suppress benchmark (1 seed)
-#   make test   -- create/update .venv from the lock file, then run the test suite
+#   make test   -- create/update .venv from the lock file, then run the test suite (2 processes; the slow
+#                  tests are left to make test-slow, which CI runs too)
 # Also: make docs (the docs site, strict), make demo (the ellipsoidal-joint paper's Figs. 6-10), make bench-full (3 seeds).
 PYTHON ?= python3
 VENV := .venv
@@ -9,7 +10,7 @@ OUT ?= out/demo
 
 BENCH_OUT ?= out/bench
 
-.PHONY: venv demo bench bench-full bench-assist docs test clean
+.PHONY: venv demo bench bench-full bench-assist docs test test-slow clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,12 +31,15 @@ bench-full: venv
 bench-assist: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/wrist-gym bench --suite default --seeds 3 --jobs 2 --out out/bench-assist
 
-# the docs site (docs/, mkdocs.yml), strict: a warning fails the build (make test runs it first)
+# the docs site (docs/, mkdocs.yml), strict: a warning fails the build (a test of make test builds it too)
 docs: venv
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet -d out/site
 
-test: venv docs
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
+test: venv
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -n 2 -m "not slow"
+
+test-slow: venv
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -m slow
 
 clean:
 	rm -rf $(VENV) out build site *.egg-info

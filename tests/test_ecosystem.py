@@ -172,13 +172,14 @@ def test_missing_extra_names_it(monkeypatch):
 
 
 def test_ci_builds_the_docs_strictly(tmp_path):
-    """CI (.ci/run) runs `make test`, whose `docs` prerequisite builds the site with --strict; and that build
-    passes here (about 3 s)."""
+    """CI (.ci/run) runs `make test` (this test builds the site with --strict, as `make docs` does: the docs are
+    built once per run) and `make test-slow`; and that build passes here (about 3 s)."""
     import re
     import shutil
-    assert "make test" in (ROOT / ".ci" / "run").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert re.search(r"^make test$", ci, re.M) and re.search(r"^make test-slow$", ci, re.M)
     makefile = (ROOT / "Makefile").read_text()
-    assert re.search(r"^test:.*\bdocs\b", makefile, re.M)
+    assert re.search(r"^test-slow:", makefile, re.M)
     docs_recipe = re.search(r"^docs:.*\n\t(.*)", makefile, re.M).group(1)
     assert "mkdocs build --strict" in docs_recipe
     mkdocs = shutil.which("mkdocs") or str(pathlib.Path(sys.executable).with_name("mkdocs"))
@@ -232,6 +233,7 @@ except ImportError as error:
 """
 
 
+@pytest.mark.slow
 @pytest.mark.wheel
 def test_wheel_installs_light_into_a_fresh_venv(tmp_path):
     """Build the wheel, install it without extras into a new venv (pip's cache and the configured index), run

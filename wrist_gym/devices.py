@@ -53,6 +53,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .exoskeleton import tawe_model
+
 if TYPE_CHECKING:
     from collections.abc import Mapping
     from typing import Any
@@ -164,8 +166,7 @@ class Sensors:
         """(q1, q2) from the six encoder angles: the exo's own model gives the cuff's orientation, the cuff's
         known mounting the hand's, and the nominal ellipsoidal joint (θy, θx) of R = Rz(θz) Ry(θy) Rx(θx)."""
         if getattr(self, "_exo", None) is None:
-            from .identification import _tawe_model
-            self._exo = _tawe_model()
+            self._exo = tawe_model()
             self._mount = self._exo.neutral[0].T                 # hand = cuff · (cuff at neutral)ᵀ
         rotation = self._exo.cuff_pose(encoders)[0] @ self._mount
         return np.array([-math.asin(max(-1.0, min(1.0, rotation[2, 0]))), math.atan2(rotation[2, 1], rotation[2, 2])])

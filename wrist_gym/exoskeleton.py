@@ -22,8 +22,12 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from .parameters import GRAVITY
+
 if TYPE_CHECKING:
     from collections.abc import Sequence
+
+    import numpy.typing as npt
 
     from .wrist import Wrist
 
@@ -182,3 +186,45 @@ class TaweLoop:
             raise ValueError(f"torques must be finite, got ({u1}, {u2})")
         ctrl = self.wrist.data.ctrl
         ctrl[self.motors[0]], ctrl[self.motors[1]] = u1, u2
+
+
+# --- the TAWE alone: the device maker's model -----------------------------------------------------------
+class TaweModel:
+    """The exoskeleton alone (``assets/tawe.xml``), base frame = forearm frame, gravity −x: forward
+    kinematics of the cuff, its 6x6 Jacobian and the exo's own inverse dynamics."""
+
+    def __init__(self) -> None:
+        path = importlib.resources.files("wrist_gym.assets").joinpath("tawe.xml")
+        with importlib.resources.as_file(path) as real_path:
+            self.model = mujoco.MjModel.from_xml_path(str(real_path))
+        self.model.opt.gravity[:] = (-GRAVITY, 0.0, 0.0)
+        self.data = mujoco.MjData(self.model)
+        self._site = self.model.site("cuff").id
+        self.neutral = self.cuff_pose(NEUTRAL_ANGLES)
+
+    def cuff_pose(self, angles: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """(R (3, 3), p (3,)) of the cuff in the base frame."""
+        self.data.qpos[:] = angles
+        mujoco.mj_kinematics(self.model, self.data)
+        return self.data.site_xmat[self._site].reshape(3, 3).copy(), self.data.site_xpos[self._site].copy()
+
+    def jacobian_and_inverse_dynamics(self, angles: npt.ArrayLike, velocities: npt.ArrayLike,
+                                      accelerations: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """J (6, 6) (linear; angular) of the cuff and the joint torques the exo alone needs (6,)."""
+        m, d = self.model, self.data
+        d.qpos[:], d.qvel[:], d.qacc[:] = angles, velocities, accelerations
+        mujoco.mj_inverse(m, d)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, self._site)
+        return np.concatenate([jacp, jacr]), d.qfrc_inverse.copy()
+
+
+_TAWE_MODEL = None
+
+
+def tawe_model() -> TaweModel:
+    """The shared :class:`TaweModel` (built once per process; callers set its state before each use)."""
+    global _TAWE_MODEL
+    if _TAWE_MODEL is None:
+        _TAWE_MODEL = TaweModel()
+    return _TAWE_MODEL

@@ -87,7 +87,7 @@ from scipy.optimize import minimize_scalar
 from scipy.signal import savgol_filter
 
 from . import kinematics, validation
-from .exoskeleton import NEUTRAL_ANGLES
+from .exoskeleton import NEUTRAL_ANGLES, tawe_model
 from .parameters import GRAVITY, JOINT_TYPES, make_parameters
 from .reference import ReducedWristModel
 
@@ -243,47 +243,6 @@ def _effective_fraction(residual: np.ndarray) -> float:
     return 1.0 / tau
 
 
-# --- the TAWE alone: the device maker's model -----------------------------------------------------------
-class TaweModel:
-    """The exoskeleton alone (``assets/tawe.xml``), base frame = forearm frame, gravity −x: forward
-    kinematics of the cuff, its 6x6 Jacobian and the exo's own inverse dynamics."""
-
-    def __init__(self) -> None:
-        path = importlib.resources.files("wrist_gym.assets").joinpath("tawe.xml")
-        with importlib.resources.as_file(path) as real_path:
-            self.model = mujoco.MjModel.from_xml_path(str(real_path))
-        self.model.opt.gravity[:] = (-GRAVITY, 0.0, 0.0)
-        self.data = mujoco.MjData(self.model)
-        self._site = self.model.site("cuff").id
-        self.neutral = self.cuff_pose(NEUTRAL_ANGLES)
-
-    def cuff_pose(self, angles: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """(R (3, 3), p (3,)) of the cuff in the base frame."""
-        self.data.qpos[:] = angles
-        mujoco.mj_kinematics(self.model, self.data)
-        return self.data.site_xmat[self._site].reshape(3, 3).copy(), self.data.site_xpos[self._site].copy()
-
-    def jacobian_and_inverse_dynamics(self, angles: npt.ArrayLike, velocities: npt.ArrayLike,
-                                      accelerations: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """J (6, 6) (linear; angular) of the cuff and the joint torques the exo alone needs (6,)."""
-        m, d = self.model, self.data
-        d.qpos[:], d.qvel[:], d.qacc[:] = angles, velocities, accelerations
-        mujoco.mj_inverse(m, d)
-        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-        mujoco.mj_jacSite(m, d, jacp, jacr, self._site)
-        return np.concatenate([jacp, jacr]), d.qfrc_inverse.copy()
-
-
-_TAWE_MODEL = None
-
-
-def _tawe_model():
-    global _TAWE_MODEL
-    if _TAWE_MODEL is None:
-        _TAWE_MODEL = TaweModel()
-    return _TAWE_MODEL
-
-
 # --- results -----------------------------------------------------------------------------------------
 @dataclasses.dataclass
 class IdentificationResult:
@@ -390,7 +349,7 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
         gains = (15.0, 0.6) if tawe else (6.0, 0.25)
     kp, kd = gains
     if tawe:
-        exo = _tawe_model()
+        exo = tawe_model()
         if _NOMINAL_JU is None:
             _NOMINAL_JU = _nominal_input_jacobian()
         ju_t_inv = np.linalg.inv(_NOMINAL_JU.T)
@@ -571,7 +530,7 @@ def fit(record: dict[str, Any], hand_mass: float = 1.0, torque_scale: float = 0.
     stride = max(1, int(round(1.0 / (_FIT_HZ * dt))))
     start = int(round(1.0 / dt))                         # skip the ramp-in second
     if tawe:
-        exo = _tawe_model()
+        exo = tawe_model()
         enc = _smooth(record["encoders"], dt)
         enc_v = _smooth(record["encoders"], dt, 1)
         enc_a = _smooth(record["encoders"], dt, 2)

@@ -8,23 +8,12 @@ the exoskeleton too). Without a display (no ``DISPLAY``/``WAYLAND_DISPLAY``) :fu
 """
 from __future__ import annotations
 
-import os
-import sys
 import time
 from typing import Any
 
-
-def has_display() -> bool:
-    """Whether a window can be opened here (an X11 or Wayland display; macOS and Windows always)."""
-    if sys.platform in ("darwin", "win32"):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-NO_DISPLAY = ("wrist-gym view needs a display (DISPLAY or WAYLAND_DISPLAY is not set here). On a headless "
-              "machine: `wrist-gym export-mjcf --env ID --out model.xml` and open the file with "
-              "`python -m mujoco.viewer --mjcf model.xml` on a desktop, or render frames with "
-              "gymnasium.make(ID, render_mode='rgb_array') and MUJOCO_GL=egl.")
+from . import controllers
+from .display import NO_DISPLAY, has_display
+from .tasks import device_info
 
 
 def view(env: Any, seconds: float | None = None, controller: str = "none") -> None:
@@ -32,9 +21,6 @@ def view(env: Any, seconds: float | None = None, controller: str = "none") -> No
     if not has_display():
         raise RuntimeError(NO_DISPLAY)
     import mujoco.viewer
-
-    from . import controllers
-    from .tasks import device_info
     base = env.unwrapped
     ctrl = controllers.make(controller, env)
     obs, info = env.reset(seed=0)

@@ -81,6 +81,7 @@ from gymnasium.utils import EzPickle
 
 from .. import validation
 from ..devices import Actuator, Cuff, Sensors
+from ..display import has_display
 from ..tasks import make_task
 from ..tremor import make_tremor
 from ..voluntary import Onset, make_reference
@@ -121,11 +122,6 @@ def torque_box(limits: dict | None) -> tuple[np.ndarray, np.ndarray]:
     return (np.array([-limits["flexion"], -limits["ulnar"]]), np.array([limits["extension"], limits["radial"]]))
 
 
-def _has_display() -> bool:
-    from ..viewer import has_display
-    return has_display()
-
-
 RENDER_MODES = ("human", "rgb_array", "depth_array")
 
 
@@ -139,8 +135,8 @@ class WristEnv(gymnasium.Env, EzPickle):
     module docstring for spaces, reward, episode end and kwargs)."""
 
     #: "human" is declared only where a window can open (check_env renders every declared mode; without a
-    #: display GLFW aborts the process): see :func:`wrist_gym.viewer.has_display`
-    metadata = {"render_modes": (["human"] if _has_display() else []) + ["rgb_array", "depth_array"],
+    #: display GLFW aborts the process): see :func:`wrist_gym.display.has_display`
+    metadata = {"render_modes": (["human"] if has_display() else []) + ["rgb_array", "depth_array"],
                 "render_fps": 500}
     exo = None
 
