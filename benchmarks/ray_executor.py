@@ -9,7 +9,12 @@ to ``--out``, which on a cluster must be a folder every node sees (a shared file
   or ``"ray://host:10001"`` joins an existing cluster (``ray start --head`` on one node, ``ray start
   --address=HEAD:6379`` on the others).
 * A worker lost mid-episode (killed, its node gone) is retried by Ray (``max_retries``); an episode that still
-  cannot finish is reported as failed, not written, and rerun by the next resume, as with processes.
+  cannot finish is reported as failed (``worker died``), not written, and rerun by the next resume, as with
+  processes. An episode past its wall-clock budget (``timeout_s``) is cancelled (its worker killed) and
+  reported as ``timeout after N s``; one that raises anything (``SystemExit`` included) fails alone.
+* Nothing outlives the driver: each Ray worker process dies with its parent (the raylet) and, on a local
+  instance, with the driver (a watchdog on its pid); the driver stops a local instance on exit, on SIGTERM
+  and SIGHUP, and at interpreter exit.
 * At most ``jobs`` episodes are in flight at once, in the order the process executor runs them.
 * The driver's ``sys.path`` (never its current folder) goes to the workers (``PYTHONPATH``), so ``package.module:Class`` controllers loaded
   by the driver are found there; controllers ``register``-ed in the driver are shipped with each task.
@@ -36,8 +41,53 @@ def _import_ray():
     return ray
 
 
-def _run(function, task, user):
-    """The Ray task: register the driver's controllers, then run one episode."""
+_WATCHING = set()
+
+
+def _alive(pid: int, start: str | None) -> bool:
+    """Whether process ``pid`` (started at ``start``, its /proc start time) still runs (not a zombie)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            fields = stat.read().rpartition(")")[2].split()
+    except OSError:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+    return fields[0] != "Z" and (start is None or fields[19] == start)
+
+
+def _start_time(pid: int) -> str | None:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rpartition(")")[2].split()[19]
+    except OSError:
+        return None
+
+
+def watch_driver(driver: tuple[int, str | None] | None) -> None:
+    """In a Ray worker: die with its parent (the raylet) and, if ``driver`` is (pid, start time), with the
+    driver too (a local instance is the driver's alone). Once per worker process."""
+    import threading
+    if driver in _WATCHING:
+        return
+    _WATCHING.add(driver)
+    parent = os.getppid()
+
+    def watch():              # a thread, not PR_SET_PDEATHSIG: that fires when the raylet's spawning thread ends
+        while os.getppid() == parent and (driver is None or _alive(*driver)):
+            threading.Event().wait(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="driver-watchdog", daemon=True).start()
+
+
+def _run(function, task, user, driver=None):
+    """The Ray task: watch the driver, register the driver's controllers, then run one episode."""
+    watch_driver(driver)
     from wrist_gym import controllers
     for name, entry in (user or {}).items():
         controllers._USER.setdefault(name, entry)
@@ -69,32 +119,86 @@ class RayExecutor:
             kwargs.update(self.options)
             ray.init(**kwargs)
             self._started = True
+            self._guard()
+        self._driver = (os.getpid(), _start_time(os.getpid())) if self._started and self.address is None else None
         self._remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False)(_run)
         return self
 
-    def __exit__(self, *exc):
+    def _guard(self):
+        """Stop the local instance at interpreter exit and on SIGTERM/SIGHUP (SIGKILL: the workers' watchdogs)."""
+        import atexit
+        import signal
+        import threading
+        atexit.register(self._shutdown)
+        self._handlers = {}
+        if threading.current_thread() is not threading.main_thread():
+            return
+
+        def stop(signum, frame):
+            self._shutdown()
+            raise SystemExit(128 + signum)
+
+        for signum in (signal.SIGTERM, signal.SIGHUP):
+            previous = signal.getsignal(signum)
+            if previous in (signal.SIG_DFL, None):
+                self._handlers[signum] = previous
+                signal.signal(signum, stop)
+
+    def _shutdown(self):
         if self._started:
-            self.ray.shutdown()
+            self._started = False
+            try:
+                self.ray.shutdown()
+            except Exception:                         # noqa: BLE001  (at exit: best effort)
+                pass
+
+    def __exit__(self, *exc):
+        import atexit
+        import signal
+        try:
+            self._shutdown()
+        finally:
+            atexit.unregister(self._shutdown)
+            for signum, previous in getattr(self, "_handlers", {}).items():
+                signal.signal(signum, previous if previous is not None else signal.SIG_DFL)
+            self._handlers = {}
         return False
 
     def map(self, function: Callable[[Any], Any], tasks: Sequence[Any], keys: Sequence[str],
-            user: Any = None) -> Iterator[Any]:
+            user: Any = None, timeout_s: float | None = None) -> Iterator[Any]:
         """Yield ``function(task)`` for every task, at most ``jobs`` in flight, in completion order; a task whose
-        worker died more than ``MAX_RETRIES`` times yields ``{"key", "error"}``."""
+        worker died more than ``MAX_RETRIES`` times, or that ran past ``timeout_s`` seconds (then cancelled,
+        its worker killed), yields ``{"key", "error"}``."""
+        import time
         ray = self.ray
         fn = ray.put(function)
         shipped = ray.put(user or {})
         queue = list(zip(tasks, keys))
-        running = {}
-        while queue or running:
-            while queue and len(running) < self.jobs:
-                task, key = queue.pop(0)
-                running[self._remote.remote(fn, task, shipped)] = key
-            ready, _ = ray.wait(list(running), num_returns=1)
-            for ref in ready:
-                key = running.pop(ref)
-                try:
-                    yield ray.get(ref)
-                except ray.exceptions.RayError as error:
-                    yield {"key": key, "error": f"the Ray worker running this episode was lost {MAX_RETRIES + 1} "
-                                                f"times ({type(error).__name__}); not written, a rerun retries it"}
+        running = {}                                  # ref -> (key, deadline)
+        try:
+            while queue or running:
+                while queue and len(running) < self.jobs:
+                    task, key = queue.pop(0)
+                    deadline = time.monotonic() + timeout_s if timeout_s is not None else None
+                    running[self._remote.remote(fn, task, shipped, self._driver)] = (key, deadline)
+                deadlines = [d for _, d in running.values() if d is not None]
+                wait = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
+                ready, _ = ray.wait(list(running), num_returns=1, timeout=wait)
+                for ref in ready:
+                    key, _ = running.pop(ref)
+                    try:
+                        yield ray.get(ref)
+                    except ray.exceptions.RayError as error:
+                        yield {"key": key, "error": f"worker died: the Ray worker running this episode was lost "
+                                                    f"{MAX_RETRIES + 1} times ({type(error).__name__}); not "
+                                                    f"written, a rerun retries it"}
+                now = time.monotonic()
+                for ref, (key, deadline) in list(running.items()):
+                    if deadline is not None and now >= deadline:
+                        running.pop(ref)
+                        ray.cancel(ref, force=True)
+                        yield {"key": key, "error": f"timeout after {timeout_s:g} s (the episode did not finish; "
+                                                    f"its Ray worker was stopped)"}
+        finally:
+            for ref in running:                       # the driver stopped early: nothing left running
+                ray.cancel(ref, force=True)

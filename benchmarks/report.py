@@ -172,10 +172,10 @@ def _fmt(values, digits=2):
 
 SUPPRESS_COLUMNS = ("tremor power reduction (dB)", "reduction (%)", "voluntary distortion (deg)", "lag (ms)",
                     "velocity error (deg/s)", "resistance (N·m)", "extra muscle effort (N·m)", "ended early",
-                    "compute median / p99 (ms)")
+                    "compute median / p99 / max (ms)")
 ASSIST_COLUMNS = ("tremor power reduction (dB)", "reduction (%)", "voluntary RMSE (deg)", "max error (deg)",
                   "control RMS (N·m)", "control TV (N·m)", "input viol.", "state viol. (%)", "ended early",
-                  "compute mean / p99 (ms)", "real-time factor")
+                  "compute mean / p99 / max (ms)", "real-time factor")
 
 
 def _cells(rows, task):
@@ -184,7 +184,7 @@ def _cells(rows, task):
     early = f"{sum(_ended_early(r) for r in rows)}/{len(rows)}"
     if task == "suppress":
         timing = (f"{np.mean([r.get('compute_median_s', r['compute_mean_s']) for r in rows]) * 1e3:.3f} / "
-                  f"{np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f}")
+                  f"{np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f} / {_worst(rows)}")
         return [db, pct, _fmt([r.get("distortion_rmse_deg") for r in rows]),
                 _fmt([r.get("distortion_lag_ms") for r in rows], 0), _fmt([r.get("velocity_error_dps") for r in rows]),
                 _fmt([r.get("resistance_nm") for r in rows], 3), _fmt([r.get("extra_effort_nm") for r in rows], 3),
@@ -194,8 +194,14 @@ def _cells(rows, task):
             _fmt([r["input_violations"] for r in rows], 0),
             _fmt([100 * r["state_violation_fraction"] for r in rows], 1), early,
             f"{np.mean([r['compute_mean_s'] for r in rows]) * 1e3:.3f} / "
-            f"{np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f}",
+            f"{np.mean([r['compute_p99_s'] for r in rows]) * 1e3:.3f} / {_worst(rows)}",
             f"{np.mean([r['realtime_factor'] for r in rows]):.1f}"]
+
+
+def _worst(rows):
+    """The worst step's compute time (ms) over these episodes (``compute_max_s``; n/a for older records)."""
+    worst = [r["compute_max_s"] for r in rows if isinstance(r.get("compute_max_s"), (int, float))]
+    return f"{max(worst) * 1e3:.3f}" if worst else "n/a"
 
 
 def summary_markdown(records: list[dict[str, Any]], scenario_order: Sequence[Any] | None = None) -> str:

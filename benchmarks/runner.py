@@ -16,6 +16,8 @@ Results do not depend on ``--jobs`` or ``--executor`` (every episode is seeded);
 """
 from __future__ import annotations
 
+import contextlib
+import errno
 import fnmatch
 import functools
 import pathlib
@@ -38,7 +40,10 @@ if TYPE_CHECKING:
     from wrist_gym.benchmarks.store import ResultsStore
     from wrist_gym.benchmarks.suites import Scenario, Suite
 
-TIMING_FIELDS = ("compute_mean_s", "compute_median_s", "compute_p99_s", "realtime_factor", "wall_s")
+TIMING_FIELDS = ("compute_mean_s", "compute_median_s", "compute_p99_s", "compute_max_s", "realtime_factor",
+                 "wall_s")
+#: the default wall-clock budget of one episode (s): past it the episode is stopped and reported as failed
+EPISODE_TIMEOUT_S = 600.0
 
 
 def episode_key(suite: Suite, scenario: Scenario, controller: str, seed: int) -> str:
@@ -54,10 +59,12 @@ def _recording_path(out, key):
 
 
 def run_episode_safely(task: tuple[Any, ...]) -> dict[str, Any]:
-    """run_episode, or {"key", "error"} if it raised: one broken episode does not stop the others."""
+    """run_episode, or {"key", "error"} if it raised anything, ``SystemExit`` and ``KeyboardInterrupt`` from the
+    controller included: one broken episode does not stop the others. It runs in a worker process (which
+    ignores SIGINT: a Ctrl-C stops the driver, not an episode)."""
     try:
         return run_episode(task)
-    except Exception as error:                      # reported at the end; not written, so a rerun retries it
+    except BaseException as error:                  # reported at the end; not written, so a rerun retries it
         suite, scenario, name, seed = task[:4]
         return {"key": episode_key(suite, scenario, name, seed), "error": f"{type(error).__name__}: {error}"}
 
@@ -69,6 +76,7 @@ def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
     import wrist_gym  # noqa: F401  (registers the environments)
     from wrist_gym import controllers
 
+    from wrist_gym.controllers.base import check_action
     from wrist_gym.tasks import device_info
 
     suite, scenario, controller_name, seed, out, record = task
@@ -89,11 +97,18 @@ def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
     if suppress:
         fields += ("velocities", "wrist_torque", "muscle")
     rows = {k: [] for k in fields}
-    start = time.perf_counter()
+    who = f"controller {controller_name!r}"
+    compute = []                           # the runner's own clock around each act() call: no controller skips it
+    clock = time.perf_counter
+    start = clock()
     terminated = truncated = False
     while not (terminated or truncated):
         # in suppress, a controller gets only what a worn device knows (no intent, no tremor)
-        action = ctrl.act(obs, device_info(info) if suppress else info)
+        seen = device_info(info) if suppress else info
+        before = clock()
+        action = ctrl.act(obs, seen)
+        compute.append(clock() - before)
+        action = check_action(action, who)         # NaN, ±inf or a wrong shape fails the episode, named
         obs, reward, terminated, truncated, info = env.step(action)
         rows["angles"].append(info["angles"]), rows["reference"].append(info["reference"])
         rows["action"].append(action), rows["applied"].append(info["applied_torque"])
@@ -111,7 +126,7 @@ def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
     partial = folder / f".{_safe_name(key)}.partial.npz"        # complete or absent: another episode reads it
     np.savez_compressed(partial, fs=fs, **log)
     partial.replace(folder / f"{_safe_name(key)}.npz")
-    stats = ctrl.stats()
+    compute = np.asarray(compute) if compute else np.zeros(1)
     band = scenario.band
     metrics = episode_metrics(log, fs, scenario.tremor, band)
     if suppress:
@@ -129,8 +144,8 @@ def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
             "controller": controller_name, "seed": seed, "steps": len(log["angles"]),
             "terminated": bool(terminated), "unstable": bool(info.get("unstable", False)),
             **metrics,
-            "compute_mean_s": stats.get("mean_s", 0.0), "compute_median_s": stats.get("median_s", 0.0),
-            "compute_p99_s": stats.get("p99_s", 0.0),
+            "compute_mean_s": float(compute.mean()), "compute_median_s": float(np.median(compute)),
+            "compute_p99_s": float(np.percentile(compute, 99)), "compute_max_s": float(compute.max()),
             "realtime_factor": len(log["angles"]) / fs / wall, "wall_s": wall}
 
 
@@ -148,7 +163,7 @@ def run_suite(suite_name: str = "default", controllers: Sequence[str] | None = N
               record: dict[str, Any] = False, progress: bool = True, executor: str = "process",
               address: str | None = None, record_filter: str | Sequence[str] | None = None,
               policies: Sequence[str | os.PathLike[str]] = (), ray_options: Mapping[str, Any] | None = None,
-              max_episodes: int = MAX_EPISODES) -> str:
+              max_episodes: int = MAX_EPISODES, episode_timeout_s: float = EPISODE_TIMEOUT_S) -> str:
     """Run (or resume) a suite; returns the summary markdown. Holds the lock on ``out`` while it runs.
 
     ``suite_name``: a shipped suite, a path to a suite file (``.toml``) or a :class:`Suite`. ``executor``:
@@ -157,11 +172,16 @@ def run_suite(suite_name: str = "default", controllers: Sequence[str] | None = N
     (``suite@v1|scenario|controller|seed``); only matching episodes are recorded (implies ``record``).
     ``policies``: paths of saved SB3 policies, run as controllers ``policy:<file stem>``. ``max_episodes``: the
     most episodes the run may have (:data:`.suites.MAX_EPISODES` unless raised); the suite file is checked, its
-    episodes counted and every env built once before the folder is locked (:func:`.suites.check_run`)."""
+    episodes counted and every env built once before the folder is locked (:func:`.suites.check_run`).
+    ``episode_timeout_s``: the wall-clock budget of one episode in seconds (default 600); an episode past it
+    is stopped and reported as failed. Every episode runs in a worker process (``jobs=1`` too), so an
+    episode that hangs, raises (``SystemExit`` included) or kills its worker fails alone: it is listed at the
+    end (``RuntimeError`` with their count), not written (a rerun retries it), and the others go on."""
     if seeds is not None and not (isinstance(seeds, int) and seeds >= 1):
         raise ValueError(f"seeds must be an integer >= 1, got {seeds!r}")
     if not (isinstance(jobs, int) and jobs >= 1):
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    episode_timeout_s = check_timeout(episode_timeout_s)
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; valid: {', '.join(EXECUTORS)}")
     duplicated = sorted({n for n in (controllers or ()) if list(controllers).count(n) > 1})
@@ -183,7 +203,7 @@ def run_suite(suite_name: str = "default", controllers: Sequence[str] | None = N
     record = bool(record or record_filter)
     with results_store.ResultsStore(out) as store:
         return _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, executor, address,
-                          tuple(record_filter or ()), ray_options)
+                          tuple(record_filter or ()), ray_options, episode_timeout_s)
 
 
 def _with_controllers(user, function, task):
@@ -216,8 +236,17 @@ def check_hashes(store: ResultsStore, suite: Suite) -> None:
                          f"A changed suite never mixes with old results: bump its version, or choose another --out")
 
 
+def check_timeout(value: Any, name: str = "episode_timeout_s") -> float:
+    """``value`` as a float number of seconds > 0 and finite, or a ValueError naming ``name``."""
+    import math
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a finite number of seconds > 0 (the wall-clock budget of one episode; "
+                         f"default {EPISODE_TIMEOUT_S:g}), got {value!r}")
+    return float(value)
+
+
 def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, executor, address, record_filter,
-               ray_options):
+               ray_options, timeout_s=EPISODE_TIMEOUT_S):
     from tqdm import tqdm
 
     from wrist_gym import controllers as registry
@@ -286,38 +315,60 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
     bar = tqdm(total=len(every), desc=f"{suite.name}: episodes", disable=not progress)
     failures = []
 
+    finished = []
+
     def finish(record_):
+        finished.append(record_["key"])
         if "error" in record_:
             failures.append(record_)
         else:
-            store.append(record_)          # refuses (returns False) a key already stored
+            try:
+                store.append(record_)      # refuses (returns False) a key already stored
+            except OSError as error:       # a full disk: what is written stays; this and the rest are not
+                failures.append({"key": record_["key"], "error": f"not written: {error.strerror or error}"})
+                raise StoreWriteError(store.out, error) from None
         bar.update()
 
     user = _picklable(registry.user_controllers())
     function = functools.partial(_with_controllers, user, run_episode_safely) if user else run_episode_safely
     started = time.perf_counter()
-    if executor == "ray" and every:
-        from .ray_executor import RayExecutor
-        with RayExecutor(jobs, address=address, options=ray_options) as pool:
-            for tasks in phases:
+    try:
+        if executor == "ray" and every:
+            from .ray_executor import RayExecutor
+            with RayExecutor(jobs, address=address, options=ray_options) as pool:
+                for tasks in phases:
+                    keys = [episode_key(*task[:4]) for task in tasks]
+                    with contextlib.closing(pool.map(run_episode_safely, tasks, keys, user,
+                                                     timeout_s=timeout_s)) as results_:
+                        for record_ in results_:
+                            finish(record_)
+        else:
+            for tasks in phases:       # every episode in a worker process (jobs=1 too): the timeout holds
                 keys = [episode_key(*task[:4]) for task in tasks]
-                for record_ in pool.map(run_episode_safely, tasks, keys, user):
-                    finish(record_)
-    else:
-        for tasks in phases:
-            if jobs <= 1:
-                for task in tasks:
-                    finish(run_episode_safely(task))
-            else:
-                keys = [episode_key(*task[:4]) for task in tasks]
-                for record_ in results_store.run_parallel(function, tasks, keys, jobs):
-                    finish(record_)
+                with contextlib.closing(results_store.run_parallel(function, tasks, keys, jobs,
+                                                                   timeout_s=timeout_s)) as results_:
+                    for record_ in results_:       # closing: an error here stops the workers at once
+                        finish(record_)
+    except StoreWriteError as error:
+        bar.close()
+        for failure in failures:
+            print(f"FAILED {failure['key']}: {failure['error']}")
+        error.failures = failures
+        error.not_run = len(every) - len(finished)
+        error.args = (f"{error.args[0]} ({len(failures)} episode(s) failed or not written, "
+                      f"{error.not_run} not run)",)
+        raise
     elapsed = time.perf_counter() - started
     bar.close()
     summary = summarize(store.records, suite, names, seeds)
-    (out / "summary.md").write_text(summary)
-    results_report.write_tables(out, store.records)
-    plot(out, suite, names)
+    try:
+        (out / "summary.md").write_text(summary)
+        results_report.write_tables(out, store.records)
+        plot(out, suite, names)
+    except OSError as error:               # the records are written; the tables and figures could not be
+        for failure in failures:
+            print(f"FAILED {failure['key']}: {failure['error']}")
+        raise StoreWriteError(out, error, what="the summary, tables or figures") from None
     print(summary)
     print(f"results: {results.resolve()} (+ results.parquet, results.csv)\nsummary: {(out / 'summary.md').resolve()}")
     print(f"wall time: {elapsed:.1f} s for {len(every)} episode(s) ({executor} executor, {jobs} job(s))")
@@ -326,6 +377,16 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
             print(f"FAILED {failure['key']}: {failure['error']}")
         raise RuntimeError(f"{len(failures)} episode(s) failed (not written; a rerun retries them)")
     return summary
+
+
+class StoreWriteError(RuntimeError):
+    """The results could not be written (a full disk, a lost mount): the run stopped; what is written stays."""
+
+    def __init__(self, folder, error: OSError, what: str = "the results") -> None:
+        self.folder, self.error, self.failures, self.not_run = pathlib.Path(folder), error, [], 0
+        super().__init__(f"cannot write {what} in {self.folder}: {error.strerror or error}"
+                         f"{' (the disk is full)' if error.errno == errno.ENOSPC else ''}; the records written "
+                         f"before are kept, a rerun with the same --out resumes after them")
 
 
 def _mine(records, suite, names, seeds):

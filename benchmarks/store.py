@@ -12,13 +12,13 @@
   copied to ``results.quarantine.jsonl`` (once, with its line number, byte offset and the reason) and
   reported; it is never dropped silently and never crashes a resume.
 
-Worker helpers (:func:`run_parallel`): workers die with their parent (``PR_SET_PDEATHSIG`` on Linux and a
-watchdog on the parent pid); a worker that dies (SIGKILL, the OOM killer) loses only the episode it was
-running, which is reported as failed (and rerun by the next resume); the other episodes go on in a new pool.
+Worker helpers (:func:`run_parallel`): every episode runs in a worker process that dies with its parent
+(``PR_SET_PDEATHSIG`` on Linux and a watchdog on the parent pid). An episode that raises (``SystemExit``
+included), runs past its wall-clock budget, or whose worker dies (``os._exit``, SIGKILL, the OOM killer) is
+reported as failed (and rerun by the next resume); its worker is replaced and the other episodes go on.
 """
 from __future__ import annotations
 
-import concurrent.futures
 import dataclasses
 import errno
 import fcntl
@@ -28,6 +28,7 @@ import pathlib
 import signal
 import tempfile
 import threading
+import time
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -49,6 +50,9 @@ REQUIRED_FIELDS = {
     "realtime_factor": _NUMBER,
 }
 
+#: fields a record may lack (older results) but that have this type where present
+OPTIONAL_FIELDS = {"compute_median_s": _NUMBER, "compute_max_s": _NUMBER, "wall_s": _NUMBER}
+
 
 class StoreLocked(RuntimeError):
     """Another process holds the output folder."""
@@ -66,6 +70,10 @@ def record_problem(record: dict[str, Any]) -> str | None:
         if isinstance(value, bool) and kind is not bool:
             return f"field {name!r} must be {_kind_name(kind)}, got a boolean"
         if not isinstance(value, kind):
+            return f"field {name!r} must be {_kind_name(kind)}, got {type(value).__name__}"
+    for name, kind in OPTIONAL_FIELDS.items():
+        value = record.get(name)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, kind)):
             return f"field {name!r} must be {_kind_name(kind)}, got {type(value).__name__}"
     if "suite_hash" in record and not isinstance(record["suite_hash"], str):
         return f"field 'suite_hash' must be a string, got {type(record['suite_hash']).__name__}"
@@ -297,64 +305,132 @@ def die_with_parent(parent_pid: int | None = None) -> None:
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
-def _worker_init(parent_pid, marker_dir):
+def _worker_main(conn, parent_pid, function):
+    """A worker process: run ``function(task)`` for each ``(task, key)`` received, send back its result (or
+    ``{"key", "error"}`` for anything it raised, ``SystemExit`` included); ``None`` ends it."""
     die_with_parent(parent_pid)
-    _WORKER["markers"] = pathlib.Path(marker_dir)
-
-    def terminated(signum, frame):               # the pool stops the survivors with SIGTERM after a death:
-        _marker().unlink(missing_ok=True)         # they are not the ones that died
-        os._exit(128 + signum)
-
-    signal.signal(signal.SIGTERM, terminated)
-
-
-def _marker():
-    return _WORKER["markers"] / str(os.getpid())
-
-
-def _call(function, task, key):
-    marker = _marker()
-    marker.write_text(key)
-    try:
-        return function(task)
-    finally:
-        marker.unlink(missing_ok=True)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)      # a Ctrl-C is the driver's to handle (it stops the workers)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    while True:
+        try:
+            item = conn.recv()
+        except (EOFError, OSError):
+            os._exit(0)
+        if item is None:
+            os._exit(0)
+        task, key = item
+        try:
+            result = function(task)
+        except BaseException as error:            # noqa: BLE001  (sys.exit, KeyboardInterrupt from a controller)
+            result = {"key": key, "error": f"{type(error).__name__}: {error}"}
+        try:
+            conn.send(result)
+        except BaseException as error:            # noqa: BLE001  (an unpicklable result)
+            conn.send({"key": key, "error": f"its result could not be sent back ({type(error).__name__}: {error})"})
 
 
-DEATH = ("the worker process running this episode died (killed by a signal, e.g. SIGKILL or the out-of-memory "
-         "killer); not written, a rerun retries it")
+DEATH = "worker died"
 
 
-def run_parallel(function: Callable[[Any], Any], tasks: Sequence[Any], keys: Sequence[str], jobs: int) -> Iterator[Any]:
+def _death(process) -> str:
+    code = process.exitcode
+    if code is not None and code < 0:
+        try:
+            how = f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            how = f"killed by signal {-code}"
+    else:
+        how = f"exit code {code}"
+    return (f"{DEATH} ({how}: e.g. os._exit in the controller, SIGKILL or the out-of-memory killer); "
+            f"not written, a rerun retries it")
+
+
+class _Worker:
+    def __init__(self, context, function):
+        self.conn, child = context.Pipe(duplex=True)
+        self.process = context.Process(target=_worker_main, args=(child, os.getpid(), function),
+                                       name="wrist-gym-episode", daemon=True)
+        self.process.start()
+        child.close()
+        self.key = self.deadline = None
+
+    def assign(self, task, key, timeout_s):
+        self.key = key
+        self.deadline = time.monotonic() + timeout_s if timeout_s is not None else None
+        self.conn.send((task, key))
+
+    def stop(self, wait: float = 0.0):
+        """End the process: ask, then kill (SIGKILL) what has not ended within ``wait`` seconds."""
+        if wait and self.process.is_alive():
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
+            self.process.join(wait)
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(5)
+        self.conn.close()
+
+
+def run_parallel(function: Callable[[Any], Any], tasks: Sequence[Any], keys: Sequence[str], jobs: int,
+                 timeout_s: float | None = None) -> Iterator[Any]:
     """Yield ``function(task)`` for every task from ``jobs`` worker processes, in completion order.
 
-    A worker that dies takes only its own episode with it: that one yields ``{"key", "error"}`` and the
-    others are resubmitted to a fresh pool."""
-    pending = list(zip(tasks, keys))
-    breaks = {}
-    while pending:
-        with tempfile.TemporaryDirectory(prefix="wrist-gym-workers-") as marker_dir:
-            pool = concurrent.futures.ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init,
-                                                          initargs=(os.getpid(), marker_dir))
-            futures = {pool.submit(_call, function, task, key): (task, key) for task, key in pending}
-            pending, yielded = [], set()
-            try:
-                for future in concurrent.futures.as_completed(futures):
-                    result = future.result()              # raises BrokenProcessPool if a worker died
-                    yielded.add(future)
-                    yield result
-            except concurrent.futures.process.BrokenProcessPool:
-                pool.shutdown(wait=True, cancel_futures=True)
-                dead = {p.read_text() for p in pathlib.Path(marker_dir).iterdir()}
-                for future, (task, key) in futures.items():
-                    if future in yielded:
-                        continue
-                    if future.done() and not future.cancelled() and future.exception() is None:
-                        yield future.result()
-                    elif key in dead or breaks.get(key, 0) >= 2:
-                        yield {"key": key, "error": DEATH}
-                    else:
-                        breaks[key] = breaks.get(key, 0) + 1 + (not dead)   # no culprit found: count every one
-                        pending.append((task, key))
-            finally:
-                pool.shutdown(wait=True, cancel_futures=True)
+    Every episode runs in a worker process (``jobs=1`` too), so nothing an episode does stops the others:
+    one that raises (``SystemExit`` included) yields ``{"key", "error"}``; one that runs past ``timeout_s``
+    seconds has its worker killed (``"timeout after N s"``); one whose worker dies (``os._exit``, SIGKILL, the
+    OOM killer) yields ``"worker died"``. A lost worker is replaced and the others go on. Workers ignore
+    SIGINT and die with the driver; closing the generator (an error in the driver) stops them all."""
+    import collections
+    import multiprocessing
+    import multiprocessing.connection
+
+    context = multiprocessing.get_context()         # fork on Linux: the driver's registered controllers go along
+    pending = collections.deque(zip(tasks, keys))
+    idle, busy = [], []
+    try:
+        while pending or busy:
+            while pending and len(busy) < jobs:
+                worker = idle.pop() if idle else _Worker(context, function)
+                task, key = pending.popleft()
+                try:
+                    worker.assign(task, key, timeout_s)
+                except OSError:                     # it died while idle: a new one takes the episode
+                    worker.stop()
+                    pending.appendleft((task, key))
+                    continue
+                busy.append(worker)
+            deadlines = [w.deadline for w in busy if w.deadline is not None]
+            wait = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
+            waitables = [w.conn for w in busy] + [w.process.sentinel for w in busy]
+            ready = set(multiprocessing.connection.wait(waitables, timeout=wait))
+            now = time.monotonic()
+            results = []
+            for worker in list(busy):
+                result = None
+                if worker.conn in ready or worker.process.sentinel in ready:
+                    try:
+                        result = worker.conn.recv() if worker.conn.poll() else None
+                    except (EOFError, OSError):
+                        result = None
+                    if result is not None:
+                        idle.append(worker)
+                    else:                           # gone without an answer
+                        worker.process.join(5)
+                        result = {"key": worker.key, "error": _death(worker.process)}
+                        worker.stop()
+                elif worker.deadline is not None and now >= worker.deadline:
+                    worker.stop()
+                    result = {"key": worker.key, "error": f"timeout after {timeout_s:g} s (the episode did not "
+                                                          f"finish; its worker was stopped and replaced)"}
+                if result is not None:
+                    busy.remove(worker)
+                    worker.key = worker.deadline = None
+                    results.append(result)
+            yield from results
+    finally:
+        for worker in busy:
+            worker.stop()
+        for worker in idle:
+            worker.stop(wait=1.0)

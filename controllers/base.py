@@ -17,14 +17,21 @@ if TYPE_CHECKING:
 class Controller:
     """``reset(seed)``, ``act(obs, info) -> action`` (env units and limits), ``stats()``.
 
-    Subclasses implement ``_reset()`` and ``_act(obs, info)``; ``act`` times every call (perf_counter) and
-    clips to the env's action box. Observation layout: (q1, q2, q̇1, q̇2, ρ1, ρ2, ρ̇1, ρ̇2).
+    Subclasses implement ``_reset()`` and ``_act(obs, info)``; ``act`` times every call (perf_counter), refuses
+    an ``_act`` output that is not a finite (2,) array (``ValueError`` naming the controller) and clips a finite
+    one to the env's action box. Observation layout: (q1, q2, q̇1, q̇2, ρ1, ρ2, ρ̇1, ρ̇2).
+
+    The clock is the env's: ``act(obs, info)`` needs the ``info`` of ``env.reset``/``env.step`` (its ``"time"``);
+    without it ``act`` raises, unless the class sets ``needs_time = False`` (then its clock counts its own calls
+    since ``reset()``, one control period each).
     """
 
     name = "base"
     #: the tasks this controller can run (``make`` refuses other pairings): "assist" controllers need the
     #: voluntary reference in the observation, "suppress" controllers only what a worn device senses
     tasks = ("assist",)
+    #: whether act() needs the env's time (``info["time"]``); False: a controller that does not depend on time
+    needs_time = True
 
     def __init__(self, env: gymnasium.Env) -> None:
         unwrapped = _check_env(env, type(self).__name__)
@@ -54,18 +61,27 @@ class Controller:
         self._reset()
 
     def act(self, obs: npt.ArrayLike, info: Mapping[str, Any] | None = None) -> np.ndarray:
-        """The action for ``obs``. Time is the env's (``info["time"]``, else its step index), never a count of
-        calls: a new episode (time going back) without reset() restarts the controller's episode state."""
+        """The action for ``obs`` given ``info`` (the dict of ``env.reset``/``env.step``, or its device part in
+        suppress). Time is the env's (``info["time"]``), never a count of calls: a new episode (time going back)
+        without reset() restarts the controller's episode state."""
         if not self._ready:
             raise RuntimeError(f"{type(self).__name__}.act() before reset(): call ctrl.reset(seed) after env.reset()")
-        info = info or {}
+        info = {} if info is None else info
         now = info.get("time")
-        now = float(now) if now is not None else getattr(self.env, "_step_index", self.step_index) * self.dt
+        if now is None:
+            if self.needs_time:
+                raise ValueError(f"controller {self.name!r} ({type(self).__name__}) needs the env's time: call "
+                                 f"act(obs, info) with the info dict from env.step/env.reset (it has info['time']; "
+                                 f"in suppress pass wrist_gym.tasks.device_info(info)), got "
+                                 f"{'no info' if not info else 'info without time: keys ' + ', '.join(map(str, info))}")
+            now = (self.step_index + 1) * self.dt if self._times else 0.0     # its own calls since reset()
+        now = float(now)
         if now < self.time:                      # the env was reset but this controller was not
             self._reset()
         self.time, self.step_index = now, int(round(now / self.dt))
         start = time.perf_counter()
-        action = np.clip(self._act(np.asarray(obs, float), info), self.low, self.high)
+        action = check_action(self._act(np.asarray(obs, float), info), f"controller {self.name!r}")
+        action = np.clip(action, self.low, self.high)
         self._times.append(time.perf_counter() - start)
         return action
 
@@ -98,6 +114,23 @@ class Controller:
 
     def _extra_stats(self) -> dict:
         return {}
+
+
+def check_action(action: Any, who: str) -> np.ndarray:
+    """``action`` as a float (2,) array, or a ValueError naming ``who`` if it is not a finite (2,) array (FE, RUD
+    torques in N·m): NaN and ±inf are refused, never clipped to the limits."""
+    try:
+        array = np.asarray(action, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{who} returned an action that is not a numeric array: {action!r}; expected a finite "
+                         f"(2,) array (FE, RUD torques in N·m)") from None
+    if array.shape != (2,):
+        raise ValueError(f"{who} returned an action of shape {array.shape}; expected shape (2,) (FE, RUD torques "
+                         f"in N·m), got {action!r}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{who} returned a non-finite action {array}; expected finite FE, RUD torques in N·m "
+                         f"(NaN and ±inf are refused, not clipped)")
+    return array
 
 
 def task_of(env: gymnasium.Env) -> str:
@@ -149,6 +182,7 @@ class NoControl(Controller):
 
     name = "none"
     tasks = ("assist", "suppress")
+    needs_time = False
 
     def _act(self, obs, info):
         return np.zeros(2)

@@ -30,6 +30,7 @@ Backends (``backend=``):
 """
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -232,9 +233,14 @@ class MPCController(Controller):
         x_min = np.concatenate([ROM_LOW, [-velocity_limit] * 2])
         x_max = np.concatenate([ROM_HIGH, [velocity_limit] * 2])
         formulation = SparseOSQP if backend == "osqp" else CondensedDAQP
-        self.qp = formulation(self.N, self.Q, self.R, self.low, self.high, x_min, x_max, eps=eps,
-                              polishing=polishing, max_iter=max_iter, slack_linear=slack_linear,
-                              slack_quadratic=slack_quadratic)
+        # the QP as a fresh controller has it: reset() builds it again once it has solved (OSQP keeps its warm
+        # start and adapted rho across solves, DAQP its primal start), so an episode after reset() repeats a
+        # fresh controller's to the bit
+        self._new_qp = functools.partial(formulation, self.N, self.Q, self.R, self.low, self.high, x_min, x_max,
+                                         eps=eps, polishing=polishing, max_iter=max_iter, slack_linear=slack_linear,
+                                         slack_quadratic=slack_quadratic)
+        self.qp = self._new_qp()
+        self._qp_used = False
         self.backend = backend
         self._w = np.zeros((self.N, 4))
         self._reference = np.zeros((self.N, 4))
@@ -257,6 +263,8 @@ class MPCController(Controller):
 
     def _reset(self):
         self._steps = 0
+        if self._qp_used:
+            self.qp, self._qp_used = self._new_qp(), False
         self.refresh.reset()
         self._last_action = np.zeros(2)
         if self.suppress:
@@ -296,6 +304,7 @@ class MPCController(Controller):
 
     def _solve(self, state):
         """Solve the QP for the prepared disturbance and reference; on failure hold the last action."""
+        self._qp_used = True
         first, iterations, ok = self.qp.solve(state, self._w, self._reference)
         self.iterations.append(iterations)
         if ok and np.all(np.isfinite(first)):

@@ -84,7 +84,8 @@ def _bench(args):
     _add_plugin_paths(args.plugin_path)
     run_suite(args.suite, controllers=args.controllers, seeds=args.seeds, jobs=args.jobs, out=args.out,
               record=args.record, executor=args.executor, address=args.address, record_filter=args.record_filter,
-              policies=args.policy, **({} if args.max_episodes is None else {"max_episodes": args.max_episodes}))
+              policies=args.policy, episode_timeout_s=args.episode_timeout,
+              **({} if args.max_episodes is None else {"max_episodes": args.max_episodes}))
 
 
 def _report(args):
@@ -165,6 +166,21 @@ def _integer(minimum):
     return parse
 
 
+def _seconds(text):
+    """argparse type: a finite number of seconds > 0 (the error names the valid values)."""
+    import math
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text!r}")
+    return value
+
+
+_seconds.__name__ = "seconds > 0"
+
+
 class _UniqueNames(argparse.Action):
     """--controllers: each name at most once (a repeated name would be run and counted twice)."""
 
@@ -197,6 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
                             ".zip; read without unpickling) to run as controller policy:<file stem>; repeatable")
     bench.add_argument("--seeds", type=_integer(1), default=None, help="seeds per scenario, >= 1 (default: the suite's)")
     bench.add_argument("--jobs", type=_integer(1), default=1, help="parallel worker processes, >= 1")
+    bench.add_argument("--episode-timeout", type=_seconds, default=600.0, metavar="S",
+                       help="wall-clock budget of one episode in seconds, finite and > 0 (default 600): an episode "
+                            "past it is stopped and reported as failed, and the run goes on")
     bench.add_argument("--out", default="out/bench", help="output folder (results.jsonl, summary.md, PNGs)")
     bench.add_argument("--record", action="store_true", help="write a rerun recording per episode")
     bench.add_argument("--record-filter", action="append", default=None, metavar="GLOB",
