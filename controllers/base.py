@@ -70,9 +70,9 @@ class Controller:
         now = info.get("time")
         if now is None:
             if self.needs_time:
-                raise ValueError(f"controller {self.name!r} ({type(self).__name__}) needs the env's time: call "
-                                 f"act(obs, info) with the info dict from env.step/env.reset (it has info['time']; "
-                                 f"in suppress pass wrist_gym.tasks.device_info(info)), got "
+                raise ValueError(f"{self._who()} needs the env's time: pass "
+                                 f"the info dict from env.step/env.reset, act(obs, info) (it holds info['time']; in "
+                                 f"suppress wrist_gym.tasks.device_info(info) keeps it), got "
                                  f"{'no info' if not info else 'info without time: keys ' + ', '.join(map(str, info))}")
             now = (self.step_index + 1) * self.dt if self._times else 0.0     # its own calls since reset()
         now = float(now)
@@ -80,10 +80,14 @@ class Controller:
             self._reset()
         self.time, self.step_index = now, int(round(now / self.dt))
         start = time.perf_counter()
-        action = check_action(self._act(np.asarray(obs, float), info), f"controller {self.name!r}")
+        action = check_action(self._act(np.asarray(obs, float), info), self._who())
         action = np.clip(action, self.low, self.high)
         self._times.append(time.perf_counter() - start)
         return action
+
+    def _who(self) -> str:
+        name = self.name if self.name != Controller.name else None
+        return f"controller {name!r} ({type(self).__name__})" if name else f"controller {type(self).__name__}"
 
     def stats(self) -> dict:
         """Compute time per act() in seconds: mean, median, p99, max, and the number of calls."""

@@ -241,7 +241,8 @@ class WristVectorEnv(VectorEnv):
         finite = np.isfinite(actions).all(axis=1)
         if not finite[stepping].all():
             bad = int(np.flatnonzero(stepping & ~finite)[0])
-            raise ValueError(f"action must be finite, got {actions[bad]} for env {bad}")
+            raise ValueError(f"action must be finite (FE, RUD torques in N·m; NaN and ±inf are refused), got "
+                             f"{actions[bad]} for env {bad}")
         fast = np.flatnonzero(self._fast & stepping).tolist()
         slow = np.flatnonzero(~self._fast & stepping).tolist()
         envs = self.envs

@@ -393,7 +393,7 @@ class WristEnv(gymnasium.Env, EzPickle):
             raise ValueError(f"action must have shape (2,) (FE, RUD torques in N·m), got {action.shape}")
         a0, a1 = float(action[0]), float(action[1])
         if not (math.isfinite(a0) and math.isfinite(a1)):
-            raise ValueError(f"action must be finite, got {action}")
+            raise ValueError(f"action must be finite (FE, RUD torques in N·m; NaN and ±inf are refused), got {action}")
         low, high = self._low, self._high
         applied = self._applied
         applied[0] = min(max(a0, low[0]), high[0])
