@@ -79,6 +79,8 @@ class NominalPlant:
         d = self.wrist.data
         self._initial_data = (d.qpos.copy(), d.qvel.copy(), d.ctrl.copy(), d.qacc_warmstart.copy())
         self._initial_kinematics = self.wrist._kinematics_current
+        loop = getattr(self.wrist, "loop", None)          # TAWE: the loop closure's Newton starts from its last solution
+        self._initial_solution = tuple(a.copy() for a in loop.solution) if loop is not None else None
 
     LEVELS = ("kinematics", "dynamics", "linear")
 
@@ -89,6 +91,8 @@ class NominalPlant:
         d = self.wrist.data
         d.qpos[:], d.qvel[:], d.ctrl[:], d.qacc_warmstart[:] = self._initial_data
         self.wrist._kinematics_current = self._initial_kinematics
+        if self._initial_solution is not None:
+            self.wrist.loop.solution = tuple(a.copy() for a in self._initial_solution)
 
     def linearize(self, state: np.ndarray, action: np.ndarray) -> NominalPlant:
         """Relinearise about state (q1, q2, q̇1, q̇2) with the action held; updates A, B, B_d, c, J_u, g."""

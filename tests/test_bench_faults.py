@@ -408,9 +408,9 @@ def test_after_reset_a_controller_acts_as_a_fresh_one_to_the_bit(name, env_id):
 
     episode(8, push=0.3)
     seen, after_reset = episode(7)
-    twin = gymnasium.make(env_id, **kwargs)
-    twin.reset(seed=7)
+    twin = gymnasium.make(env_id, **kwargs)                             # built as `used` was: before reset
     fresh = controllers.make(name, twin)
+    twin.reset(seed=7)
     fresh.reset(seed=7)
     first = np.asarray([fresh.act(obs, given) for obs, given in seen])
     np.testing.assert_array_equal(after_reset, first)

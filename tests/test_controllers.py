@@ -108,7 +108,7 @@ def test_start_outside_the_state_limits_gives_a_bounded_action_and_feasible_qp(e
     env.reset(seed=0)
     ctrl.reset()
     obs = np.array([1.6, 0.6, 6.0, -6.0, 0.0, 0.0, 0.0, 0.0])             # beyond the ROM and 270°/s
-    action = ctrl.act(obs, {})
+    action = ctrl.act(obs, {"time": 0.0})
     assert np.all(np.isfinite(action))
     assert np.all(action >= env.action_space.low) and np.all(action <= env.action_space.high)
     assert ctrl.stats()["qp_failures"] == 0

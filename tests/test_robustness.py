@@ -45,10 +45,38 @@ exec(FAKE, namespace)
 fake_record = namespace["fake_record"]
 
 
+class _Calls:
+    """The tasks the fake episodes ran, read back from a folder: episodes run in worker processes, so a list
+    in this process would never see them."""
+
+    def __init__(self, folder):
+        self.folder = folder
+        folder.mkdir()
+
+    def append(self, task):
+        (self.folder / f"{os.getpid()}-{time.monotonic_ns()}.pkl").write_bytes(pickle.dumps(task))
+
+    def _tasks(self):
+        return [pickle.loads(p.read_bytes()) for p in sorted(self.folder.iterdir())]
+
+    def clear(self):
+        for p in self.folder.iterdir():
+            p.unlink()
+
+    def __len__(self):
+        return len(self._tasks())
+
+    def __iter__(self):
+        return iter(self._tasks())
+
+    def __eq__(self, other):
+        return self._tasks() == list(other)
+
+
 @pytest.fixture
-def fake_episodes(monkeypatch):
+def fake_episodes(monkeypatch, tmp_path_factory):
     """Episodes that take no time (valid records), no plots: the store and runner logic alone."""
-    calls = []
+    calls = _Calls(tmp_path_factory.mktemp("calls") / "tasks")
 
     def fake(task):
         calls.append(task)
