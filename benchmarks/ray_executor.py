@@ -12,9 +12,10 @@ to ``--out``, which on a cluster must be a folder every node sees (a shared file
   cannot finish is reported as failed (``worker died``), not written, and rerun by the next resume, as with
   processes. An episode past its wall-clock budget (``timeout_s``) is cancelled (its worker killed) and
   reported as ``timeout after N s``; one that raises anything (``SystemExit`` included) fails alone.
-* Nothing outlives the driver: each Ray worker process dies with its parent (the raylet) and, on a local
-  instance, with the driver (a watchdog on its pid); the driver stops a local instance on exit, on SIGTERM
-  and SIGHUP, and at interpreter exit.
+* Nothing outlives the driver: the driver stops a local instance on exit, on SIGTERM and SIGHUP, and at
+  interpreter exit; if it is killed (SIGKILL), a small reaper process it started kills the local instance's
+  processes (raylet, GCS, the dashboard and runtime-env agents, workers) within about a second, and each
+  Ray worker also watches its parent (the raylet) and, on a local instance, the driver's pid.
 * At most ``jobs`` episodes are in flight at once, in the order the process executor runs them.
 * The driver's ``sys.path`` (never its current folder) goes to the workers (``PYTHONPATH``), so ``package.module:Class`` controllers loaded
   by the driver are found there; controllers ``register``-ed in the driver are shipped with each task.
@@ -85,13 +86,72 @@ def watch_driver(driver: tuple[int, str | None] | None) -> None:
     threading.Thread(target=watch, name="driver-watchdog", daemon=True).start()
 
 
-def _run(function, task, user, driver=None):
-    """The Ray task: watch the driver, register the driver's controllers, then run one episode."""
+def _run(function, task, user, driver=None, started=None):
+    """The Ray task: watch the driver, say it started (the file ``started``: its wall-clock budget counts from
+    now, not from its submission), register the driver's controllers, then run one episode."""
     watch_driver(driver)
+    if started is not None:
+        try:
+            with open(started, "a"):
+                pass
+        except OSError:
+            pass
     from wrist_gym import controllers
     for name, entry in (user or {}).items():
         controllers._USER.setdefault(name, entry)
     return function(task)
+
+
+#: a local instance's reaper: it records the driver's Ray descendants (raylet, GCS, dashboard and runtime-env
+#: agents, workers) every second and SIGKILLs them when the driver's pipe closes without "stop" (the driver
+#: died: its raylet dies with it, but the agents it started would linger for a minute)
+REAPER = r"""
+import os, signal, sys, threading
+driver = int(sys.argv[1])
+
+def stat(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rpartition(")")[2].split()
+    except OSError:
+        return None
+
+def cmdline(pid):
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return f.read().decode(errors="replace")
+    except OSError:
+        return ""
+
+tree, ended, stop = {}, threading.Event(), []
+
+def read():
+    stop.append("stop" in sys.stdin.read())
+    ended.set()
+
+threading.Thread(target=read, daemon=True).start()
+while not ended.wait(1.0):
+    children = {}
+    for name in os.listdir("/proc"):
+        fields = stat(name) if name.isdigit() else None
+        if fields:
+            children.setdefault(int(fields[1]), []).append((int(name), fields[19]))
+    todo, found = [driver], {}
+    while todo:
+        for pid, start in children.get(todo.pop(), ()):
+            if pid not in found:
+                found[pid] = start
+                todo.append(pid)
+    tree.update({pid: start for pid, start in found.items() if pid != os.getpid() and "ray" in cmdline(pid)})
+if not stop[0]:
+    for pid, start in tree.items():
+        fields = stat(pid)
+        if fields and fields[19] == start:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+"""
 
 
 class RayExecutor:
@@ -130,6 +190,12 @@ class RayExecutor:
         import signal
         import threading
         atexit.register(self._shutdown)
+        self._reaper = None
+        if self.address is None and os.path.isdir("/proc"):
+            import subprocess
+            self._reaper = subprocess.Popen([sys.executable, "-c", REAPER, str(os.getpid())], stdin=subprocess.PIPE,
+                                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                            start_new_session=True)      # not in the driver's process group
         self._handlers = {}
         if threading.current_thread() is not threading.main_thread():
             return
@@ -151,6 +217,14 @@ class RayExecutor:
                 self.ray.shutdown()
             except Exception:                         # noqa: BLE001  (at exit: best effort)
                 pass
+        reaper, self._reaper = getattr(self, "_reaper", None), None
+        if reaper is not None:                        # an orderly end: nothing for it to kill
+            try:
+                reaper.stdin.write(b"stop\n")
+                reaper.stdin.close()
+                reaper.wait(5)
+            except (OSError, ValueError, Exception):   # noqa: BLE001
+                reaper.kill()
 
     def __exit__(self, *exc):
         import atexit
@@ -165,27 +239,45 @@ class RayExecutor:
         return False
 
     def map(self, function: Callable[[Any], Any], tasks: Sequence[Any], keys: Sequence[str],
-            user: Any = None, timeout_s: float | None = None) -> Iterator[Any]:
+            user: Any = None, timeout_s: float | None = None, started_dir: str | None = None) -> Iterator[Any]:
         """Yield ``function(task)`` for every task, at most ``jobs`` in flight, in completion order; a task whose
-        worker died more than ``MAX_RETRIES`` times, or that ran past ``timeout_s`` seconds (then cancelled,
-        its worker killed), yields ``{"key", "error"}``."""
+        worker died more than ``MAX_RETRIES`` times, or that ran past ``timeout_s`` seconds from its start
+        (then cancelled, its worker killed), yields ``{"key", "error"}``. ``started_dir``: a folder driver and
+        workers both see, where each task marks its start (default: a temporary folder, for a local instance)."""
+        import pathlib
+        import shutil
+        import tempfile
         import time
         ray = self.ray
         fn = ray.put(function)
         shipped = ray.put(user or {})
-        queue = list(zip(tasks, keys))
-        running = {}                                  # ref -> (key, deadline)
+        own = started_dir is None
+        folder = pathlib.Path(tempfile.mkdtemp(prefix="wrist-gym-ray-") if own else started_dir)
+        folder.mkdir(parents=True, exist_ok=True)
+        queue = list(enumerate(zip(tasks, keys)))
+        running = {}                                  # ref -> [key, marker, deadline (None until it started)]
         try:
             while queue or running:
                 while queue and len(running) < self.jobs:
-                    task, key = queue.pop(0)
-                    deadline = time.monotonic() + timeout_s if timeout_s is not None else None
-                    running[self._remote.remote(fn, task, shipped, self._driver)] = (key, deadline)
-                deadlines = [d for _, d in running.values() if d is not None]
-                wait = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
+                    i, (task, key) = queue.pop(0)
+                    marker = folder / f"{os.getpid()}-{i}"
+                    marker.unlink(missing_ok=True)
+                    ref = self._remote.remote(fn, task, shipped, self._driver,
+                                              str(marker) if timeout_s is not None else None)
+                    running[ref] = [key, marker, None]
+                wait = None
+                if timeout_s is not None:
+                    now = time.monotonic()
+                    for entry in running.values():
+                        if entry[2] is None and entry[1].exists():
+                            entry[2] = now + timeout_s
+                    deadlines = [entry[2] for entry in running.values() if entry[2] is not None]
+                    waiting = len(deadlines) < len(running)          # some have not started: look again soon
+                    candidates = ([max(0.0, min(deadlines) - now)] if deadlines else []) + ([0.25] if waiting else [])
+                    wait = min(candidates) if candidates else None
                 ready, _ = ray.wait(list(running), num_returns=1, timeout=wait)
                 for ref in ready:
-                    key, _ = running.pop(ref)
+                    key = running.pop(ref)[0]
                     try:
                         yield ray.get(ref)
                     except ray.exceptions.RayError as error:
@@ -193,7 +285,7 @@ class RayExecutor:
                                                     f"{MAX_RETRIES + 1} times ({type(error).__name__}); not "
                                                     f"written, a rerun retries it"}
                 now = time.monotonic()
-                for ref, (key, deadline) in list(running.items()):
+                for ref, (key, _, deadline) in list(running.items()):
                     if deadline is not None and now >= deadline:
                         running.pop(ref)
                         ray.cancel(ref, force=True)
@@ -202,3 +294,5 @@ class RayExecutor:
         finally:
             for ref in running:                       # the driver stopped early: nothing left running
                 ray.cancel(ref, force=True)
+            if own:
+                shutil.rmtree(folder, ignore_errors=True)

@@ -338,8 +338,9 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
             with RayExecutor(jobs, address=address, options=ray_options) as pool:
                 for tasks in phases:
                     keys = [episode_key(*task[:4]) for task in tasks]
-                    with contextlib.closing(pool.map(run_episode_safely, tasks, keys, user,
-                                                     timeout_s=timeout_s)) as results_:
+                    marks = str(out / ".ray-started") if address is not None else None    # a shared folder
+                    with contextlib.closing(pool.map(run_episode_safely, tasks, keys, user, timeout_s=timeout_s,
+                                                     started_dir=marks)) as results_:
                         for record_ in results_:
                             finish(record_)
         else:

@@ -414,3 +414,71 @@ def test_after_reset_a_controller_acts_as_a_fresh_one_to_the_bit(name, env_id):
     fresh.reset(seed=7)
     first = np.asarray([fresh.act(obs, given) for obs, given in seen])
     np.testing.assert_array_equal(after_reset, first)
+
+
+# --- Ray: the same rules, and nothing outlives the driver ----------------------------------------------------------
+def test_ray_episodes_fail_alone_too(faults, tmp_path, capsys):
+    pytest.importorskip("ray")
+    import cloudpickle
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match=r"2 episode\(s\) failed"):
+        run_suite(faults, controllers=["f-exit", "f-hang"], jobs=2, out=out, executor="ray", progress=False,
+                  episode_timeout_s=3)
+    failed = _failed(capsys.readouterr().out)
+    assert sorted(failed.values())[0] == "SystemExit: 3"
+    assert sorted(failed.values())[1].startswith("timeout after 3 s")
+    _check_complete(out, [("none", 0), ("none", 1), ("f-exit", 1), ("f-hang", 1)])
+
+
+RAY_DRIVER = '''
+import os, pathlib, sys, time
+import numpy as np
+from wrist_gym import controllers
+from wrist_gym.benchmarks import runner
+from wrist_gym.controllers.base import Controller
+
+class Hangs(Controller):
+    tasks = ("assist",)
+    folder = sys.argv[2]              # (shipped with the class: a Ray worker's sys.argv is its own)
+    def _act(self, obs, info):
+        pathlib.Path(self.folder, str(os.getpid())).write_text("")
+        time.sleep(600)
+
+controllers.register("hangs", Hangs, tasks=("assist",))
+runner.run_suite(sys.argv[1], controllers=["hangs"], seeds=2, jobs=2, out=sys.argv[3], executor="ray",
+                 progress=False)
+'''
+
+
+def test_ray_workers_end_with_a_killed_driver(faults, tmp_path):
+    pytest.importorskip("ray")
+    psutil = pytest.importorskip("psutil")
+    script, pids = tmp_path / "ray_driver.py", tmp_path / "pids"
+    script.write_text(RAY_DRIVER)
+    pids.mkdir()
+    log = open(tmp_path / "driver.log", "w")
+    driver = subprocess.Popen([sys.executable, str(script), faults, str(pids), str(tmp_path / "out")],
+                              stdout=log, stderr=log, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and len(list(pids.iterdir())) < 2 and driver.poll() is None:
+            time.sleep(0.2)
+        workers = [psutil.Process(int(p.name)) for p in pids.iterdir()]
+        assert len(workers) == 2, (tmp_path / "driver.log").read_text()[-3000:]
+        time.sleep(1.5)                                                 # (the reaper looks every second)
+        ray_processes = [p for p in psutil.Process(driver.pid).children(recursive=True)
+                         if "ray" in " ".join(p.cmdline())]             # raylet, GCS, agents, workers
+        assert set(workers) <= set(ray_processes) and len(ray_processes) >= 5
+        driver.kill()                                                   # the driver alone, SIGKILL
+        driver.wait(10)
+        start = time.monotonic()
+        gone, alive = psutil.wait_procs(ray_processes, timeout=15)
+        assert not alive, f"Ray processes outlived the driver: {[(p.pid, p.name()) for p in alive]}"
+        print(f"{len(gone)} Ray processes gone {time.monotonic() - start:.1f} s after the driver was killed")
+    finally:
+        log.close()
+        try:
+            os.killpg(driver.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
