@@ -284,7 +284,7 @@ def test_bmflc_tremor_torque_limit_bounds_its_torque_and_bad_values_are_refused(
 def test_an_episode_after_reset_repeats_a_fresh_controller_to_the_bit(name, env_id):
     """The nominal plant's MjData (its solver warm start, the loop closure's Newton start) goes back to its
     construction state at reset: whatever ran before, an episode repeats bit for bit (the bases of the learned
-    residuals and the model-based controllers; the MPC's OSQP keeps its warm start and adapted ρ on purpose)."""
+    residuals and the model-based controllers; the MPC's QP solver too: tests/test_bench_faults.py)."""
     env = gymnasium.make(env_id, reference="hold", tremor="parkinsonian", episode_seconds=0.3)
     ctrl = controllers.make(name, env)
 
