@@ -385,14 +385,18 @@ def _fits():
             if ("assist" if "Suppress" not in env_id else "suppress") in controller_tasks(name)]
 
 
-@pytest.mark.parametrize("name, env_id", _fits())
+@pytest.mark.parametrize("name, env_id", _fits() + [("mpc[daqp]", "WristGym/Wrist-v0")])
 def test_after_reset_a_controller_acts_as_a_fresh_one_to_the_bit(name, env_id):
     """Fed the same observations, a reset controller (after another, pushed episode) and a fresh one give the
-    same actions bit for bit: the MPC's QP solver (its warm start, its adapted rho) included."""
+    same actions bit for bit, from the first: the MPC's QP solver (its warm start, its adapted rho) included."""
+    options = {}
+    if name == "mpc[daqp]":
+        pytest.importorskip("daqp")
+        name, options = "mpc", {"backend": "daqp"}
     suppress = "Suppress" in env_id
     kwargs = dict(reference="hold", tremor="parkinsonian", episode_seconds=0.1)
     env = gymnasium.make(env_id, **kwargs)
-    used = controllers.make(name, env)
+    used = controllers.make(name, env, **options)
 
     def episode(seed, push=0.0):
         obs, info = env.reset(seed=seed)
@@ -409,7 +413,7 @@ def test_after_reset_a_controller_acts_as_a_fresh_one_to_the_bit(name, env_id):
     episode(8, push=0.3)
     seen, after_reset = episode(7)
     twin = gymnasium.make(env_id, **kwargs)                             # built as `used` was: before reset
-    fresh = controllers.make(name, twin)
+    fresh = controllers.make(name, twin, **options)
     twin.reset(seed=7)
     fresh.reset(seed=7)
     first = np.asarray([fresh.act(obs, given) for obs, given in seen])
