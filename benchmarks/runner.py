@@ -383,7 +383,7 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
 class StoreWriteError(RuntimeError):
     """The results could not be written (a full disk, a lost mount): the run stopped; what is written stays."""
 
-    def __init__(self, folder, error: OSError, what: str = "the results") -> None:
+    def __init__(self, folder: str | os.PathLike[str], error: OSError, what: str = "the results") -> None:
         self.folder, self.error, self.failures, self.not_run = pathlib.Path(folder), error, [], 0
         super().__init__(f"cannot write {what} in {self.folder}: {error.strerror or error}"
                          f"{' (the disk is full)' if error.errno == errno.ENOSPC else ''}; the records written "
