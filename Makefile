@@ -35,11 +35,13 @@ bench-assist: venv
 docs: venv
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet -d out/site
 
+# pytest's console script, not `python -m pytest`: the repository root stays off sys.path, so the tests import
+# the installed names (wrist_gym.controllers, wrist_gym.benchmarks), never the source folders
 test: venv
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -n 2 -m "not slow"
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/pytest -q -n 2 -m "not slow"
 
 test-slow: venv
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -m slow
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/pytest -q -m slow
 
 clean:
 	rm -rf $(VENV) out build site *.egg-info

@@ -1,14 +1,13 @@
-"""Computed torque from MuJoCo's own quantities (controllers.plant.ReducedDynamics) against the reduced model."""
+"""Computed torque from MuJoCo's own quantities (wrist_gym.controllers.plant.ReducedDynamics) against the reduced model."""
 import gymnasium
 import numpy as np
 import pytest
 
 import wrist_gym  # noqa: F401
 from wrist_gym import controllers
+from wrist_gym.controllers.computed_torque import computed_torque
+from wrist_gym.controllers.plant import NominalPlant
 from wrist_gym.reference import ReducedWristModel
-
-from controllers.computed_torque import computed_torque
-from controllers.plant import NominalPlant
 
 
 @pytest.mark.parametrize("state", [(0.0, 0.0, 0.0, 0.0), (0.31, -0.23, 1.2, -0.7), (-0.6, 0.15, -2.0, 0.5)])

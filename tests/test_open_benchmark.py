@@ -79,7 +79,8 @@ def test_user_controllers_run_through_wrist_gym_bench(user_bench):
 
 
 def test_register_a_controller_in_process(tmp_path, monkeypatch):
-    from examples.my_controller import ViscousBrake
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    from my_controller import ViscousBrake
     monkeypatch.setattr(runner, "plot", lambda *a, **k: None)
     from wrist_gym import controllers
     controllers.register("brake-here", ViscousBrake, tasks=("suppress",))
@@ -105,7 +106,8 @@ def test_entry_points_are_discovered_by_make(monkeypatch):
 
     import gymnasium
     from wrist_gym import controllers
-    point = metadata.EntryPoint("brake-meta", "examples.my_controller:ViscousBrake", controllers.ENTRY_POINT_GROUP)
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    point = metadata.EntryPoint("brake-meta", "my_controller:ViscousBrake", controllers.ENTRY_POINT_GROUP)
     monkeypatch.setattr(metadata, "entry_points", lambda group=None: [point] if group == point.group else [])
     assert "brake-meta" in controllers.all_names()
     ctrl = controllers.make("brake-meta", gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.1))

@@ -1,0 +1,129 @@
+"""The shape of the code: layers that import only downwards, no import cycle, one name per module.
+
+Checked statically over the source (every ``import`` statement, function-local ones included, those under
+``if TYPE_CHECKING:`` excluded): the graph of the project's own modules.
+"""
+from __future__ import annotations
+
+import ast
+import pathlib
+import re
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+#: installed package name -> source folder
+SOURCES = {"wrist_gym": ROOT / "wrist_gym", "wrist_gym.controllers": ROOT / "controllers",
+           "wrist_gym.benchmarks": ROOT / "benchmarks"}
+
+
+def _modules():
+    found = {}
+    for package, folder in SOURCES.items():
+        for path in sorted(folder.rglob("*.py")):
+            parts = list(path.relative_to(folder).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            found[".".join([package, *parts])] = path
+    return found
+
+
+def _imports(name, path, modules):
+    """(target module, function-local?) for every import of a project module in ``path``."""
+    tree = ast.parse(path.read_text())
+    hidden, parents = set(), {}
+    for node in ast.walk(tree):
+        for child in ast.iter_child_nodes(node):
+            parents[id(child)] = node
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            hidden.update(id(n) for n in ast.walk(node))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    for node in ast.walk(tree):
+        if id(node) in hidden or not isinstance(node, (ast.Import, ast.ImportFrom)):
+            continue
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        else:
+            base = package
+            for _ in range(node.level - 1):
+                base = base.rpartition(".")[0]
+            module = (base + ("." + node.module if node.module else "")) if node.level else node.module
+            targets = [f"{module}.{a.name}" if f"{module}.{a.name}" in modules else module for a in node.names]
+        parent, local = parents.get(id(node)), False
+        while parent is not None and not local:
+            local = isinstance(parent, (ast.FunctionDef, ast.AsyncFunctionDef))
+            parent = parents.get(id(parent))
+        for target in targets:
+            if target in modules and target != name:
+                yield target, local
+
+
+def _graph():
+    modules = _modules()
+    return {name: {t for t, _ in _imports(name, path, modules)} for name, path in modules.items()}
+
+
+def _cycles(graph):
+    """The strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+import pytest  # noqa: E402
+
+
+@pytest.mark.xfail(strict=True, reason="controllers <-> learning <-> ars: removed with the wrist_gym.rl package")
+def test_no_import_cycle_between_the_projects_modules():
+    graph = _graph()
+    assert len(graph) > 40                                   # the walk found the package
+    cycles = _cycles(graph)
+    detail = [" -> ".join(c) + ": " + "; ".join(f"{a} imports {b}" for a in c for b in sorted(graph[a] & set(c)))
+              for c in cycles]
+    assert not cycles, "import cycles:\n" + "\n".join(detail)
+
+
+SOURCE_NAME = re.compile(r"^\s*(?:from|import)\s+(controllers|benchmarks)\b", re.M)
+
+
+def test_nothing_imports_the_source_folders_by_their_source_names():
+    """``controllers/`` and ``benchmarks/`` exist as ``wrist_gym.controllers`` and ``wrist_gym.benchmarks``
+    only: a test, example or doc importing ``controllers.plant`` would load a second copy of the module."""
+    offenders = []
+    for folder, pattern in (("tests", "*.py"), ("examples", "*.py"), ("docs", "*.md"), ("wrist_gym", "*.py"),
+                            ("controllers", "*.py"), ("benchmarks", "*.py")):
+        for path in (ROOT / folder).rglob(pattern):
+            if path.resolve() == pathlib.Path(__file__).resolve():
+                continue
+            offenders += [f"{path.relative_to(ROOT)}: {m.group(0).strip()}"
+                          for m in SOURCE_NAME.finditer(path.read_text())]
+    offenders += [f"README.md: {m.group(0).strip()}" for m in SOURCE_NAME.finditer((ROOT / "README.md").read_text())]
+    assert not offenders, offenders
