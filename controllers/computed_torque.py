@@ -9,7 +9,7 @@ if TYPE_CHECKING:
     import numpy.typing as npt
 
     from wrist_gym.controllers.plant import ReducedDynamics
-    from wrist_gym.reference import ReducedWristModel
+    from wrist_gym.reduced_model import ReducedWristModel
 
 
 def computed_torque(model: ReducedWristModel | ReducedDynamics, q: npt.ArrayLike, dq: npt.ArrayLike, rho: npt.ArrayLike,
@@ -17,7 +17,7 @@ def computed_torque(model: ReducedWristModel | ReducedDynamics, q: npt.ArrayLike
                     gravity_compensation: bool = True) -> np.ndarray:
     """u = −Kp ε − Kd ε̇ + J_u^{-T}(M ρ̈ − C(q, q̇) ρ̇) [− g(q)], ε = q − ρ (Eq. 25 with u_c of Eq. 31).
 
-    ``model`` is a :class:`wrist_gym.reference.ReducedWristModel` (or anything with ``mass_matrix``,
+    ``model`` is a :class:`wrist_gym.reduced_model.ReducedWristModel` (or anything with ``mass_matrix``,
     ``coriolis_matrix``, ``gravity_torque`` and ``input_jacobian``). Gains are scalars or (2, 2) matrices
     (N·m/rad, N·m·s/rad). Returns the input torques (2,) in N·m. The paper has no gravity; with gravity on,
     cancelling g(q) keeps the Lyapunov argument of Eq. 31 valid.

@@ -298,7 +298,7 @@ class ReducedDynamics:
     """M(q) and C(q, q̇) on (q1, q2) from MuJoCo's mass matrix projected with the tangent map, refreshed about
     q0 (:meth:`NominalPlant.phases` with ``level="dynamics"``): M(q) = M(q0) + Σ_k ∂M/∂q_k (q − q0)_k to first
     order, C from the Christoffel symbols of the first kind at q0, C_ij = Σ_k Γ_ijk q̇_k. The interface of
-    :class:`wrist_gym.reference.ReducedWristModel` that :func:`computed_torque` uses (J_u is applied by the
+    :class:`wrist_gym.reduced_model.ReducedWristModel` that :func:`computed_torque` uses (J_u is applied by the
     plant's ``to_action``, so ``input_jacobian`` is the identity here). A few µs per call."""
 
     def __init__(self, q0: np.ndarray, mass: np.ndarray, mass_derivatives: np.ndarray) -> None:

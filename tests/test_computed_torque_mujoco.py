@@ -7,7 +7,7 @@ import wrist_gym  # noqa: F401
 from wrist_gym import controllers
 from wrist_gym.controllers.computed_torque import computed_torque
 from wrist_gym.controllers.plant import NominalPlant
-from wrist_gym.reference import ReducedWristModel
+from wrist_gym.reduced_model import ReducedWristModel
 
 
 @pytest.mark.parametrize("state", [(0.0, 0.0, 0.0, 0.0), (0.31, -0.23, 1.2, -0.7), (-0.6, 0.15, -2.0, 0.5)])

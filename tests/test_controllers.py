@@ -9,7 +9,7 @@ from wrist_gym import controllers
 from wrist_gym.controllers.bmflc import BMFLC
 from wrist_gym.controllers.mpc import MPCController
 from wrist_gym.controllers.plant import NominalPlant
-from wrist_gym.reference import ReducedWristModel
+from wrist_gym.reduced_model import ReducedWristModel
 from wrist_gym.tremor import make_tremor
 
 ENVS = ("WristGym/Wrist-v0", "WristGym/TAWE-v0")

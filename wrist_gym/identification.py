@@ -89,7 +89,7 @@ from scipy.signal import savgol_filter
 from . import kinematics, validation
 from .exoskeleton import NEUTRAL_ANGLES, tawe_model
 from .parameters import GRAVITY, JOINT_TYPES, make_parameters
-from .reference import ReducedWristModel
+from .reduced_model import ReducedWristModel
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence

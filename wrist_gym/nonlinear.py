@@ -47,7 +47,7 @@ if TYPE_CHECKING:
 
     import numpy.typing as npt
 
-    from wrist_gym.reference import ReducedWristModel
+    from wrist_gym.reduced_model import ReducedWristModel
 
 CASES = {
     "chaotic": {"kp": -3.0, "kd": 1e-3, "kp3": 100.0, "kd3": 0.0},        # Fig. 10(a)
@@ -67,7 +67,7 @@ class CubicImpedance:
     Gains are scalars or (2,) per axis (diagonal, as the paper's): ``kp`` N·m/rad, ``kd`` N·m·s/rad, ``kp3``
     N·m/rad³, ``kd3`` N·m·s³/rad³. ``rho`` is a constant posture (rad). ``hold`` (s) is the period over which
     the torque is held; ε is evaluated at q + q̇·hold/2 to remove the hold's half-step lag (0: no correction).
-    Usable as the ``torque_fn`` of :meth:`wrist_gym.reference.ReducedWristModel.simulate`, or each MuJoCo step
+    Usable as the ``torque_fn`` of :meth:`wrist_gym.reduced_model.ReducedWristModel.simulate`, or each MuJoCo step
     through :meth:`wrist_gym.Wrist.apply_torque` (:func:`simulate_mujoco`).
     """
 

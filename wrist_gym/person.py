@@ -4,7 +4,7 @@ In the ``suppress`` task (``task="suppress"``) the wrist moves by the person's o
 motion ρ(t) that the exoskeleton does not see. :class:`Person` produces the muscle torque on (FE, RUD) from
 
 * **feed-forward** from the person's internal model of their *own* wrist: the reduced model of
-  :mod:`wrist_gym.reference` with the person's hand and passive impedance, *without* the exoskeleton (a person
+  :mod:`wrist_gym.reduced_model` with the person's hand and passive impedance, *without* the exoskeleton (a person
   does not know the device's inertia or weight). τ_ff = M(ρ) ρ̈ + C(ρ, ρ̇) ρ̇ − g(ρ) + K ρ + B ρ̇, evaluated
   ``feedforward_lead`` ahead (the CNS anticipates its own activation lag) at knots every ``feedforward_knot``
   seconds and interpolated linearly (ρ is slower than 2 Hz, so the interpolation error is negligible and the
@@ -52,7 +52,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .reference import ReducedWristModel
+from .reduced_model import ReducedWristModel
 
 if TYPE_CHECKING:
     from typing import Any

@@ -10,7 +10,7 @@ from . import kinematics
 from .exoskeleton import TaweLoop, attach_tawe, check_exo
 from .model import SimulationOptions, build_spec
 from .parameters import WristParameters, make_parameters
-from .reference import ReducedWristModel
+from .reduced_model import ReducedWristModel
 
 # Hand joints of each variant as linear functions of (q1, q2, θz).
 _HAND_JOINTS = {

@@ -4,7 +4,7 @@ import pytest
 
 import wrist_gym
 from wrist_gym.parameters import make_parameters
-from wrist_gym.reference import ReducedWristModel
+from wrist_gym.reduced_model import ReducedWristModel
 from conftest import rom_grid
 
 
