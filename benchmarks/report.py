@@ -29,7 +29,7 @@ import numpy as np
 from .suites import INTENT, NO_DEVICE
 
 if TYPE_CHECKING:
-    from collections.abc import Iterable, Sequence
+    from collections.abc import Iterable
     from typing import Any
 
 # --- controllers: order and colours ----------------------------------------------------------------------
@@ -204,12 +204,12 @@ def _worst(rows):
     return f"{max(worst) * 1e3:.3f}" if worst else "n/a"
 
 
-def summary_markdown(records: list[dict[str, Any]], scenario_order: Sequence[Any] | None = None) -> str:
+def summary_markdown(records: list[dict[str, Any]]) -> str:
     """The summary tables of these records, one per suite (name, version, content hash); mean ± sample sd.
 
     The reduction is n/a without tremor (nothing to reduce) and for episodes that ended early (terminated out
     of the ROM, or diverged in suppress: their spectrum is not comparable); "ended early" counts those.
-    ``scenario_order`` is unused (the records carry their scenario's index); kept for callers."""
+    Scenarios are in their suite's order (each record carries its scenario's index)."""
     if not records:
         return "No results.\n"
     parts = []

@@ -394,15 +394,10 @@ def _mine(records, suite, names, seeds):
     return [r for r in records if suite.accepts(r) and r["controller"] in names and r["seed"] < seeds]
 
 
-def summarize_suppress(records: list[dict[str, Any]], suite: Suite, names: Sequence[str], seeds: Sequence[int]) -> str:
-    """The suppress table: reduction against the same person without the device, and the cost to the person."""
-    return results_report.summary_markdown(_mine(records, suite, names, seeds), scenario_order=suite.scenarios)
-
-
 def summarize(records: list[dict[str, Any]], suite: Suite, names: Sequence[str], seeds: Sequence[int]) -> str:
     """Markdown table: mean ± sample sd over seeds per scenario and controller (:mod:`.report`), from the
     records of this suite (its content hash), these controllers and seeds."""
-    return results_report.summary_markdown(_mine(records, suite, names, seeds), scenario_order=suite.scenarios)
+    return results_report.summary_markdown(_mine(records, suite, names, seeds))
 
 
 def plot(out: str | os.PathLike[str], suite: Suite, names: Sequence[str]) -> None:

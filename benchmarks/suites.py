@@ -86,8 +86,6 @@ import numpy as np
 
 from wrist_gym.parameters import PASSIVE_IMPEDANCE
 
-DEFAULT_CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "smc")
-SUPPRESS_CONTROLLERS = ("none", "damping", "bmflc", "pd-lowpass", "mpc-bmflc")
 #: the suppress task's reference runs, per scenario and seed, on the bare wrist (no device worn):
 #: the same person with their tremor, and the same person without tremor (their own voluntary motion)
 NO_DEVICE, INTENT = "no-device", "intent"
@@ -104,12 +102,6 @@ PATIENT_PARAMS = {
     "stiffness_scale": ("×", "the passive stiffness, × the Charles-lab values"),
     "damping_scale": ("×", "the passive damping, × the Charles-lab values"),
 }
-
-#: the content hashes of the shipped suites' files when results had no hash field: records without
-#: ``suite_hash`` belong to a suite only if its file still has this hash (tests/test_suites.py checks it)
-LEGACY_HASHES = {("default", 1): "e305dd5f9d115a6a", ("smoke", 1): "ae144675bf65bb74",
-                 ("suppress", 1): "d8f9f861dac311b5", ("suppress-smoke", 1): "545c242f26c15211"}
-
 
 #: the env kwargs each patient parameter writes (key paths; a grid may not write one twice)
 PATIENT_PATHS = {"hand_mass": ("m",), "hand_inertia": ("phi0",), "tremor_rms": ("tremor_kwargs.rms",),
@@ -313,13 +305,9 @@ class Suite:
         return (NO_DEVICE, INTENT) if self.task == "suppress" else ("none",)
 
     def accepts(self, record: dict[str, Any]) -> bool:
-        """Whether a stored record belongs to this suite's content (its hash; legacy records: the shipped one)."""
-        if record.get("suite") != self.name or record.get("suite_version") != self.version:
-            return False
-        stored = record.get("suite_hash")
-        if stored is None:
-            return LEGACY_HASHES.get((self.name, self.version)) == self.content_hash
-        return stored == self.content_hash
+        """Whether a stored record belongs to this suite's content (same name, version and content hash)."""
+        return (record.get("suite") == self.name and record.get("suite_version") == self.version
+                and record.get("suite_hash") == self.content_hash)
 
     def __reduce_ex__(self, protocol):
         # a suite read from a file travels (to a worker, with every episode) as that file's content, rebuilt
