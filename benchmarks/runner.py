@@ -216,8 +216,8 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
 
     from wrist_gym import controllers as registry
     from wrist_gym.controllers import POLICY_ALGOS, available_policies, controller_tasks
-    from wrist_gym.rl import has_shipped_policy, shipped_policy
-    # the shipped policies (sac, ppo) of the suite's task run by default, each on the envs it ships for
+    from wrist_gym.rl.shipped import find_for
+    # the shipped policies (sac, ppo, ars) of the suite's task run by default, on the scenarios they fit
     policies = tuple(a for a in available_policies() if suite.task in controller_tasks(a))
     names = tuple(controllers or (suite.controllers + policies))
     unknown = [n for n in names if not registry.known(n) and n not in suite.baselines]
@@ -240,11 +240,11 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
         print(f"wrist-gym bench: {message}")
     done = set(store.report.records)
 
-    def runnable(scenario, name):          # a learned policy runs only on the env and task it was trained for
+    def runnable(scenario, name):          # a learned policy runs where a shipped one fits: device, task, impedance
         if name not in POLICY_ALGOS:
             return True
-        return (has_shipped_policy(name, scenario.env_id)
-                and shipped_policy(name, scenario.env_id)[1].get("task", "assist") == suite.task)
+        env_id, kwargs, _ = scenario.run_spec(name)
+        return find_for(name, env_id, kwargs) is not None
 
     def recorded(key):                     # --record-filter: only the matching episodes are recorded
         return record and (not record_filter or any(fnmatch.fnmatchcase(key, p) for p in record_filter))

@@ -3,9 +3,9 @@
     python -m wrist_gym.benchmarks.train_speed [--configs assist-residual-sac suppress-residual-sac smoke]
                                                [--steps 1000] [--repeats 2] [--n-envs N]
 
-For each named config: SAC as ``train_config`` builds it (its hyperparameters, ``learning_starts`` capped at a
+For each named config: SAC as ``wrist_gym.rl.train`` builds it (its hyperparameters, ``learning_starts`` capped at a
 third of ``--steps``, one torch thread), trained for ``--steps`` policy steps on
-:class:`wrist_gym.learning.BatchedTrainingEnv` (``batched``) and on SB3's ``SubprocVecEnv`` (``DummyVecEnv``
+:class:`wrist_gym.rl.vec_env.BatchedTrainingEnv` (``batched``) and on SB3's ``SubprocVecEnv`` (``DummyVecEnv``
 for one env: ``subproc``), the two alternating, best of ``--repeats``; prints training policy steps/s and the
 env alone (random actions, no learning), and the load average.
 Needs the ``rl`` extra (stable-baselines3).
@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 def _vec(config: dict, mode: str, n_envs: int) -> Any:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from wrist_gym.learning import make_batched_training_env, make_training_env
+    from wrist_gym.rl.vec_env import make_batched_training_env, make_training_env
     if mode == "batched":
         return make_batched_training_env(config, n_envs)
     factories = [functools.partial(make_training_env, config, i) for i in range(n_envs)]
@@ -40,7 +40,8 @@ def rates(name: str, steps: int, n_envs: int | None = None, repeats: int = 2) ->
     import torch
     from stable_baselines3 import SAC
 
-    from wrist_gym.learning import VEC_MODES, get_config
+    from wrist_gym.rl.configs import get_config
+    from wrist_gym.rl.vec_env import VEC_MODES
     torch.set_num_threads(1)
     config = get_config(name)
     n_envs = int(n_envs or config["n_envs"])

@@ -142,11 +142,11 @@ def register_policy(path: str | os.PathLike[str], name: str | None = None, algo:
                     tasks: Sequence[str] | None = None) -> str:
     """Register a saved policy as controller ``policy:<file stem>`` (or ``name``): ``<name>.pt`` + ``<name>.json``
     (``wrist-gym train --config``) or a stable-baselines3 ``.zip``, both read without unpickling
-    (:func:`wrist_gym.learning.load_policy`; a file that holds pickled objects is refused). Its algorithm and
+    (:func:`wrist_gym.rl.policy_file.load_policy`; a file that holds pickled objects is refused). Its algorithm and
     task come from the file; ``tasks`` overrides the task (default: the policy's, a ``.zip``: assist).
     Returns the name."""
     import pathlib
-    from wrist_gym.learning import load_policy
+    from wrist_gym.rl.policy_file import load_policy
     path = pathlib.Path(path).expanduser().resolve()
     if not path.is_file():
         raise ValueError(f"--policy {path}: no such file (a policy .pt + .json from wrist-gym train, or an SB3 .zip)")
@@ -238,7 +238,7 @@ CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", 
 
 
 def controller_tasks(name: str) -> tuple:
-    """The tasks a controller supports ("assist", "suppress"); learned policies: assist (their training task)."""
+    """The tasks a controller supports ("assist", "suppress"); learned policies: those of their shipped policies."""
     if name in POLICY_ALGOS:
         return _policy_tasks(name)
     entry = _lookup(name)
@@ -250,26 +250,29 @@ POLICY_ALGOS = ("sac", "ppo", "ars")
 
 
 def available_policies() -> tuple:
-    """The RL controller names (``sac``, ``ppo``, ``ars``) with at least one policy shipped in the package."""
-    import importlib.resources
-    folder = importlib.resources.files("wrist_gym.policies")
-    names = {p.name.split("_")[0] for p in folder.iterdir() if p.name.endswith(".pt")}
-    return tuple(a for a in POLICY_ALGOS if a in names)
+    """The RL controller names (``sac``, ``ppo``, ``ars``) with at least one policy shipped in the package (the
+    ``algo`` of their cards)."""
+    from wrist_gym.rl.shipped import algos
+    shipped = algos()
+    return tuple(a for a in POLICY_ALGOS if a in shipped)
 
 
 def _policy_tasks(algo) -> tuple:
-    """The tasks of the policies shipped for ``algo`` (assist if none)."""
-    from wrist_gym.rl import shipped_policies
-    tasks = {meta.get("task", "assist") for name, meta in shipped_policies().items() if name.split("_")[0] == algo}
-    return tuple(t for t in ("assist", "suppress") if t in tasks) or ("assist",)
+    """The tasks the policies shipped for ``algo`` were trained for (their cards' ``trained_for``; assist if none)."""
+    from wrist_gym.rl.shipped import tasks
+    return tasks(algo) or ("assist",)
 
 
 def make(name: str, env: gymnasium.Env, **kwargs: Any) -> Controller:
     """A controller by name for ``env`` (Wrist-v0 or TAWE-v0); kwargs go to its constructor.
 
-    ``"sac"``, ``"ppo"`` and ``"ars"`` load the policy shipped for that environment (``path=`` loads another one)."""
+    ``"sac"``, ``"ppo"`` and ``"ars"`` load the shipped policy trained for this env's device, task and passive
+    impedance, whatever its id (:func:`wrist_gym.rl.shipped.find`; ``path=`` loads another one)."""
     from .base import task_of
     task = task_of(env)
+    if name in POLICY_ALGOS and kwargs.get("path") is None and task in _policy_tasks(name):
+        from wrist_gym.rl.shipped import find        # on the patient's env, not a model's view of it
+        kwargs["path"] = find(name, env)[0]
     model = kwargs.pop("model", "true")
     identified = kwargs.pop("identified", None)
     if model != "true" or identified is not None:

@@ -1,7 +1,7 @@
 """Learned policies as controllers (``sac``, ``ppo``, ``ars``, ``policy:<name>``), loaded safely.
 
 A policy is ``<name>.pt`` (the actor's tensors, read with ``torch.load(weights_only=True)``) + ``<name>.json``
-(its front end: history window, residual base controller, action repeat; see :mod:`wrist_gym.learning`). A
+(its front end: history window, residual base controller, action repeat; see :mod:`wrist_gym.rl.policy_file`). A
 stable-baselines3 ``.zip`` is read the same way (its ``policy.pth`` as weights only; nothing is unpickled).
 The controller runs the same front end as training: the window and the base controller see every control
 step, the network acts every ``action_repeat`` steps.
@@ -25,13 +25,12 @@ class PolicyController(Controller):
 
     def __init__(self, env: gymnasium.Env, algo: str | None = None, path: str | os.PathLike[str] | None = None,
                  deterministic: bool = True) -> None:
-        from wrist_gym.learning import FrontEndSpec, PolicyFrontEnd, load_policy
-        from wrist_gym.rl import shipped_policy
+        from wrist_gym.rl.front_end import FrontEndSpec, PolicyFrontEnd
+        from wrist_gym.rl.policy_file import load_policy
         self.name = algo or "policy"
-        if path is None:
-            unwrapped = env.unwrapped
-            env_id = unwrapped.spec.id if getattr(unwrapped, "spec", None) else "WristGym/Wrist-v0"
-            path, _ = shipped_policy(algo, env_id)
+        if path is None:                             # the shipped one trained for this env's device, task, plant
+            from wrist_gym.rl.shipped import find
+            path, _ = find(algo, env)
         self.policy = load_policy(path)
         self.metadata = self.policy.config.get("metadata", self.policy.config)
         task = task_of(env.unwrapped)

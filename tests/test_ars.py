@@ -1,4 +1,4 @@
-"""Augmented Random Search (wrist_gym.ars): paired rollouts, the early-end charge, workers, resume, safe files."""
+"""Augmented Random Search (wrist_gym.rl.ars): paired rollouts, the early-end charge, workers, resume, safe files."""
 import json
 
 import gymnasium
@@ -6,11 +6,16 @@ import numpy as np
 import pytest
 
 import wrist_gym  # noqa: F401
-from wrist_gym import ars, learning
+from wrist_gym.rl import ars
+from wrist_gym.rl.configs import get_config
+from wrist_gym.rl.policy_file import load_policy, load_weights
+from wrist_gym.rl.shaping import TremorBandShaping
+from wrist_gym.rl.train import train
+from wrist_gym.rl.vec_env import make_batched_training_env, make_training_env
 
 
 def _tiny_config(**front):
-    config = learning.get_config("assist-residual-ars")
+    config = get_config("assist-residual-ars")
     config.update(episode_seconds=0.1, eval_every_iterations=1)
     config["front_end"].update(history=3, history_every=2, **front)
     config["hyperparameters"].update(directions=2, top=2, workers=1)
@@ -53,7 +58,7 @@ def test_paired_rollouts_on_one_seed_are_identical_and_rollouts_are_deterministi
     """Common random numbers: the same weights on the same seed give the same return in two envs of one
     batch; a second call repeats every return bit for bit; another seed is another patient."""
     config = _tiny_config()
-    vec = learning.make_batched_training_env(config, 4)
+    vec = make_batched_training_env(config, 4)
     size = vec.fronts[0].size
     weights = np.zeros((4, 2, size))
     weights[:, 0, 2] = -0.5                             # a damping-like residual on q̇1, the same in all four
@@ -67,7 +72,7 @@ def test_paired_rollouts_on_one_seed_are_identical_and_rollouts_are_deterministi
 
 def test_two_worker_processes_give_the_one_process_results():
     config = _tiny_config()
-    size = learning.make_training_env(config).front.size
+    size = make_training_env(config).front.size
     rng = np.random.default_rng(1)
     weights = 0.05 * rng.standard_normal((4, 2, size))
     mean, std = rng.standard_normal(size), 1 + rng.random(size)
@@ -116,9 +121,9 @@ def test_ars_trains_resumes_to_the_same_weights_and_saves_a_safe_policy(tmp_path
     config = _tiny_config()
     (tmp_path / "tiny.json").write_text(json.dumps(config))
     steps_per_iteration = 2 * 2 * 50
-    straight = learning.train_config(str(tmp_path / "tiny.json"), out=tmp_path / "a", steps=2 * steps_per_iteration)
-    learning.train_config(str(tmp_path / "tiny.json"), out=tmp_path / "b", steps=steps_per_iteration)
-    resumed = learning.train_config(str(tmp_path / "tiny.json"), out=tmp_path / "b", steps=2 * steps_per_iteration,
+    straight = train(str(tmp_path / "tiny.json"), out=tmp_path / "a", steps=2 * steps_per_iteration)
+    train(str(tmp_path / "tiny.json"), out=tmp_path / "b", steps=steps_per_iteration)
+    resumed = train(str(tmp_path / "tiny.json"), out=tmp_path / "b", steps=2 * steps_per_iteration,
                                     resume=True)
     a, b = (json.loads((p.parent / "ars_state.json").read_text()) for p in (straight, resumed))
     assert a["iteration"] == b["iteration"] == 2
@@ -127,9 +132,9 @@ def test_ars_trains_resumes_to_the_same_weights_and_saves_a_safe_policy(tmp_path
     meta = json.loads(straight.with_suffix(".json").read_text())
     assert meta["algo"] == "ars" and meta["training"]["iterations"] == 2 and meta["format"] == "wrist-gym-policy/1"
     assert [c["iterations"] for c in meta["curve"]] == [0, 1, 2]
-    state = learning.load_weights(straight)
+    state = load_weights(straight)
     assert sorted(state) == ["linear.bias", "linear.weight"]
-    policy = learning.load_policy(straight)
+    policy = load_policy(straight)
     x = np.random.default_rng(4).standard_normal(policy.actor.input_size)
     w, bias = state["linear.weight"].numpy(), state["linear.bias"].numpy()
     np.testing.assert_allclose(policy.actor(x), np.clip(w @ x + bias, -1, 1), rtol=1e-12)
@@ -153,19 +158,19 @@ def test_bad_ars_settings_are_refused(tmp_path):
     config["hyperparameters"]["top"] = 5
     (tmp_path / "bad.json").write_text(json.dumps(config))
     with pytest.raises(ValueError, match="1 <= top <= directions"):
-        learning.train_config(str(tmp_path / "bad.json"), out=tmp_path)
+        train(str(tmp_path / "bad.json"), out=tmp_path)
     config["hyperparameters"] = {"step": 0.1}
     (tmp_path / "bad.json").write_text(json.dumps(config))
     with pytest.raises(ValueError, match="unknown ARS hyperparameter.*'step'.*valid: directions"):
-        learning.train_config(str(tmp_path / "bad.json"), out=tmp_path)
+        train(str(tmp_path / "bad.json"), out=tmp_path)
     with pytest.raises(ValueError, match="vec must be batched"):
-        learning.train_config("assist-residual-ars", out=tmp_path, vec="subproc")
+        train("assist-residual-ars", out=tmp_path, vec="subproc")
 
 
 def test_the_shaping_term_is_the_tremor_band_error_and_both_training_paths_add_it():
     """A steady error is filtered out (the voluntary band); a 5 Hz error passes; PolicyEnv and the batched
     env add the same term (their rewards stay equal)."""
-    shaping = learning.TremorBandShaping([1.0, 1.0], 2.0, 0.002)
+    shaping = TremorBandShaping([1.0, 1.0], 2.0, 0.002)
     steady = [shaping([0.1, 0.0], [0.0, 0.0]) for _ in range(2000)]
     assert abs(steady[-1]) < 1e-12
     shaping.reset()
@@ -175,10 +180,10 @@ def test_the_shaping_term_is_the_tremor_band_error_and_both_training_paths_add_i
     from stable_baselines3.common.vec_env import DummyVecEnv
     config = _tiny_config(action_repeat=2)
     config["episode_seconds"] = 0.2
-    batched = learning.make_batched_training_env(config, 2, threads=1)
-    single = DummyVecEnv([lambda: learning.make_training_env(config)] * 2)
+    batched = make_batched_training_env(config, 2, threads=1)
+    single = DummyVecEnv([lambda: make_training_env(config)] * 2)
     plain = dict(config, shaping=None)
-    unshaped = DummyVecEnv([lambda: learning.make_training_env(plain)] * 2)
+    unshaped = DummyVecEnv([lambda: make_training_env(plain)] * 2)
     for vec in (batched, single, unshaped):
         vec.seed(5)
         vec.reset()

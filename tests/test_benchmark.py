@@ -70,14 +70,23 @@ def test_unknown_suite_and_controller_list_the_valid_ones(tmp_path):
         run_suite("smoke", controllers=["lqr"], out=tmp_path)
 
 
-def test_training_smoke_and_policy_controller(tmp_path):
+def test_a_ppo_config_file_trains_on_the_one_path_and_runs_as_a_controller(tmp_path):
     import gymnasium
     from wrist_gym import controllers
-    from wrist_gym.rl import train
-    path = train("ppo", "WristGym/Wrist-v0", steps=300, out=tmp_path, n_envs=1, progress_bar=False)
+    from wrist_gym.rl.train import train
+    config = tmp_path / "tiny-ppo.toml"                 # a config file: the shared defaults fill the rest
+    config.write_text('description = "a tiny PPO"\nalgo = "ppo"\nenv_id = "WristGym/Wrist-v1"\n'
+                      'episode_seconds = 0.5\nsteps = 256\nwall_s = 120\neval_every = 128\n'
+                      'hyperparameters = {n_steps = 128, batch_size = 64, n_epochs = 1, net_arch = [16]}\n'
+                      'eval = {reference = "hold", tremor = "parkinsonian", seconds = 0.5, seeds = [900]}\n'
+                      '[front_end]\ntask = "assist"\nhistory = 2\nhistory_every = 5\n')
+    path = train(str(config), out=tmp_path / "out", steps=256)
     meta = json.loads(path.with_suffix(".json").read_text())
-    assert meta["config"]["steps"] == 300 and "torch" in meta["versions"] and "mean_return" in meta["evaluation"]
-    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.2)
+    assert meta["training"]["steps"] >= 256 and "torch" in meta["versions"] and meta["model_card"]["evaluation"]
+    assert meta["training"]["config"]["reward_scale"] == 0.01           # the assist default
+    assert meta["trained_for"]["device"] == "wrist" and meta["trained_for"]["passive_impedance"] is not None
+    assert meta["training"]["command"] == "wrist-gym train tiny-ppo --seed 0"
+    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.2)
     ctrl = controllers.make("ppo", env, path=str(path))
     obs, info = env.reset(seed=0)
     ctrl.reset(seed=0)
@@ -87,33 +96,59 @@ def test_training_smoke_and_policy_controller(tmp_path):
         obs, *_ = env.step(action)
 
 
-def test_every_shipped_policy_runs_a_short_episode():
+#: the current env ids: each shipped policy runs on every id that has its device, task and passive impedance
+CURRENT_IDS = ("WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0")
+
+
+@pytest.mark.parametrize("env_id", CURRENT_IDS)
+def test_every_shipped_algo_runs_on_every_current_id(env_id):
+    """controllers.make(algo, gymnasium.make(id)) finds the shipped policy trained for the id's device, task
+    and impedance (never by the id string) and runs a 0.2 s episode with finite actions within the limits."""
     import gymnasium
-    import importlib.resources
     from wrist_gym import controllers
-    folder = importlib.resources.files("wrist_gym.policies")
-    shipped = [p.name for p in folder.iterdir() if p.name.endswith(".json")]
-    if not shipped:
-        pytest.skip("no policy shipped in wrist_gym/policies")
-    for name in shipped:
-        meta = json.loads(folder.joinpath(name).read_text())
-        if meta.get("task", "assist") != "assist":
-            continue                      # suppress policies: tests/test_learning.py
-        env = gymnasium.make(meta["env_id"], episode_seconds=0.5)
-        ctrl = controllers.make(meta["algo"], env)
+    from wrist_gym.controllers.base import task_of
+    from wrist_gym.tasks import device_info
+    algos = controllers.available_policies()
+    assert set(algos) >= {"ars", "sac"}
+    for algo in algos:
+        env = gymnasium.make(env_id, episode_seconds=0.2)
+        ctrl = controllers.make(algo, env)
+        card = ctrl.policy.config
+        assert card["algo"] == algo and card["trained_for"]["task"] == task_of(env)
+        assert card["trained_for"]["device"] == (env.unwrapped.exo or "wrist")
         obs, info = env.reset(seed=0)
         ctrl.reset(seed=0)
-        done = False
+        done, steps = False, 0
         while not done:
-            obs, reward, terminated, truncated, info = env.step(ctrl.act(obs, info))
-            done = terminated or truncated
-        assert np.all(np.isfinite(obs))
+            action = ctrl.act(obs, device_info(info) if card["task"] == "suppress" else info)
+            assert np.all(np.isfinite(action)), (env_id, algo)
+            assert np.all(action >= env.action_space.low) and np.all(action <= env.action_space.high)
+            obs, _, terminated, truncated, info = env.step(action)
+            done, steps = terminated or truncated, steps + 1
+        assert steps == 100 and not terminated, (env_id, algo)
+
+
+@pytest.mark.parametrize("env_id", ["WristGym/Wrist-v0", "WristGym/TAWE-v0"])
+def test_a_shipped_policy_is_refused_on_an_env_without_the_passive_impedance_it_was_trained_for(env_id):
+    import re
+
+    import gymnasium
+    from wrist_gym import controllers
+    from wrist_gym.parameters import PASSIVE_IMPEDANCE
+    env = gymnasium.make(env_id, episode_seconds=0.2)
+    for algo in ("ars", "sac"):
+        with pytest.raises(ValueError, match=re.escape(f"no shipped {algo} policy fits this env ({env_id}) (device ")
+                           + ".*no passive impedance\\).*trained for: .*passive impedance stiffness \\[0.992, 2.92\\]"):
+            controllers.make(algo, env)
+    # the same id with the passive impedance on is what they were trained for
+    ctrl = controllers.make("ars", gymnasium.make(env_id, episode_seconds=0.2, **PASSIVE_IMPEDANCE))
+    assert ctrl.policy.config["trained_for"]["passive_impedance"] is not None
 
 
 def test_the_suppress_suite_runs_the_shipped_suppress_policies_by_default(tmp_path):
     from wrist_gym.controllers import POLICY_ALGOS
-    from wrist_gym.rl import has_shipped_policy
-    shipped = [a for a in POLICY_ALGOS if has_shipped_policy(a, "WristGym/WristSuppress-v0")]
+    from wrist_gym.rl.shipped import find_for
+    shipped = [a for a in POLICY_ALGOS if find_for(a, "WristGym/WristSuppress-v0")]
     if not shipped:
         pytest.skip("no suppress policy shipped")
     run_suite("suppress-smoke", out=tmp_path, progress=False)

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 import wrist_gym  # noqa: F401
-from wrist_gym.learning import FrontEndSpec, HistoryWindow, PolicyEnv, load_policy, load_weights
+from wrist_gym.rl.front_end import FrontEndSpec, HistoryWindow
+from wrist_gym.rl.policy_file import load_policy, load_weights
+from wrist_gym.rl.vec_env import PolicyEnv
 from wrist_gym.randomization import DEFAULT_RANGES, Randomized, equivalent_kwargs
 
 
@@ -172,7 +174,7 @@ def test_a_crafted_pickle_payload_is_refused_and_runs_nothing(tmp_path):
 def test_every_shipped_policy_loads_safely_and_completes_its_scenarios():
     from wrist_gym import controllers
     from wrist_gym.parameters import PASSIVE_IMPEDANCE
-    from wrist_gym.rl import shipped_policies
+    from wrist_gym.rl.shipped import shipped_policies
     from wrist_gym.tasks import device_info
     shipped = shipped_policies()
     assert shipped, "no policy shipped"
@@ -195,16 +197,16 @@ def test_every_shipped_policy_loads_safely_and_completes_its_scenarios():
 
 
 # --- training --------------------------------------------------------------------------------------------
-def test_train_config_writes_a_safe_policy_curve_and_resumes(tmp_path):
+def test_train_writes_a_safe_policy_curve_and_resumes(tmp_path):
     from wrist_gym import controllers
-    from wrist_gym.learning import train_config
-    path = train_config("smoke", out=tmp_path, steps=120)
+    from wrist_gym.rl.train import train
+    path = train("smoke", out=tmp_path, steps=120)
     folder = path.parent
     assert path.suffix == ".pt" and (folder / "curve.png").is_file() and (folder / "checkpoint.zip").is_file()
     meta = json.loads(path.with_suffix(".json").read_text())
     assert meta["training"]["steps"] >= 120 and meta["model_card"]["evaluation"] and meta["curve"]
     assert meta["training"]["vec"] == "batched"                  # the default: one batched vector env
-    resumed = train_config("smoke", out=tmp_path, steps=200, resume=True)
+    resumed = train("smoke", out=tmp_path, steps=200, resume=True)
     meta2 = json.loads(resumed.with_suffix(".json").read_text())
     assert meta2["training"]["steps"] >= 200 and len(meta2["curve"]) > len(meta["curve"])
     name = controllers.register_policy(resumed)
@@ -229,7 +231,8 @@ def test_batched_training_env_equals_the_per_env_path(name, episode_seconds, rep
     path of the vector env; assist: its vectorised path). ``push``: no residual, env 0 pushed out of the ROM at
     full torque, so that it terminates inside an action repeat while env 1 goes on (the ended env is held)."""
     from stable_baselines3.common.vec_env import DummyVecEnv
-    from wrist_gym.learning import get_config, make_batched_training_env, make_training_env
+    from wrist_gym.rl.configs import get_config
+    from wrist_gym.rl.vec_env import make_batched_training_env, make_training_env
     config = get_config(name)
     config["episode_seconds"], config["front_end"]["action_repeat"] = episode_seconds, repeat
     if push:
@@ -266,24 +269,25 @@ def test_batched_training_env_equals_the_per_env_path(name, episode_seconds, rep
     single.close()
 
 
-def test_train_config_with_subprocesses_and_a_bad_vec_is_refused(tmp_path):
-    from wrist_gym.learning import train_config
-    path = train_config("smoke", out=tmp_path, steps=60, vec="subproc")
+def test_train_with_subprocesses_and_a_bad_vec_is_refused(tmp_path):
+    from wrist_gym.rl.train import train
+    path = train("smoke", out=tmp_path, steps=60, vec="subproc")
     assert json.loads(path.with_suffix(".json").read_text())["training"]["vec"] == "subproc"
     with pytest.raises(ValueError, match="unknown vec 'threads'; valid: batched, subproc"):
-        train_config("smoke", out=tmp_path / "x", steps=60, vec="threads")
+        train("smoke", out=tmp_path / "x", steps=60, vec="threads")
     assert not (tmp_path / "x").exists()
 
 
 def test_a_recurrent_ppo_config_trains_and_evaluates_with_its_lstm_state(tmp_path):
     pytest.importorskip("sb3_contrib")
-    from wrist_gym.learning import CONFIGS, train_config
-    config = json.loads(json.dumps(CONFIGS["suppress-recurrent-ppo"]))
+    from wrist_gym.rl.configs import get_config
+    from wrist_gym.rl.train import train
+    config = get_config("suppress-recurrent-ppo")
     config.update(episode_seconds=0.5, steps=128, wall_s=120, eval_every=64)
     config["hyperparameters"].update(n_steps=64, batch_size=32, n_epochs=1, lstm_hidden_size=8, net_arch=[8])
     config["eval"].update(seconds=1.5, seeds=[900])                # > the 1 s the reduction skips
     (tmp_path / "rppo.json").write_text(json.dumps(config))
-    path = train_config(str(tmp_path / "rppo.json"), out=tmp_path / "out")
+    path = train(str(tmp_path / "rppo.json"), out=tmp_path / "out")
     meta = json.loads(path.with_suffix(".json").read_text())
     assert path.suffix == ".zip" and path.is_file() and (path.parent / "curve.png").is_file()
     assert meta["training"]["steps"] >= 128 and len(meta["curve"]) >= 2

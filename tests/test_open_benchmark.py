@@ -52,8 +52,10 @@ def user_bench(tmp_path_factory):
     (info / "entry_points.txt").write_text("[wrist_gym.controllers]\nbrake-ep = my_brake_plugin:Brake\n")
     import gymnasium
     from stable_baselines3 import PPO
-    from wrist_gym.rl import normalized
-    env = normalized(gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.5))
+    from wrist_gym.rl.front_end import FrontEndSpec
+    from wrist_gym.rl.vec_env import PolicyEnv               # what a plain SB3 .zip is read with: no window
+    env = PolicyEnv(gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.5), FrontEndSpec(history=0),
+                    reward_scale=0.01)
     model = PPO("MlpPolicy", env, n_steps=128, batch_size=64, n_epochs=1, seed=0, policy_kwargs={"net_arch": [16]})
     model.learn(total_timesteps=256)                                 # a tiny PPO, a few hundred steps
     policy = base / "ppo_tiny.zip"                                   # its algorithm from its file name
@@ -199,8 +201,8 @@ def test_a_2x2_grid_gives_exactly_its_4_scenarios_times_seeds(tmp_path, monkeypa
     monkeypatch.setattr(runner, "plot", lambda *a, **k: None)       # figures: tested below
     run_suite(str(path), seeds=1, out=out, jobs=2, progress=False)  # real (1 s) episodes
     records = read_results(out / "results.jsonl")
-    from wrist_gym.rl import has_shipped_policy                # + the shipped suppress policy, run by default
-    policies = sum(has_shipped_policy(a, "WristGym/WristSuppress-v0") for a in ("sac", "ppo", "ars"))
+    from wrist_gym.rl.shipped import find_for                  # + the shipped suppress policy, run by default
+    policies = sum(find_for(a, "WristGym/WristSuppress-v0") is not None for a in ("sac", "ppo", "ars"))
     assert len(records) == 4 * (4 + policies) * 1            # 4 scenarios x (2 references + none + damping) x 1 seed
     assert len({r["scenario"] for r in records}) == 4
     assert all(r["suite_hash"] == suite.content_hash and r["params"] for r in records)

@@ -101,7 +101,8 @@ def test_sdist_holds_tests_docs_examples_and_the_readme_images(tmp_path):
     needed = {"LICENSE", "README.md", "Makefile", "constraints.txt", "mkdocs.yml", "pyproject.toml", "MANIFEST.in",
               "tests/conftest.py", "wrist_gym/py.typed"}
     needed |= {str(p.relative_to(ROOT)) for pattern in ("tests/*.py", "docs/*.md", "examples/*", "assets/*",
-                                                        "benchmarks/suite_files/*.toml", "wrist_gym/policies/*")
+                                                        "benchmarks/suite_files/*.toml", "wrist_gym/policies/*",
+                                                        "wrist_gym/rl/configs/*.toml")
                for p in ROOT.glob(pattern) if p.is_file() and "__pycache__" not in p.parts}
     assert any(n.endswith(".toml") for n in needed if n.startswith("examples/"))      # the training configs
     images = set(re.findall(r"\]\(([^)#\s]+\.(?:png|svg|jpg|gif))\)", (ROOT / "README.md").read_text()))
@@ -123,6 +124,8 @@ def test_wheel_holds_the_package_data(tmp_path):
     needed |= {f"wrist_gym/assets/{p.name}" for p in ROOT.glob("assets/*.xml")}
     needed |= {f"wrist_gym/benchmarks/suite_files/{p.name}" for p in ROOT.glob("benchmarks/suite_files/*.toml")}
     needed |= {f"wrist_gym/policies/{p.name}" for p in ROOT.glob("wrist_gym/policies/*") if p.suffix in (".pt", ".json")}
+    needed |= {f"wrist_gym/rl/configs/{p.name}" for p in ROOT.glob("wrist_gym/rl/configs/*.toml")}   # training configs
+    assert len([n for n in needed if n.startswith("wrist_gym/rl/configs/")]) >= 2
     assert len([n for n in needed if n.endswith(".pt")]) >= 2
     missing = sorted(needed - members)
     assert not missing, f"not in the wheel (fix [tool.setuptools.package-data]): {missing}"

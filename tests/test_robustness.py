@@ -105,8 +105,9 @@ def test_cli_numbers_are_checked_by_argparse(args, capsys):
     with pytest.raises(SystemExit) as error:
         build_parser().parse_args(["bench", *args])
     assert error.value.code == 2 and "must be an integer >= 1" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        build_parser().parse_args(["train", "--algo", "sac", "--steps", "0"])
+    with pytest.raises(SystemExit) as error:
+        build_parser().parse_args(["train", "smoke", "--steps", "0"])
+    assert error.value.code == 2 and "must be an integer >= 1" in capsys.readouterr().err
 
 
 def test_resume_only_appends_and_a_torn_tail_is_quarantined(tmp_path, fake_episodes, capsys):

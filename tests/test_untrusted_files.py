@@ -1,7 +1,7 @@
 """Data files name, never import: policy cards and weights are checked at load, and nothing they say runs code.
 
 A policy card (``.json``) and its weights (``.pt``) come from anywhere (a download, a colleague); the loader
-reads them as data. Every malformed file fails at load with a :class:`wrist_gym.learning.PolicyFileError`
+reads them as data. Every malformed file fails at load with a :class:`wrist_gym.rl.policy_file.PolicyFileError`
 naming the file and the field; a card naming a module (``this``, ``sys:exit``, a helper ``.py`` beside it)
 imports nothing; the CLI never imports from the folder it is run in.
 """
@@ -20,7 +20,7 @@ import pytest
 import torch
 
 from wrist_gym import controllers
-from wrist_gym.learning import PolicyFileError, load_policy
+from wrist_gym.rl.policy_file import PolicyFileError, load_policy
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "wrist_gym" / "policies" / "ars_WristSuppress-v0"
@@ -155,7 +155,7 @@ def test_missing_oversized_and_foreign_files_are_named(tmp_path):
 
 
 def test_every_shipped_card_passes_the_checks():
-    from wrist_gym.rl import shipped_policies
+    from wrist_gym.rl.shipped import shipped_policies
     folder = ROOT / "wrist_gym" / "policies"
     assert len(shipped_policies()) >= 8
     for name in shipped_policies():
@@ -183,7 +183,7 @@ def _hostile_folder(tmp_path, residual):
 
 def test_a_card_naming_modules_imports_nothing_in_process():
     code = ("import sys, json, pathlib, shutil, tempfile\n"
-            "from wrist_gym.learning import load_policy, PolicyFileError\n"
+            "from wrist_gym.rl.policy_file import load_policy, PolicyFileError\n"
             f"src = pathlib.Path({str(SHIPPED)!r})\n"
             "tmp = pathlib.Path(tempfile.mkdtemp())\n"
             "before = set(sys.modules)\n"

@@ -13,24 +13,14 @@ if TYPE_CHECKING:
 def _train(args):
     from .extras import require
     require("rl", "wrist-gym train")
-    if args.config:
-        from .learning import train_config
-        path = train_config(args.config, args.out, steps=args.steps, wall_s=args.wall_s, seed=args.seed,
-                            resume=args.resume, n_envs=args.n_envs, progress_bar=not args.no_progress, vec=args.vec)
-        print(f"wrote {path}, {path.with_suffix('.json')} and the learning curve {path.parent / 'curve.png'}")
-        return
-    if args.algo is None:
-        raise SystemExit("wrist-gym train: give --config NAME (see --help) or --algo {sac,ppo}")
-    from .rl import train
-    path = train(args.algo, args.env, args.steps or 60000, args.out, seed=args.seed, n_envs=args.n_envs or 2,
-                 progress_bar=not args.no_progress)
-    print(f"wrote {path} and {path.with_suffix('.json')}")
+    from .rl.train import train
+    path = train(args.config, args.out, steps=args.steps, wall_s=args.wall_s, seed=args.seed, resume=args.resume,
+                 n_envs=args.n_envs, progress_bar=not args.no_progress, vec=args.vec)
+    print(f"wrote {path}, {path.with_suffix('.json')} and the learning curve {path.parent / 'curve.png'}")
 
 
 def _info(args):
     import gymnasium
-    import importlib.resources
-    import json
 
     from . import JOINT_TYPES
     from .extras import EXTRAS, available, versions
@@ -48,16 +38,16 @@ def _info(args):
     print("controllers       ", ", ".join(all_names()))
     from .benchmarks.suites import SUITES
     print("suites            ", ", ".join(SUITES))
-    folder = importlib.resources.files("wrist_gym.policies")
-    policies = sorted(p.name for p in folder.iterdir() if p.name.endswith(".json"))
-    for name in policies:
-        meta = json.loads(folder.joinpath(name).read_text())
-        training = meta.get("training", {})              # the safe format (issue 14); else the old SB3 metadata
-        steps = training.get("steps", meta.get("config", {}).get("steps", "?"))
-        wall = training.get("wall_s", meta.get("wall_time_s"))
-        task = meta.get("task", "assist")
+    from .rl import trained_for
+    from .rl.shipped import shipped_policies
+    policies = shipped_policies()
+    for meta in policies.values():
+        training = meta.get("training", {})
+        wall = training.get("wall_s")
         minutes = f"{wall / 60:.1f} min" if isinstance(wall, (int, float)) else "? min"
-        print(f"policy            {meta['name']} ({task}, {meta.get('format', 'sb3-zip')}): {steps} steps, {minutes}")
+        made_for = trained_for.describe(trained_for.of_card(meta))
+        print(f"policy            {meta['name']} ({meta['algo']}; trained for {made_for}): "
+              f"{training.get('steps', '?')} steps, {minutes}")
     if not policies:
         print("policy             none shipped")
 
@@ -211,25 +201,26 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="rebuild summary, tables and figures of a bench folder from its results")
     report.add_argument("out", help="a wrist-gym bench output folder (with results.jsonl)")
     report.set_defaults(func=_report)
-    train = sub.add_parser("train", help="train a policy: a named config (--config) or a plain SB3 run (--algo)")
-    from .learning import CONFIGS
-    train.add_argument("--config", default=None,
-                       help=f"a named training config ({', '.join(CONFIGS)}) or a .json of one: algorithm, wrapper, "
-                            "budget; writes <out>/<name>/: checkpoint, curve.png, <name>.pt + .json")
-    train.add_argument("--resume", action="store_true", help="with --config: continue from <out>/<name>/checkpoint.zip")
-    train.add_argument("--wall-s", type=float, default=None, help="with --config: wall-time budget in s")
-    train.add_argument("--algo", choices=("sac", "ppo"), default=None,
-                       help="stable-baselines3 algorithm for a plain run: sac or ppo (needs wrist-gym[rl])")
-    train.add_argument("--env", default="WristGym/Wrist-v0", help="registered env id of a plain run")
-    train.add_argument("--steps", type=_integer(1), default=None,
-                       help="training steps, >= 1 (default: the config's, or 60000 with --algo)")
+    train = sub.add_parser("train", help="train a policy from a training config (named, or a .toml/.json file)",
+                           description="Train a policy from a training config: algorithm, env, front end, "
+                                       "randomisation, budget. Writes <out>/<name>/: the checkpoint, curve.json, "
+                                       "curve.png and the policy <name>.pt + <name>.json.")
+    from .rl.configs import names as config_names
+    train.add_argument("config", metavar="CONFIG",
+                       help=f"a named training config ({', '.join(config_names())}) or the path of a .toml or "
+                            ".json config file")
+    train.add_argument("--steps", type=_integer(1), default=None, help="training steps, >= 1 (default: the config's)")
+    train.add_argument("--wall-s", type=float, default=None, help="wall-time budget in s (default: the config's)")
     train.add_argument("--seed", type=_integer(0), default=0, help="seed, >= 0")
-    train.add_argument("--n-envs", type=_integer(1), default=None, help="parallel training envs, >= 1")
-    train.add_argument("--vec", choices=("batched", "subproc"), default=None,
-                       help="with --config: how the envs are stepped: one batched vector env in this process "
-                            "(wrist_gym.vector) or one process per env (SB3 SubprocVecEnv); default: the config's "
-                            "\"vec\" key, else batched")
+    train.add_argument("--resume", action="store_true", help="continue from the checkpoint in <out>/<name>/")
     train.add_argument("--out", default="out/train", help="output folder")
+    train.add_argument("--n-envs", type=_integer(1), default=None,
+                       help="parallel training envs, >= 1 (default: the config's; not for ARS, whose rollouts "
+                            "per iteration its directions set)")
+    train.add_argument("--vec", choices=("batched", "subproc"), default=None,
+                       help="how the envs are stepped: one batched vector env in this process (wrist_gym.vector) "
+                            "or one process per env (SB3 SubprocVecEnv); default: the config's \"vec\" key, "
+                            "else batched")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)
     replay = sub.add_parser("replay", help="open a rerun recording (or print its summary)")

@@ -1,1 +1,2 @@
-"""Policies trained with stable-baselines3 on the wrist-gym environments (zip + JSON metadata)."""
+"""The shipped policies: ``<name>.pt`` (the actor's tensors) + ``<name>.json`` (its card), in the safe format of
+:mod:`wrist_gym.rl.policy_file`, found by what their cards say they were trained for (:mod:`wrist_gym.rl.shipped`)."""

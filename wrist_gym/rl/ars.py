@@ -1,8 +1,8 @@
 """Augmented Random Search (ARS V2-t; Mania, Guy & Recht, NeurIPS 2018) for a linear residual policy.
 
-``wrist-gym train --config <an "algo": "ars" config>`` runs :func:`train_ars`. The policy is linear in the
+``wrist-gym train <an "algo": "ars" config>`` runs :func:`train_ars` (through :func:`wrist_gym.rl.train.train`). The policy is linear in the
 front end's observation (the env's observation, the history window and the base controller's action; see
-:class:`wrist_gym.learning.PolicyFrontEnd`)::
+:class:`wrist_gym.rl.front_end.PolicyFrontEnd`)::
 
     action = clip(W (x − μ) / σ, −1, 1)        residual torque = residual_limit · action (then high-passed)
 
@@ -11,7 +11,7 @@ iteration draws ``directions`` perturbations δ_k of W, runs the pair W ± ν δ
 same patient, tremor, reference and noise: common random numbers, so that the pair's difference measures δ_k
 and not the draw), keeps the ``top`` directions by max(r⁺, r⁻) (the "-t") and steps
 ``W += α / (top · σ_R) Σ_k (r⁺_k − r⁻_k) δ_k`` with σ_R the standard deviation of the kept returns. All
-2·``directions`` rollouts of an iteration run at once in one :class:`wrist_gym.learning.BatchedTrainingEnv`
+2·``directions`` rollouts of an iteration run at once in one :class:`wrist_gym.rl.vec_env.BatchedTrainingEnv`
 (the physics batched on threads).
 
 The return of a rollout is the task's reward summed over one episode; an episode that ends early (the hand
@@ -37,10 +37,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .cards import policy_metadata
+from .curve import plot_curve
+from .evaluate import evaluate
+from .front_end import FrontEndSpec
+from .policy_file import save_weights
+from .vec_env import make_batched_training_env, make_training_env
+
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
-    from .learning import BatchedTrainingEnv
+    from .vec_env import BatchedTrainingEnv
 
 #: hyperparameters of an ARS config (``"hyperparameters"``) and their defaults
 DEFAULTS = {"directions": 8, "top": 8, "step_size": 0.02, "noise": 0.03, "sigma_floor": 1e-2, "workers": 2,
@@ -114,11 +121,10 @@ class _Workers:
     its share of them), or run in this process for one worker. The same results either way (tested)."""
 
     def __init__(self, config: dict, n_envs: int, workers: int) -> None:
-        from . import learning
         self.n_envs, self.workers = n_envs, max(1, min(int(workers), n_envs))
         self.shares = np.array_split(np.arange(n_envs), self.workers)
         if self.workers == 1:
-            self.vec, self.pool = learning.make_batched_training_env(config, n_envs), None
+            self.vec, self.pool = make_batched_training_env(config, n_envs), None
         else:
             import multiprocessing
             self.vec = None
@@ -158,10 +164,9 @@ def _init_worker(config):
 
 def _worker_rollouts(weights, mean, std, seeds, episode_steps):
     """In a worker: the rollouts on its batched env of len(seeds) envs (built on first use, one per size)."""
-    from . import learning
     n = len(seeds)
     if n not in _WORKER:
-        _WORKER[n] = learning.make_batched_training_env(_WORKER["config"], n, threads=1)
+        _WORKER[n] = make_batched_training_env(_WORKER["config"], n, threads=1)
     return rollouts(_WORKER[n], weights, mean, std, seeds, episode_steps)
 
 
@@ -176,7 +181,6 @@ def train_ars(config: dict, folder: pathlib.Path, steps: int, wall_s: float, see
     """ARS on ``config`` (see the module docstring); ``folder`` gets ``ars_state.json`` (resumable),
     ``curve.json``, ``curve.png`` and the safe policy. Stops after ``steps`` policy steps (all rollouts
     together) or ``wall_s`` seconds of training. Returns the .pt path."""
-    from . import learning
     hp = dict(DEFAULTS, **config.get("hyperparameters", {}))
     unknown = sorted(set(hp) - set(DEFAULTS))
     if unknown:
@@ -185,9 +189,9 @@ def train_ars(config: dict, folder: pathlib.Path, steps: int, wall_s: float, see
     if not 1 <= top <= directions:
         raise ValueError(f"ARS needs 1 <= top <= directions, got top={top}, directions={directions}")
     name = config["name"]
-    probe = learning.make_training_env(config)
+    probe = make_training_env(config)
     control_steps = int(round(config["episode_seconds"] / probe.unwrapped.control_dt))
-    episode_steps = math.ceil(control_steps / config["front_end"]["action_repeat"])
+    episode_steps = math.ceil(control_steps / FrontEndSpec.from_json(config["front_end"]).action_repeat)
     size = probe.front.size
     probe.close()
     vec = _Workers(config, 2 * directions, hp["workers"])
@@ -203,7 +207,7 @@ def train_ars(config: dict, folder: pathlib.Path, steps: int, wall_s: float, see
         theta, stats = np.zeros((2, size)), RunningStats(size)
         rng = np.random.default_rng([seed, 0xA125])
         iteration, used, wall_before, curve = 0, 0, 0.0, []
-    base_eval = learning.evaluate(config, lambda x: np.zeros(2)) if config["front_end"].get("residual") else None
+    base_eval = evaluate(config, lambda x: np.zeros(2)) if config["front_end"].get("residual") else None
     start = time.perf_counter()
 
     def elapsed():
@@ -220,7 +224,7 @@ def train_ars(config: dict, folder: pathlib.Path, steps: int, wall_s: float, see
         return lambda x: np.clip(w @ np.asarray(x, float) + b, -1.0, 1.0)
 
     def record(extra=None):
-        result = learning.evaluate(config, predict_with(theta))
+        result = evaluate(config, predict_with(theta))
         result.update(steps=int(used), iterations=int(iteration), wall_s=elapsed(), **(extra or {}))
         if base_eval:
             result["base_reduction_db"], result["base_return"] = base_eval["reduction_db"], base_eval["mean_return"]
@@ -229,7 +233,7 @@ def train_ars(config: dict, folder: pathlib.Path, steps: int, wall_s: float, see
                                           "rng": rng.bit_generator.state, "iteration": iteration, "steps": used,
                                           "wall_s": result["wall_s"], "curve": curve}))
         (folder / "curve.json").write_text(json.dumps({"curve": curve, "wall_before": result["wall_s"]}, indent=1))
-        learning.plot_curve(curve, folder / "curve.png", f"{name} (ARS, seed {seed})")
+        plot_curve(curve, folder / "curve.png", f"{name} (ARS, seed {seed})")
         print(f"[{name}] iteration {iteration} steps {used} wall {result['wall_s']:.0f} s return "
               f"{result['mean_return']:.1f} reduction {result['reduction_db']:.1f} dB ended early "
               f"{result['ended_early']}", flush=True)
@@ -272,9 +276,9 @@ def train_ars(config: dict, folder: pathlib.Path, steps: int, wall_s: float, see
     w, b = folded(theta, *moments())
     import torch
     weights = {"linear.weight": torch.tensor(w, dtype=torch.float64), "linear.bias": torch.tensor(b, dtype=torch.float64)}
-    meta, card = learning.policy_metadata(config, seed=seed, steps=used, wall_s=final["wall_s"],
+    meta, card = policy_metadata(config, seed=seed, steps=used, wall_s=final["wall_s"],
                                           n_envs=2 * directions, vec_mode="batched",
                                           budget={"steps": steps, "wall_s": wall_s}, curve=curve,
                                           base_eval=base_eval, final=final, net_arch=[])
     meta["training"]["iterations"] = int(iteration)
-    return learning.save_weights(weights, folder / name, meta, card)
+    return save_weights(weights, folder / name, meta, card)

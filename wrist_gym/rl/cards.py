@@ -1,0 +1,63 @@
+"""The card of a trained policy: its training config, budget, curve, library versions, what it was trained
+for and the command that reproduces it (the ``.json`` beside its ``.pt``; see :mod:`wrist_gym.rl.policy_file`)."""
+from __future__ import annotations
+
+import json
+import platform
+from typing import TYPE_CHECKING
+
+from . import trained_for
+from .front_end import FrontEndSpec
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+    from typing import Any
+
+
+def versions() -> dict:
+    """The versions of Python and of the libraries a policy was trained with."""
+    import gymnasium
+    import mujoco
+    import numpy as np
+    import stable_baselines3
+    import torch
+
+    import wrist_gym
+    return {"python": platform.python_version(), "wrist_gym": wrist_gym.__version__, "mujoco": mujoco.__version__,
+            "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__, "numpy": np.__version__}
+
+
+def training_command(name: str, seed: int) -> str:
+    """The command that trains the config ``name`` again."""
+    return f"wrist-gym train {name} --seed {seed}"
+
+
+def policy_metadata(config: Mapping[str, Any], *, seed: int, steps: int, wall_s: float, n_envs: int, vec_mode: str,
+                    budget: Mapping[str, float], curve: Sequence[Mapping[str, Any]], base_eval: Mapping[str, Any] | None,
+                    final: Mapping[str, Any], net_arch: Sequence[int]) -> tuple[dict, dict]:
+    """(metadata, model card) of a trained policy's JSON: its config, what it was trained for, training budget
+    and curve, versions."""
+    name = config["name"]
+    repeat = FrontEndSpec.from_json(config["front_end"]).action_repeat      # a front end's omitted keys: defaults
+    meta = {"name": name, "algo": config["algo"], "env_id": config["env_id"], "task": config["front_end"]["task"],
+            "trained_for": trained_for.of_config(config), "front_end": config["front_end"],
+            "env_kwargs": config.get("env_kwargs", {}),
+            "controller_kwargs": config.get("controller_kwargs", {}), "net_arch": list(net_arch),
+            "training": {"config": config, "seed": seed, "steps": int(steps),
+                         "control_steps": int(steps) * repeat,
+                         "wall_s": wall_s, "n_envs": n_envs, "vec": vec_mode, "budget": dict(budget),
+                         "command": training_command(name, seed)},
+            "versions": versions(), "curve": list(curve)}
+    if config["algo"] in ("sac", "ppo"):
+        meta["activation"] = "relu" if config["algo"] == "sac" else "tanh"
+    card = {"trained_on": f"{config['env_id']} ({config['front_end']['task']}), {config['description']}; "
+                          "randomised per episode: " + (f"the {config['ranges']} ranges of wrist_gym.randomization"
+                                                      if isinstance(config["ranges"], str)
+                                                      else f"the ranges {json.dumps(config['ranges'])}"),
+            "evaluation": {"scenario": f"{config['eval']['reference']} + {config['eval']['tremor']}, "
+                                       f"{config['eval']['seconds']} s, seeds {config['eval']['seeds']}",
+                           **{k: final[k] for k in ("mean_return", "reduction_db", "ended_early")},
+                           **({"base_controller_reduction_db": base_eval["reduction_db"]} if base_eval else {})},
+            "fails": "not measured outside its training distribution (references hold and quasiperiodic only)"}
+    return meta, card

@@ -1,0 +1,45 @@
+"""The error a policy file raises and the checks of the values read from one (a card is data from anywhere)."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+
+class PolicyFileError(ValueError):
+    """A policy file (card ``.json``, weights ``.pt``, SB3 ``.zip``) that cannot be used: names the file, the
+    field and what was expected."""
+
+    def __init__(self, file: Any, field: str | None, expected: str, got: Any = None, *, has_got: bool = True) -> None:
+        where = f"{file}: " if file is not None else ""
+        what = f"field {field!r}: " if field else ""
+        tail = f", got {short(got)}" if has_got else ""
+        super().__init__(f"{where}{what}expected {expected}{tail}")
+        self.file, self.field, self.expected = file, field, expected
+
+
+def short(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, cut at ``limit`` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def is_int(value: Any) -> bool:
+    """An int, not a bool."""
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def is_number(value: Any) -> bool:
+    """A finite int or float, not a bool."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def json_data(value: Any) -> bool:
+    """Whether ``value`` is plain JSON data (no object a constructor would interpret as code)."""
+    if value is None or isinstance(value, (bool, str)) or is_number(value):
+        return True
+    if isinstance(value, list):
+        return all(json_data(v) for v in value)
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and json_data(v) for k, v in value.items())
+    return False
+

@@ -1,0 +1,167 @@
+"""What a policy was trained for, and what an env is: the device, the task and the plant properties that
+matter to a policy. A shipped policy is found by these (:mod:`wrist_gym.rl.shipped`), never by an id string.
+
+As JSON (a card's ``trained_for``)::
+
+    {"device": "wrist" | "tawe",            # the bare wrist, or the TAWE exoskeleton (env.unwrapped.exo)
+     "task": "assist" | "suppress",         # controllers.base.task_of(env)
+     "passive_impedance": {"stiffness": [FE, RUD], "damping": [FE, RUD]} | null,    # null: none (a free hinge)
+     "env_kwargs": {...}}                   # the rest of its training env's kwargs (e.g. the device realism)
+
+An env **fits** a policy when its device, task and passive impedance (``env.unwrapped.plant_kwargs``
+``stiffness``/``damping``, to 1e-9) are the policy's; ``env_kwargs`` is recorded (what it saw in training:
+the realistic sensors, actuator and cuff of the suppress suite) and does not decide.
+"""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .errors import PolicyFileError, is_number, json_data
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+    from typing import Any
+
+    import gymnasium
+
+DEVICES = ("wrist", "tawe")
+TASKS = ("assist", "suppress")
+FIELDS = ("device", "task", "passive_impedance", "env_kwargs")
+IMPEDANCE_KEYS = ("stiffness", "damping")
+
+
+def _pair(value) -> list[float]:
+    """An (FE, RUD) pair from a number or a pair (as the wrist's parameters take them)."""
+    return [float(v) for v in np.broadcast_to(np.asarray(value, float), (2,))]
+
+
+def impedance_of(kwargs: Mapping[str, Any]) -> dict | None:
+    """The passive impedance plant kwargs give (``{"stiffness": [..], "damping": [..]}``), None when both are
+    zero or absent (the wrist's default: no passive impedance)."""
+    found = {k: _pair(kwargs.get(k, 0.0)) for k in IMPEDANCE_KEYS}
+    return None if not any(v for pair in found.values() for v in pair) else found
+
+
+def _device_of_class(cls) -> str:
+    return getattr(cls, "exo", None) or "wrist"
+
+
+def _env_class(env_id: str):
+    """The env class a registered wrist-gym id builds (from its entry point, not from its name)."""
+    import gymnasium
+
+    from wrist_gym.envs.registration import TaweEnv, WristEnv, make_tawe, make_wrist
+    from gymnasium.envs.registration import load_env_creator
+    spec = gymnasium.spec(env_id)
+    creator = load_env_creator(spec.entry_point) if isinstance(spec.entry_point, str) else spec.entry_point
+    classes = {make_wrist: WristEnv, make_tawe: TaweEnv}
+    if creator not in classes:
+        raise ValueError(f"{env_id} is not a wrist-gym env (entry point {spec.entry_point!r})")
+    return classes[creator], dict(spec.kwargs or {})
+
+
+def of_make(env_id: str, kwargs: Mapping[str, Any] | None = None) -> dict:
+    """What ``gymnasium.make(env_id, **kwargs)`` is, without building it (the same as :func:`of_env` of it;
+    ``env_kwargs`` empty)."""
+    cls, registered = _env_class(env_id)
+    merged = dict(registered, **(kwargs or {}))
+    plant = {k: v for k, v in merged.items() if k in IMPEDANCE_KEYS}
+    return {"device": _device_of_class(cls), "task": merged.get("task", "assist"),
+            "passive_impedance": impedance_of(plant), "env_kwargs": {}}
+
+
+def of_env(env: gymnasium.Env) -> dict:
+    """What an env is (its ``env_kwargs``: empty; an env does not keep the kwargs it was made with)."""
+    from wrist_gym.controllers.base import task_of
+    base = env.unwrapped
+    return {"device": getattr(base, "exo", None) or "wrist", "task": task_of(base),
+            "passive_impedance": impedance_of(base.plant_kwargs), "env_kwargs": {}}
+
+
+def of_config(config: Mapping[str, Any] | None) -> dict | None:
+    """What a training config trains for: its env id's device, its task, and the passive impedance of its
+    training env (the id's own kwargs, the passive impedance an assist config adds, its ``env_kwargs``: as
+    :func:`wrist_gym.rl.vec_env.randomized_env` builds it). None if ``config`` is not a training config."""
+    if not isinstance(config, dict) or not isinstance(config.get("front_end"), dict):
+        return None
+    env_kwargs = config.get("env_kwargs", {}) or {}
+    try:
+        cls, registered = _env_class(config.get("env_id"))
+    except Exception:                     # an unknown or unregistered id: not derivable
+        return None
+    kwargs = dict(registered)
+    if config["front_end"].get("task") == "assist":
+        from wrist_gym.parameters import PASSIVE_IMPEDANCE
+        kwargs.update(PASSIVE_IMPEDANCE)
+    kwargs.update(env_kwargs)
+    return {"device": _device_of_class(cls), "task": config["front_end"].get("task"),
+            "passive_impedance": impedance_of(kwargs),
+            "env_kwargs": {k: v for k, v in env_kwargs.items() if k not in IMPEDANCE_KEYS and k != "task"}}
+
+
+def of_card(card: Mapping[str, Any]) -> dict | None:
+    """A card's ``trained_for``, else the one its training config gives (None if it has neither)."""
+    if "trained_for" in card:
+        return check(card["trained_for"])
+    training = card.get("training")
+    return of_config(training.get("config")) if isinstance(training, dict) else None
+
+
+def check(value: Any, file: Any = None) -> dict:
+    """``value`` as a ``trained_for`` object, or a :class:`PolicyFileError` naming the field."""
+    def bad(field, expected, got):
+        raise PolicyFileError(file, f"trained_for{'.' + field if field else ''}", expected, got)
+    if not isinstance(value, dict):
+        bad(None, f"an object with the fields {', '.join(FIELDS)}", value)
+    if sorted(value) != sorted(FIELDS):
+        bad(None, f"exactly the fields {', '.join(FIELDS)}", sorted(value))
+    if value["device"] not in DEVICES:
+        bad("device", f"one of {', '.join(DEVICES)}", value["device"])
+    if value["task"] not in TASKS:
+        bad("task", f"one of {', '.join(TASKS)}", value["task"])
+    impedance = value["passive_impedance"]
+    if impedance is not None:
+        if not isinstance(impedance, dict) or sorted(impedance) != sorted(IMPEDANCE_KEYS):
+            bad("passive_impedance", "null or an object with stiffness and damping", impedance)
+        for key in IMPEDANCE_KEYS:
+            pair = impedance[key]
+            if (not isinstance(pair, list) or len(pair) != 2
+                    or not all(is_number(v) and v >= 0 for v in pair)):
+                bad(f"passive_impedance.{key}", "a pair [FE, RUD] of finite numbers >= 0", pair)
+    if not isinstance(value["env_kwargs"], dict) or not json_data(value["env_kwargs"]):
+        bad("env_kwargs", "an object of plain JSON values", value["env_kwargs"])
+    return value
+
+
+def _impedance_array(impedance):
+    return np.zeros(4) if impedance is None else np.array(impedance["stiffness"] + impedance["damping"], float)
+
+
+def fits(policy: Mapping[str, Any], env: Mapping[str, Any]) -> bool:
+    """Whether an env (:func:`of_env`, :func:`of_make`) is what a policy was trained for (see the module)."""
+    return (policy["device"] == env["device"] and policy["task"] == env["task"]
+            and np.allclose(_impedance_array(policy["passive_impedance"]),
+                            _impedance_array(env["passive_impedance"]), rtol=1e-9, atol=1e-12))
+
+
+def same(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    """Whether two ``trained_for`` are the same (the impedance to 1e-9, the env kwargs exactly)."""
+    return fits(a, b) and a["env_kwargs"] == b["env_kwargs"]
+
+
+def describe(value: Mapping[str, Any] | None) -> str:
+    """``device tawe, task assist, passive impedance stiffness [..] damping [..]`` (for errors and listings)."""
+    if value is None:
+        return "unknown (no trained_for and no training config)"
+    impedance = value["passive_impedance"]
+    text = ("no passive impedance" if impedance is None else
+            "passive impedance stiffness " + _fmt(impedance["stiffness"]) + " damping " + _fmt(impedance["damping"]))
+    extra = "".join(f", {k}={v}" for k, v in sorted(value.get("env_kwargs", {}).items()))
+    return f"device {value['device']}, task {value['task']}, {text}{extra}"
+
+
+def _fmt(pair):
+    return "[" + ", ".join(f"{v:g}" if math.isfinite(v) else str(v) for v in pair) + "]"
