@@ -85,7 +85,7 @@ def test_a_ppo_config_file_trains_on_the_one_path_and_runs_as_a_controller(tmp_p
     assert meta["training"]["steps"] >= 256 and "torch" in meta["versions"] and meta["model_card"]["evaluation"]
     assert meta["training"]["config"]["reward_scale"] == 0.01           # the assist default
     assert meta["trained_for"]["device"] == "wrist" and meta["trained_for"]["passive_impedance"] is not None
-    assert meta["training"]["command"] == "wrist-gym train tiny-ppo --seed 0"
+    assert meta["training"]["command"] == "wrist-gym train tiny-ppo --seed 0"       # the file's budget
     env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.2)
     ctrl = controllers.make("ppo", env, path=str(path))
     obs, info = env.reset(seed=0)
@@ -96,7 +96,7 @@ def test_a_ppo_config_file_trains_on_the_one_path_and_runs_as_a_controller(tmp_p
         obs, *_ = env.step(action)
 
 
-#: the current env ids: each shipped policy runs on every id that has its device, task and passive impedance
+#: the current env ids: each shipped policy runs on every id with its device and task and a passive impedance
 CURRENT_IDS = ("WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0")
 
 

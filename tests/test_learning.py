@@ -206,6 +206,9 @@ def test_train_writes_a_safe_policy_curve_and_resumes(tmp_path):
     meta = json.loads(path.with_suffix(".json").read_text())
     assert meta["training"]["steps"] >= 120 and meta["model_card"]["evaluation"] and meta["curve"]
     assert meta["training"]["vec"] == "batched"                  # the default: one batched vector env
+    assert meta["training"]["command"] == "wrist-gym train smoke --steps 120 --seed 0"      # reproduces this run
+    assert meta["trained_for"] == {"device": "wrist", "task": "suppress", "env_kwargs": {},
+                                   "passive_impedance": {"stiffness": [0.992, 2.92], "damping": [0.028, 0.082]}}
     resumed = train("smoke", out=tmp_path, steps=200, resume=True)
     meta2 = json.loads(resumed.with_suffix(".json").read_text())
     assert meta2["training"]["steps"] >= 200 and len(meta2["curve"]) > len(meta["curve"])

@@ -25,7 +25,7 @@ RECORDED = ROOT / "tests" / "data" / "shipped_policy_actions.npz"
 
 
 def _fitting_id(tf):
-    """The registered ids whose device, task and impedance are the policy's (found from the ids' kwargs)."""
+    """The registered ids a policy fits (found from the ids' kwargs)."""
     return [i for i in wrist_gym.ENV_IDS if trained_for.fits(tf, trained_for.of_make(i))]
 
 
@@ -53,6 +53,23 @@ def test_every_shipped_policy_acts_bit_for_bit_as_recorded_on_the_ids_it_fits():
             np.testing.assert_array_equal(np.array(actions), recorded[f"{name}/closed_loop"], err_msg=env_id)
 
 
+def _assert_command_reproduces(training):
+    """The card's command, parsed as the CLI parses it, gives the run's config, seed, budget and envs."""
+    import shlex
+
+    from wrist_gym.cli import build_parser
+    words = shlex.split(training["command"])
+    assert words[:2] == ["wrist-gym", "train"]
+    args = build_parser().parse_args(words[1:])
+    config = get_config(args.config)
+    assert config == training["config"] and args.seed == training["seed"]
+    assert (args.steps or config["steps"]) == training["budget"]["steps"]
+    assert (args.wall_s or config["wall_s"]) == training["budget"]["wall_s"]
+    if config["algo"] != "ars":
+        assert (args.n_envs or config.get("n_envs", 1)) == training["n_envs"]
+        assert (args.vec or config.get("vec", "batched")) == training.get("vec", args.vec or "batched")
+
+
 def test_every_shipped_card_records_what_its_training_config_trains_for_and_the_command_that_trains_it():
     shipped = shipped_policies()
     seen = set()
@@ -60,8 +77,8 @@ def test_every_shipped_card_records_what_its_training_config_trains_for_and_the_
         config = card["training"]["config"]
         assert card["trained_for"] == trained_for.of_config(config), name
         assert check_card(card, name) is not None
-        assert config["name"] in names()
-        assert card["training"]["command"] == f"wrist-gym train {config['name']} --seed {card['training']['seed']}"
+        assert config["name"] in names() and get_config(config["name"]) == config       # the config it names
+        _assert_command_reproduces(card["training"])
         tf = card["trained_for"]
         key = (card["algo"], tf["device"], tf["task"], json.dumps(tf["passive_impedance"]))
         assert key not in seen, f"two shipped policies for {key}"            # the lookup is unambiguous
@@ -83,18 +100,35 @@ def test_what_an_id_is_without_building_it_is_what_the_built_env_is():
 
 
 def test_the_lookup_follows_the_plant_not_the_id():
-    """Another impedance than the policy's is refused, the policy's own is found whatever the id; a model
-    view (model="nominal") does not change which policy the patient's env gets."""
-    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.1, stiffness=(0.5, 1.0))
-    with pytest.raises(ValueError, match=r"no shipped ars policy fits .*stiffness \[0.5, 1\].*trained for"):
+    """No passive impedance is refused whatever the id, another impedance (a population's patient) is a patient
+    with one; a model view (model="nominal") does not change which policy the patient's env gets."""
+    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.1, stiffness=0.0, damping=0.0)
+    with pytest.raises(ValueError, match=r"no shipped ars policy fits .*no passive impedance\).*trained for"):
         controllers.make("ars", env)
-    assert find_for("ars", "WristGym/Wrist-v1", {"stiffness": (0.5, 1.0)}) is None
+    assert find_for("ars", "WristGym/Wrist-v1", {"stiffness": 0.0, "damping": (0, 0)}) is None
+    other = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.1, stiffness=(1.9, 5.8))
+    assert controllers.make("ars", other).policy.path.name == "ars_Wrist-v0.pt"
     path, card = find("ars", gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.1,
                                             stiffness=(0.992, 2.920), damping=(0.028, 0.082)))
     assert card["trained_for"]["device"] == "wrist" and path.name == "ars_Wrist-v0.pt"
     suppress = gymnasium.make("WristGym/TAWESuppress-v0", episode_seconds=0.1)
     assert controllers.make("sac", suppress, model="nominal").policy.path.name == "sac_TAWESuppress-v0.pt"
     assert controllers.controller_tasks("ars") == ("assist", "suppress")
+
+
+def test_the_benchmark_runs_the_shipped_policies_on_every_scenario_they_fit():
+    """The shipped suites: every scenario of a suite's task gets its device's policy (the population's patients,
+    each with its own impedance, included)."""
+    from wrist_gym.benchmarks.suites import get_suite
+    for name in ("default", "suppress", "population"):
+        suite = get_suite(name)
+        for scenario in suite.scenarios:
+            for algo in ("ars", "sac"):
+                env_id, kwargs, _ = scenario.run_spec(algo)
+                found = find_for(algo, env_id, kwargs)
+                assert found is not None, (name, scenario.env_id, algo)
+                made_for, what = found[1]["trained_for"], trained_for.of_make(env_id, kwargs)
+                assert made_for["device"] == what["device"] and made_for["task"] == what["task"] == suite.task
 
 
 def _copy_policy(tmp_path, name="ars_Wrist-v0"):
@@ -118,6 +152,20 @@ def test_a_card_whose_trained_for_is_malformed_or_disagrees_with_its_config_is_r
     (tmp_path / "p.json").write_text(json.dumps(card))
     with pytest.raises(PolicyFileError, match=f"p.json: field '{field}': expected"):
         load_policy(tmp_path / "p.pt")
+
+
+@pytest.mark.parametrize("config", [[1, 2], {"front_end": {"task": "assist"}, "env_id": 7},
+                                    {"front_end": {"task": "assist"}, "env_id": "WristGym/Wrist-v1",
+                                     "env_kwargs": {"stiffness": "stiff"}},
+                                    {"front_end": {"task": "assist"}, "env_id": "WristGym/Wrist-v1", "env_kwargs": [3]}])
+def test_a_hostile_training_config_beside_a_trained_for_never_escapes_as_another_error(tmp_path, config):
+    """A card is data: a training config that is not one is not derivable (its ``trained_for`` stands), and
+    loading never raises anything but PolicyFileError."""
+    card = _copy_policy(tmp_path)
+    card["training"]["config"] = config
+    (tmp_path / "p.json").write_text(json.dumps(card))
+    assert trained_for.of_config(config) is None
+    assert load_policy(tmp_path / "p.pt").config["trained_for"] == card["trained_for"]
 
 
 def test_a_card_without_trained_for_derives_it_from_its_training_config(tmp_path):

@@ -11,18 +11,17 @@ policies. Modules (this package only re-exports their main names):
 * :mod:`~wrist_gym.rl.train` -- ``train(config)``, dispatching to the trainers :mod:`~wrist_gym.rl.sb3` and
   :mod:`~wrist_gym.rl.ars`.
 
-Importing this package needs neither torch nor stable-baselines3 (the trainers import them on use).
+Importing this package needs neither torch nor stable-baselines3 (the trainers import them on use). The
+functions named like their modules are not re-exported (``wrist_gym.rl.train`` is the module): train with
+``from wrist_gym.rl.train import train``, evaluate with ``from wrist_gym.rl.evaluate import evaluate``.
 """
 from .configs import get_config, names as config_names
 from .errors import PolicyFileError
-from .evaluate import evaluate
 from .front_end import FrontEndSpec, HistoryWindow, PolicyFrontEnd, action_scale
 from .policy_file import load_policy, load_weights, save_weights
 from .shipped import find as find_shipped, shipped_policies
-from .train import train
 from .vec_env import BatchedTrainingEnv, PolicyEnv, make_batched_training_env, make_training_env
 
 __all__ = ["BatchedTrainingEnv", "FrontEndSpec", "HistoryWindow", "PolicyEnv", "PolicyFileError",
-           "PolicyFrontEnd", "action_scale", "config_names", "evaluate", "find_shipped", "get_config",
-           "load_policy", "load_weights", "make_batched_training_env", "make_training_env", "save_weights",
-           "shipped_policies", "train"]
+           "PolicyFrontEnd", "action_scale", "config_names", "find_shipped", "get_config", "load_policy",
+           "load_weights", "make_batched_training_env", "make_training_env", "save_weights", "shipped_policies"]

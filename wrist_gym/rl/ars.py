@@ -1,8 +1,8 @@
 """Augmented Random Search (ARS V2-t; Mania, Guy & Recht, NeurIPS 2018) for a linear residual policy.
 
-``wrist-gym train <an "algo": "ars" config>`` runs :func:`train_ars` (through :func:`wrist_gym.rl.train.train`). The policy is linear in the
-front end's observation (the env's observation, the history window and the base controller's action; see
-:class:`wrist_gym.rl.front_end.PolicyFrontEnd`)::
+``wrist-gym train <an "algo": "ars" config>`` runs :func:`train_ars` (through :func:`wrist_gym.rl.train.train`).
+The policy is linear in the front end's observation (the env's observation, the history window and the base
+controller's action; see :class:`wrist_gym.rl.front_end.PolicyFrontEnd`)::
 
     action = clip(W (x − μ) / σ, −1, 1)        residual torque = residual_limit · action (then high-passed)
 

@@ -28,9 +28,21 @@ def versions() -> dict:
             "torch": torch.__version__, "numpy": np.__version__}
 
 
-def training_command(name: str, seed: int) -> str:
-    """The command that trains the config ``name`` again."""
-    return f"wrist-gym train {name} --seed {seed}"
+def training_command(config: Mapping[str, Any], seed: int, *, steps: int | None = None,
+                     wall_s: float | None = None, n_envs: int | None = None, vec: str | None = None) -> str:
+    """The ``wrist-gym train`` command that trains the config ``config["name"]`` again: with ``--steps``,
+    ``--wall-s``, ``--n-envs``, ``--vec`` where the run's differ from the config's (None: not recorded)."""
+    parts = ["wrist-gym", "train", str(config["name"])]
+    if steps is not None and int(steps) != int(config["steps"]):
+        parts += ["--steps", str(int(steps))]
+    if wall_s is not None and float(wall_s) != float(config["wall_s"]):
+        parts += ["--wall-s", f"{float(wall_s):g}"]
+    if config["algo"] != "ars":                 # ARS: its rollouts are set by the config, always batched
+        if n_envs is not None and int(n_envs) != int(config.get("n_envs", 1)):
+            parts += ["--n-envs", str(int(n_envs))]
+        if vec is not None and vec != config.get("vec", "batched"):
+            parts += ["--vec", vec]
+    return " ".join(parts + ["--seed", str(int(seed))])
 
 
 def policy_metadata(config: Mapping[str, Any], *, seed: int, steps: int, wall_s: float, n_envs: int, vec_mode: str,
@@ -47,7 +59,8 @@ def policy_metadata(config: Mapping[str, Any], *, seed: int, steps: int, wall_s:
             "training": {"config": config, "seed": seed, "steps": int(steps),
                          "control_steps": int(steps) * repeat,
                          "wall_s": wall_s, "n_envs": n_envs, "vec": vec_mode, "budget": dict(budget),
-                         "command": training_command(name, seed)},
+                         "command": training_command(config, seed, steps=budget["steps"], wall_s=budget["wall_s"],
+                                                     n_envs=n_envs, vec=vec_mode)},
             "versions": versions(), "curve": list(curve)}
     if config["algo"] in ("sac", "ppo"):
         meta["activation"] = "relu" if config["algo"] == "sac" else "tanh"

@@ -1,7 +1,7 @@
 """The policies shipped in ``wrist_gym/policies`` (``<name>.pt`` + ``<name>.json``), found by what they were
-trained for: ``controllers.make("ars", env)`` runs the shipped ARS policy whose card's device, task and passive
-impedance are the env's (:mod:`wrist_gym.rl.trained_for`), on any env id that has them; a file's name plays no
-part."""
+trained for: ``controllers.make("ars", env)`` runs the shipped ARS policy whose card's device and task are the
+env's and that was trained with a passive impedance exactly when the env has one (:mod:`wrist_gym.rl.trained_for`),
+on any env id that has them; an id or a file's name plays no part."""
 from __future__ import annotations
 
 import functools
@@ -74,7 +74,8 @@ def _label(env) -> str:
 
 def find(algo: str, env: gymnasium.Env) -> tuple[Traversable, dict[str, Any]]:
     """(.pt Traversable, card) of the shipped ``algo`` policy trained for ``env``'s device, task and passive
-    impedance; a ValueError naming what the env is and what each shipped ``algo`` policy was trained for."""
+    impedance (:func:`wrist_gym.rl.trained_for.fits`); a ValueError naming what the env is and what each shipped
+    ``algo`` policy was trained for."""
     return _lookup(algo, trained_for.of_env(env), _label(env), required=True)
 
 

@@ -8,9 +8,13 @@ As JSON (a card's ``trained_for``)::
      "passive_impedance": {"stiffness": [FE, RUD], "damping": [FE, RUD]} | null,    # null: none (a free hinge)
      "env_kwargs": {...}}                   # the rest of its training env's kwargs (e.g. the device realism)
 
-An env **fits** a policy when its device, task and passive impedance (``env.unwrapped.plant_kwargs``
-``stiffness``/``damping``, to 1e-9) are the policy's; ``env_kwargs`` is recorded (what it saw in training:
-the realistic sensors, actuator and cuff of the suppress suite) and does not decide.
+An env **fits** a policy when its device and task are the policy's and it has a passive impedance
+(``env.unwrapped.plant_kwargs`` ``stiffness``/``damping`` not zero) exactly when the policy was trained with
+one. The impedance's values are recorded (the shipped policies: ``wrist_gym.parameters.PASSIVE_IMPEDANCE``,
+randomised per episode in training: ×0.7–1.3, one ×0–1.3) and do not decide, so a population of patients with
+other impedances (the ``population`` suite) still runs them; a wrist without one (Wrist-v0, TAWE-v0) does not.
+``env_kwargs`` is recorded too (what it saw in training: the realistic sensors, actuator and cuff of the suppress suite) and
+does not decide either.
 """
 from __future__ import annotations
 
@@ -88,17 +92,23 @@ def of_config(config: Mapping[str, Any] | None) -> dict | None:
     if not isinstance(config, dict) or not isinstance(config.get("front_end"), dict):
         return None
     env_kwargs = config.get("env_kwargs", {}) or {}
+    task = config["front_end"].get("task")
+    if not isinstance(env_kwargs, dict) or task not in TASKS or not isinstance(config.get("env_id"), str):
+        return None                       # a card is data from anywhere: not a training config
     try:
-        cls, registered = _env_class(config.get("env_id"))
+        cls, registered = _env_class(config["env_id"])
     except Exception:                     # an unknown or unregistered id: not derivable
         return None
     kwargs = dict(registered)
-    if config["front_end"].get("task") == "assist":
+    if task == "assist":
         from wrist_gym.parameters import PASSIVE_IMPEDANCE
         kwargs.update(PASSIVE_IMPEDANCE)
     kwargs.update(env_kwargs)
-    return {"device": _device_of_class(cls), "task": config["front_end"].get("task"),
-            "passive_impedance": impedance_of(kwargs),
+    try:
+        impedance = impedance_of(kwargs)
+    except (TypeError, ValueError):       # not numbers, or not pairs
+        return None
+    return {"device": _device_of_class(cls), "task": task, "passive_impedance": impedance,
             "env_kwargs": {k: v for k, v in env_kwargs.items() if k not in IMPEDANCE_KEYS and k != "task"}}
 
 
@@ -136,20 +146,22 @@ def check(value: Any, file: Any = None) -> dict:
     return value
 
 
+def fits(policy: Mapping[str, Any], env: Mapping[str, Any]) -> bool:
+    """Whether an env (:func:`of_env`, :func:`of_make`) is what a policy was trained for (see the module): the
+    same device and task, and a passive impedance if and only if the policy was trained with one."""
+    return (policy["device"] == env["device"] and policy["task"] == env["task"]
+            and (policy["passive_impedance"] is None) == (env["passive_impedance"] is None))
+
+
 def _impedance_array(impedance):
     return np.zeros(4) if impedance is None else np.array(impedance["stiffness"] + impedance["damping"], float)
 
 
-def fits(policy: Mapping[str, Any], env: Mapping[str, Any]) -> bool:
-    """Whether an env (:func:`of_env`, :func:`of_make`) is what a policy was trained for (see the module)."""
-    return (policy["device"] == env["device"] and policy["task"] == env["task"]
-            and np.allclose(_impedance_array(policy["passive_impedance"]),
-                            _impedance_array(env["passive_impedance"]), rtol=1e-9, atol=1e-12))
-
-
 def same(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
-    """Whether two ``trained_for`` are the same (the impedance to 1e-9, the env kwargs exactly)."""
-    return fits(a, b) and a["env_kwargs"] == b["env_kwargs"]
+    """Whether two ``trained_for`` are the same: device, task, env kwargs exactly, the impedance to 1e-9."""
+    return (a["device"] == b["device"] and a["task"] == b["task"] and a["env_kwargs"] == b["env_kwargs"]
+            and np.allclose(_impedance_array(a["passive_impedance"]), _impedance_array(b["passive_impedance"]),
+                            rtol=1e-9, atol=1e-12))
 
 
 def describe(value: Mapping[str, Any] | None) -> str:
