@@ -264,25 +264,26 @@ def _policy_tasks(algo) -> tuple:
 
 
 def make(name: str, env: gymnasium.Env, **kwargs: Any) -> Controller:
-    """A controller by name for ``env`` (Wrist-v0 or TAWE-v0); kwargs go to its constructor.
+    """A controller by name for ``env`` (a wrist-gym env); kwargs go to its constructor.
 
     ``"sac"``, ``"ppo"`` and ``"ars"`` load the shipped policy trained for this env's device, task and passive
     impedance, whatever its id (:func:`wrist_gym.rl.shipped.find`; ``path=`` loads another one)."""
     from .base import task_of
     task = task_of(env)
-    if name in POLICY_ALGOS and kwargs.get("path") is None and task in _policy_tasks(name):
-        from wrist_gym.rl.shipped import find        # on the patient's env, not a model's view of it
-        kwargs["path"] = find(name, env)[0]
-    model = kwargs.pop("model", "true")
-    identified = kwargs.pop("identified", None)
-    if model != "true" or identified is not None:
-        env = ModelView(env, model_plant_kwargs(env, model, identified))
     if name in POLICY_ALGOS:
         if task not in _policy_tasks(name) and "path" not in kwargs:
             raise ValueError(f"controller {name!r} (policies trained on the {', '.join(_policy_tasks(name))} task) "
                              f"does not support task {task!r}; {task} controllers: {', '.join(_for_task(task))}")
         from wrist_gym.extras import require
         require("rl", f"controller {name!r} (a learned policy)")
+        if kwargs.get("path") is None:
+            from wrist_gym.rl.shipped import find    # on the patient's env, not a model's view of it
+            kwargs["path"] = find(name, env)[0]
+    model = kwargs.pop("model", "true")
+    identified = kwargs.pop("identified", None)
+    if model != "true" or identified is not None:
+        env = ModelView(env, model_plant_kwargs(env, model, identified))
+    if name in POLICY_ALGOS:
         from .policy import PolicyController
         return PolicyController(env, name, **kwargs)
     entry = _lookup(name)
