@@ -30,6 +30,9 @@ import numpy as np
 from . import report as results_report
 from . import store as results_store
 from .metrics import episode_metrics, suppress_metrics
+from wrist_gym.rl.controller import available_policies, register_policy
+from wrist_gym.rl.shipped import find_for
+
 from .suites import INTENT, MAX_EPISODES, NO_DEVICE, check_max_episodes, check_run, get_suite
 
 if TYPE_CHECKING:
@@ -194,7 +197,7 @@ def run_suite(suite_name: str = "default", controllers: Sequence[str] | None = N
     # the caller's own package.module:Class names are imported here, explicitly (a suite file's never are)
     if controllers:
         controllers = [registry.load_plugin(n) if registry.is_plugin_spec(n) else n for n in controllers]
-    policy_names = [registry.register_policy(path) for path in (policies or ())]
+    policy_names = [register_policy(path) for path in (policies or ())]
     if policy_names:
         controllers = list(controllers or ()) + [n for n in policy_names if n not in (controllers or ())]
     check_run(suite, controllers, seeds, max_episodes)      # the episodes counted, every env built once
@@ -250,8 +253,7 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
     from tqdm import tqdm
 
     from wrist_gym import controllers as registry
-    from wrist_gym.controllers import POLICY_ALGOS, available_policies, controller_tasks
-    from wrist_gym.rl.shipped import find_for
+    from wrist_gym.controllers import POLICY_ALGOS, controller_tasks
     # the shipped policies (sac, ppo, ars) of the suite's task run by default, on the scenarios they fit
     policies = tuple(a for a in available_policies() if suite.task in controller_tasks(a))
     names = tuple(controllers or (suite.controllers + policies))

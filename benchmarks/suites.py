@@ -84,7 +84,9 @@ except ModuleNotFoundError:                      # Python 3.10
 
 import numpy as np
 
+from wrist_gym.controllers import controller_tasks
 from wrist_gym.parameters import PASSIVE_IMPEDANCE
+from wrist_gym.rl.controller import available_policies
 
 #: the suppress task's reference runs, per scenario and seed, on the bare wrist (no device worn):
 #: the same person with their tremor, and the same person without tremor (their own voluntary motion)
@@ -776,7 +778,6 @@ def check_run(suite: Suite, controllers: Sequence[str] | None = None, seeds: int
     (:func:`check_envs`). Returns the number of episodes."""
     names = tuple(controllers or ())
     if not names:
-        from wrist_gym.controllers import available_policies, controller_tasks
         names = tuple(suite.controllers) + tuple(a for a in available_policies() if suite.task in controller_tasks(a))
     episodes = episode_count(suite, names, seeds)
     runs = len(dict.fromkeys(tuple(suite.baselines) + names))

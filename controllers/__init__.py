@@ -19,8 +19,12 @@ Your own controllers (each then works everywhere a name does, ``wrist-gym bench 
 * ``load_plugin("my_pkg.module:MyController")``, which imports that module (from ``sys.path``; on the CLI,
   ``wrist-gym bench --controllers my_pkg.module:MyController --plugin-path DIR``) and registers the class under
   that name;
-* ``register_policy(path)`` (``--policy path`` on the CLI): a saved policy (``.pt`` + ``.json`` from
-  ``wrist-gym train --config``, or a stable-baselines3 ``.zip``), read without unpickling.
+* ``wrist_gym.rl.register_policy(path)`` (``--policy path`` on the CLI): a saved policy (``.pt`` + ``.json``
+  from ``wrist-gym train``, or a stable-baselines3 ``.zip``), read without unpickling.
+
+The learned controllers ``sac``, ``ppo`` and ``ars`` are entry points of wrist-gym itself
+(:mod:`wrist_gym.rl.controller`, declared in its ``pyproject.toml``): the registry finds them as it finds
+yours, and this package never imports the layer above it.
 
 **Names never import.** :func:`make` looks a name up in closed registries only: the built-in controllers, the
 registered ones and the installed entry points. A ``module:Class`` string is imported only by an explicit
@@ -32,11 +36,9 @@ A minimal controller is ``examples/my_controller.py``.
 """
 from __future__ import annotations
 
-import functools
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    import os
     from collections.abc import Callable, Mapping, Sequence
     from typing import Any
 
@@ -118,6 +120,8 @@ def _entry_points() -> dict:
     from importlib.metadata import entry_points
     found = {}
     for point in entry_points(group=ENTRY_POINT_GROUP):
+        if point.name in POLICY_ALGOS and not point.value.startswith("wrist_gym."):
+            continue                        # sac, ppo, ars: the shipped policies' names, wrist-gym's own
         found.setdefault(point.name, point)
     return found
 
@@ -138,33 +142,6 @@ def _plugin(name):
     return None
 
 
-def register_policy(path: str | os.PathLike[str], name: str | None = None, algo: str | None = None,
-                    tasks: Sequence[str] | None = None) -> str:
-    """Register a saved policy as controller ``policy:<file stem>`` (or ``name``): ``<name>.pt`` + ``<name>.json``
-    (``wrist-gym train --config``) or a stable-baselines3 ``.zip``, both read without unpickling
-    (:func:`wrist_gym.rl.policy_file.load_policy`; a file that holds pickled objects is refused). Its algorithm and
-    task come from the file; ``tasks`` overrides the task (default: the policy's, a ``.zip``: assist).
-    Returns the name."""
-    import pathlib
-    from wrist_gym.rl.policy_file import load_policy
-    path = pathlib.Path(path).expanduser().resolve()
-    if not path.is_file():
-        raise ValueError(f"--policy {path}: no such file (a policy .pt + .json from wrist-gym train, or an SB3 .zip)")
-    policy = load_policy(path)                     # refuses unsafe files now, not in a worker later
-    found = policy.config.get("algo")
-    if algo is not None and found is not None and algo != found:
-        raise ValueError(f"--policy {path}: the file holds a {found} policy, not {algo}")
-    spec = policy.spec()
-    if tasks is None:
-        tasks = (spec.task,) if spec is not None else ("assist",)
-    name = name or f"policy:{path.stem}"
-    from wrist_gym.extras import require
-    require("rl", f"controller {name!r} (a stable-baselines3 policy)")
-    from .policy import PolicyController
-    _USER[name] = (functools.partial(PolicyController, algo=found, path=str(path)), _tasks_of(None, tasks))
-    return name
-
-
 def user_controllers() -> dict:
     """The controllers registered in this process (name -> (factory, tasks)): a benchmark hands the picklable
     ones to its worker processes."""
@@ -176,7 +153,7 @@ def data_file_names() -> tuple:
     controllers, those registered in this process and the installed entry points, never a ``module:Class``
     string (which would import code) nor a learned policy (whose card could name another policy)."""
     names = tuple(_builtin()) + tuple(n for n in _USER if not n.startswith("policy:") and not is_plugin_spec(n))
-    return names + tuple(n for n in _entry_points() if n not in names)
+    return names + tuple(n for n in _entry_points() if n not in names and n not in POLICY_ALGOS)
 
 
 def _builtin():
@@ -219,8 +196,9 @@ def _lookup(name):
 
 
 def all_names() -> tuple:
-    """Every controller name known without importing anything: built-in, registered, entry points, policies."""
-    names = CONTROLLERS + tuple(n for n in _registry() if n not in CONTROLLERS) + available_policies()
+    """Every controller name known without importing anything: built-in, registered, entry points (the learned
+    policies ``sac``, ``ppo``, ``ars`` among them)."""
+    names = CONTROLLERS + tuple(n for n in _registry() if n not in CONTROLLERS)
     return names + tuple(n for n in _entry_points() if n not in names)
 
 
@@ -239,53 +217,27 @@ CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", 
 
 def controller_tasks(name: str) -> tuple:
     """The tasks a controller supports ("assist", "suppress"); learned policies: those of their shipped policies."""
-    if name in POLICY_ALGOS:
-        return _policy_tasks(name)
     entry = _lookup(name)
     if entry is None:
         raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
                          f"{_UNKNOWN_HINT}")
     return entry[1]
+
+
+#: the names of the learned controllers (entry points of wrist-gym's own rl layer); reserved
 POLICY_ALGOS = ("sac", "ppo", "ars")
-
-
-def available_policies() -> tuple:
-    """The RL controller names (``sac``, ``ppo``, ``ars``) with at least one policy shipped in the package (the
-    ``algo`` of their cards)."""
-    from wrist_gym.rl.shipped import algos
-    shipped = algos()
-    return tuple(a for a in POLICY_ALGOS if a in shipped)
-
-
-def _policy_tasks(algo) -> tuple:
-    """The tasks the policies shipped for ``algo`` were trained for (their cards' ``trained_for``; assist if none)."""
-    from wrist_gym.rl.shipped import tasks
-    return tasks(algo) or ("assist",)
 
 
 def make(name: str, env: gymnasium.Env, **kwargs: Any) -> Controller:
     """A controller by name for ``env`` (a wrist-gym env); kwargs go to its constructor.
 
-    ``"sac"``, ``"ppo"`` and ``"ars"`` load the shipped policy trained for this env's device, task and passive
-    impedance, whatever its id (:func:`wrist_gym.rl.shipped.find`; ``path=`` loads another one)."""
+    ``model=`` ("true", "nominal", "identified", with ``identified=``) chooses the plant model the controller is
+    built on (:func:`model_plant_kwargs`). A factory with a ``bind(env, kwargs) -> kwargs`` method gets the
+    patient's env first, before any model view: ``"sac"``, ``"ppo"`` and ``"ars"`` pick there the shipped policy
+    trained for this env's device, task and passive impedance, whatever its id (:mod:`wrist_gym.rl.shipped`;
+    ``path=`` loads another one)."""
     from .base import task_of
     task = task_of(env)
-    if name in POLICY_ALGOS:
-        if task not in _policy_tasks(name) and "path" not in kwargs:
-            raise ValueError(f"controller {name!r} (policies trained on the {', '.join(_policy_tasks(name))} task) "
-                             f"does not support task {task!r}; {task} controllers: {', '.join(_for_task(task))}")
-        from wrist_gym.extras import require
-        require("rl", f"controller {name!r} (a learned policy)")
-        if kwargs.get("path") is None:
-            from wrist_gym.rl.shipped import find    # on the patient's env, not a model's view of it
-            kwargs["path"] = find(name, env)[0]
-    model = kwargs.pop("model", "true")
-    identified = kwargs.pop("identified", None)
-    if model != "true" or identified is not None:
-        env = ModelView(env, model_plant_kwargs(env, model, identified))
-    if name in POLICY_ALGOS:
-        from .policy import PolicyController
-        return PolicyController(env, name, **kwargs)
     entry = _lookup(name)
     if entry is None:
         raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
@@ -294,6 +246,13 @@ def make(name: str, env: gymnasium.Env, **kwargs: Any) -> Controller:
     if task not in tasks:
         raise ValueError(f"controller {name!r} supports task(s) {', '.join(tasks)}, not {task!r}; controllers for "
                          f"{task!r}: {', '.join(_for_task(task))}")
+    bind = getattr(factory, "bind", None)
+    if callable(bind):
+        kwargs = bind(env, dict(kwargs))
+    model = kwargs.pop("model", "true")
+    identified = kwargs.pop("identified", None)
+    if model != "true" or identified is not None:
+        env = ModelView(env, model_plant_kwargs(env, model, identified))
     return factory(env, **kwargs)
 
 
@@ -365,8 +324,6 @@ def _for_task(task):
 
 def known(name: str) -> bool:
     """Whether ``name`` resolves to a controller (without building one)."""
-    if name in POLICY_ALGOS:
-        return name in available_policies()
     try:
         return _lookup(name) is not None
     except ValueError:

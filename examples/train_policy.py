@@ -13,6 +13,7 @@ import gymnasium
 import wrist_gym
 from wrist_gym import controllers
 from wrist_gym.extras import require
+from wrist_gym.rl.controller import register_policy
 
 gymnasium.register_envs(wrist_gym)
 
@@ -25,7 +26,7 @@ def main(config: str = "smoke", steps: int | None = None, out: str = "out/exampl
     path = train(config, out, steps=steps, seed=0)
     settings = get_config(config)                      # run it where it was trained: its env id and env kwargs
     env = gymnasium.make(settings["env_id"], episode_seconds=0.5, **settings["env_kwargs"])
-    name = controllers.register_policy(path)
+    name = register_policy(path)
     policy = controllers.make(name, env, **settings["controller_kwargs"])
     obs, info = env.reset(seed=1)
     policy.reset(seed=1)

@@ -12,6 +12,7 @@ from wrist_gym.rl.policy_file import load_policy, load_weights
 from wrist_gym.rl.shaping import TremorBandShaping
 from wrist_gym.rl.train import train
 from wrist_gym.rl.vec_env import make_batched_training_env, make_training_env
+from wrist_gym.rl.controller import register_policy
 
 
 def _tiny_config(**front):
@@ -138,7 +139,7 @@ def test_ars_trains_resumes_to_the_same_weights_and_saves_a_safe_policy(tmp_path
     x = np.random.default_rng(4).standard_normal(policy.actor.input_size)
     w, bias = state["linear.weight"].numpy(), state["linear.bias"].numpy()
     np.testing.assert_allclose(policy.actor(x), np.clip(w @ x + bias, -1, 1), rtol=1e-12)
-    name = controllers.register_policy(straight)
+    name = register_policy(straight)
     try:
         env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.3)
         ctrl = controllers.make(name, env)

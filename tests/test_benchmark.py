@@ -25,7 +25,7 @@ def test_smoke_suite_through_the_console_script(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "| Wrist-v0:hold+narrowband-parkinsonian | mpc |" in result.stdout
     records = read_results(tmp_path / "results.jsonl")
-    from wrist_gym.controllers import available_policies
+    from wrist_gym.rl import available_policies
     assert sorted(r["controller"] for r in records) == sorted(["mpc", "none", "pd", *available_policies()])
     by_name = {r["controller"]: r for r in records}
     # the controllers really suppress tremor relative to no control (narrow-band tremor: ~9 dB for the MPC)
@@ -107,8 +107,9 @@ def test_every_shipped_algo_runs_on_every_current_id(env_id):
     import gymnasium
     from wrist_gym import controllers
     from wrist_gym.controllers.base import task_of
+    from wrist_gym.rl import available_policies
     from wrist_gym.tasks import device_info
-    algos = controllers.available_policies()
+    algos = available_policies()
     assert set(algos) >= {"ars", "sac"}
     for algo in algos:
         env = gymnasium.make(env_id, episode_seconds=0.2)

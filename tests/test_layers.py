@@ -98,10 +98,6 @@ def test_the_cycle_finder_finds_a_cycle():
     assert _cycles({"a": {"b"}, "b": set()}) == []
 
 
-import pytest  # noqa: E402
-
-
-@pytest.mark.xfail(strict=True, reason="controllers <-> learning <-> ars: removed with the wrist_gym.rl package")
 def test_no_import_cycle_between_the_projects_modules():
     graph = _graph()
     assert len(graph) > 40                                   # the walk found the package

@@ -13,6 +13,7 @@ from wrist_gym.rl.front_end import FrontEndSpec, HistoryWindow
 from wrist_gym.rl.policy_file import load_policy, load_weights
 from wrist_gym.rl.vec_env import PolicyEnv
 from wrist_gym.randomization import DEFAULT_RANGES, Randomized, equivalent_kwargs
+from wrist_gym.rl.controller import register_policy
 
 
 # --- history window ------------------------------------------------------------------------------------
@@ -165,9 +166,8 @@ def test_a_crafted_pickle_payload_is_refused_and_runs_nothing(tmp_path):
     with zipfile.ZipFile(archive, "w") as z:
         z.writestr("data", json.dumps({"policy_kwargs": {}}))
         z.writestr("policy.pth", buffer.getvalue())
-    from wrist_gym import controllers
     with pytest.raises(ValueError, match="refused"):
-        controllers.register_policy(archive)
+        register_policy(archive)
     assert not marker.exists()
 
 
@@ -212,7 +212,7 @@ def test_train_writes_a_safe_policy_curve_and_resumes(tmp_path):
     resumed = train("smoke", out=tmp_path, steps=200, resume=True)
     meta2 = json.loads(resumed.with_suffix(".json").read_text())
     assert meta2["training"]["steps"] >= 200 and len(meta2["curve"]) > len(meta["curve"])
-    name = controllers.register_policy(resumed)
+    name = register_policy(resumed)
     try:
         assert controllers.controller_tasks(name) == ("suppress",)
         env = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.2)

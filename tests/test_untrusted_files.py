@@ -21,6 +21,7 @@ import torch
 
 from wrist_gym import controllers
 from wrist_gym.rl.policy_file import PolicyFileError, load_policy
+from wrist_gym.rl.controller import register_policy
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "wrist_gym" / "policies" / "ars_WristSuppress-v0"
@@ -111,7 +112,7 @@ def test_a_malformed_card_fails_at_load_naming_file_and_field(tmp_path, probe):
         assert caught.value.field == field and f"field {field!r}" in message, message
     assert expected in message, message
     with pytest.raises(ValueError, match="card.json"):               # the same through the bench's door
-        controllers.register_policy(path)
+        register_policy(path)
 
 
 @pytest.mark.parametrize("probe", sorted(WEIGHTS))

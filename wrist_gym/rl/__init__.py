@@ -16,12 +16,13 @@ functions named like their modules are not re-exported (``wrist_gym.rl.train`` i
 ``from wrist_gym.rl.train import train``, evaluate with ``from wrist_gym.rl.evaluate import evaluate``.
 """
 from .configs import get_config, names as config_names
+from .controller import PolicyController, available_policies, register_policy
 from .errors import PolicyFileError
 from .front_end import FrontEndSpec, HistoryWindow, PolicyFrontEnd, action_scale
 from .policy_file import load_policy, load_weights, save_weights
 from .shipped import find as find_shipped, shipped_policies
 from .vec_env import BatchedTrainingEnv, PolicyEnv, make_batched_training_env, make_training_env
 
-__all__ = ["BatchedTrainingEnv", "FrontEndSpec", "HistoryWindow", "PolicyEnv", "PolicyFileError",
+__all__ = ["BatchedTrainingEnv", "PolicyController", "available_policies", "register_policy", "FrontEndSpec", "HistoryWindow", "PolicyEnv", "PolicyFileError",
            "PolicyFrontEnd", "action_scale", "config_names", "find_shipped", "get_config", "load_policy",
            "load_weights", "make_batched_training_env", "make_training_env", "save_weights", "shipped_policies"]
