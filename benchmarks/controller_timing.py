@@ -1,4 +1,4 @@
-"""Per-step compute time and basic performance of every controller on Wrist-v0 and TAWE-v0 (one core).
+"""Per-step compute time and basic performance of every controller on Wrist-v1 and TAWE-v1 (one core).
 
     python -m wrist_gym.benchmarks.controller_timing [--seconds 10] [--seed 1] [--controllers pd mpc ...]
 
@@ -89,16 +89,15 @@ def main(argv: Sequence[str] | None = None) -> None:
           "| tremor-band power (rad²) | reduction dB | Eq. 33 max err (rad) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     skip = int(FS_DEFAULT)
-    for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0"):
+    for env_id in ("WristGym/Wrist-v1", "WristGym/TAWE-v1"):
         baseline = None
         for label, name, kwargs in cases:
-            angles, _, times, other_times, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor=TREMOR,
-                                          **wrist_gym.PASSIVE_IMPEDANCE)
+            angles, _, times, other_times, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor=TREMOR)
             _, other_p99, other_p999, other_max = timing(other_times)
             power = band_power(angles[skip:], FS_DEFAULT, tremor_band(TREMOR))
             baseline = power if baseline is None else baseline
             _, track, _, _, terminated = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="none",
-                                                        reference="eq33", **wrist_gym.PASSIVE_IMPEDANCE)
+                                                        reference="eq33")
             tracking = np.abs(track[skip:]).max() if not terminated else float("nan")
             median, p99, p999, worst = timing(times)
             print(f"| {env_id.split('/')[1]} | {label} | {median:.3f} | {p99:.3f} | {p999:.3f} | {worst:.3f} | "

@@ -30,8 +30,8 @@ if TYPE_CHECKING:
 CONDITIONS = ("ideal", "tremor", "sensors", "actuator", "cuff", "model", "all")
 ASSIST = ("pd", "pd-bmflc", "computed-torque", "mpc", "mpc-bmflc", "smc")
 SUPPRESS = ("damping", "bmflc", "pd-lowpass", "mpc-bmflc")
-ENVS = {("assist", "Wrist-v0"): "WristGym/Wrist-v0", ("assist", "TAWE-v0"): "WristGym/TAWE-v0",
-        ("suppress", "Wrist-v0"): "WristGym/WristSuppress-v0", ("suppress", "TAWE-v0"): "WristGym/TAWESuppress-v0"}
+ENVS = {("assist", "Wrist"): "WristGym/Wrist-v1", ("assist", "TAWE"): "WristGym/TAWE-v1",
+        ("suppress", "Wrist"): "WristGym/WristSuppress-v0", ("suppress", "TAWE"): "WristGym/TAWESuppress-v0"}
 
 
 def condition_kwargs(condition: str) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -58,8 +58,7 @@ def episode(task: tuple[Any, ...]) -> tuple[tuple[Any, ...], float, bool]:
     if controller == "none":                    # the reference: no device at all
         env_kwargs = {k: v for k, v in env_kwargs.items() if k not in ("sensors", "actuator", "cuff")}
         ctrl_kwargs = {}
-    extra = {} if "Suppress" in env_id else dict(wrist_gym.PASSIVE_IMPEDANCE)
-    env = gymnasium.make(env_id, reference="hold", episode_seconds=seconds, **env_kwargs, **extra)
+    env = gymnasium.make(env_id, reference="hold", episode_seconds=seconds, **env_kwargs)
     ctrl = controllers.make(controller, env, **ctrl_kwargs)
     obs, info = env.reset(seed=seed)
     ctrl.reset(seed=seed)

@@ -11,7 +11,7 @@ optional, defaults shown)::
     controllers = ["none", "pd"]               # default --controllers
 
     [scenarios]
-    envs = ["WristGym/Wrist-v0"]
+    envs = ["WristGym/Wrist-v1"]
     tasks = [["hold", "parkinsonian"]]         # [reference, tremor] pairs
     episode_seconds = 5.0
 
@@ -27,10 +27,12 @@ optional, defaults shown)::
     tremor_rms = {range = [0.05, 0.2], num = 3}  # crossed: num points (log-spaced if log); sampled: uniform
 
 A grid parameter is a patient parameter (:data:`PATIENT_PARAMS`) or any env kwarg, dotted into dict kwargs
-(``person_kwargs.activation_time``). Every scenario gives the wrist the Charles-lab passive impedance (a
-person's wrist is not a free hinge, and without it the no-control baseline falls out of the ROM) and gravity.
+(``person_kwargs.activation_time``). A scenario's env is its id's as registered: the current ids (``Wrist-v1``,
+``TAWE-v1`` and the Suppress ids) give the wrist the Charles-lab passive impedance (a person's wrist is not a free
+hinge, and without it the no-control baseline falls out of the ROM) and gravity; an older id keeps its own
+behaviour (``Wrist-v0``: no impedance).
 
-**The realism rule** (issue 12): the tremor of every suite is one no estimator is tuned to (the narrow-band
+**The realism rule**: the tremor of every suite is one no estimator is tuned to (the narrow-band
 stochastic presets, the multisine presets with random frequencies, or the limit-cycle oscillator); the
 suppress suites, and every suite added from now on, run the device as it really is — ``device = "realistic"``
 (sensors, actuator and cuff of ``wrist_gym.devices``) and ``model = "nominal"`` (controllers on the
@@ -235,8 +237,7 @@ class Scenario:
     model: str = "true"
 
     def env_kwargs(self) -> dict:
-        kwargs = dict(tremor=self.tremor, reference=self.reference, episode_seconds=self.episode_seconds,
-                      **PASSIVE_IMPEDANCE)
+        kwargs = dict(tremor=self.tremor, reference=self.reference, episode_seconds=self.episode_seconds)
         for name, value in self.env_overrides:
             _set_path(kwargs, name, _thaw(value))
         for name, value in self.params:

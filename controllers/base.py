@@ -174,7 +174,7 @@ def _check_env(env, who):
         and getattr(unwrapped.observation_space, "shape", None) == (size,)
     if missing or not shapes_ok:
         raise ValueError(
-            f"{who} needs a wrist-gym environment (WristGym/Wrist-v0, TAWE-v0 or their Suppress ids, wrapped or "
+            f"{who} needs a wrist-gym environment (WristGym/Wrist-v1, TAWE-v1 or their Suppress ids, wrapped or "
             f"not): one with control_dt, plant_kwargs (and reference in assist), 2 actions and 8 observations "
             f"(4 in suppress); got {env!r}"
             + (f" (it has no {', '.join(missing)})" if missing else ""))

@@ -34,7 +34,7 @@ class PDController(Controller):
 
     Gains (diagonal, per axis): ``kp`` N·m/rad, ``kd`` N·m·s/rad; default 10 and 0.5 (a stiff exoskeleton PD;
     the J. Biomech. Eng. passive PD is kp=0.1, kd=0.075). With ``bmflc`` (a preset name) the estimated tremor
-    torque is cancelled (``pd-bmflc``). On TAWE-v0 the wrist torque goes to the motors through J_u⁻ᵀ of the
+    torque is cancelled (``pd-bmflc``). On TAWE-v1 the wrist torque goes to the motors through J_u⁻ᵀ of the
     nominal model, refreshed at ``relinearize_hz``.
     """
 
@@ -103,7 +103,7 @@ class ComputedTorqueController(PDController):
     postures), g the projected bias force at zero velocity, all refreshed at ``relinearize_hz`` about the
     measured state (spread over steps, :class:`controllers.plant.Refresh`) and M carried to the current
     posture to first order (:class:`controllers.plant.ReducedDynamics`; a test checks them against the
-    analytic reduced model). On TAWE-v0 they include the exoskeleton's links (the numpy reduced model used
+    analytic reduced model). On TAWE-v1 they include the exoskeleton's links (the numpy reduced model used
     before had the wrist alone, 0.84 ms per step). ρ̈ comes from the environment's voluntary reference at the
     current time. Default gains as PD (the paper's Kp = Kd = I are accepted).
     """

@@ -187,7 +187,7 @@ class MPCController(Controller):
     """See the module docstring. In the suppress task (``mpc-bmflc`` only) the reference over the horizon is
     the voluntary motion estimated by a causal low-pass of the sensed state (``cutoff_hz``), extrapolated at
     its velocity, and the BMFLC (with slow components) predicts the person's whole muscle torque; ū is the
-    exoskeleton's own weight (zero on Wrist-v0): the person holds their own hand."""
+    exoskeleton's own weight (zero on Wrist-v1): the person holds their own hand."""
 
     name = "mpc"
     tasks = ("assist", "suppress")

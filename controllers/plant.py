@@ -6,7 +6,7 @@ rejected by ``mjd_transitionFD``), and linearises it about the measured state:
 
     x_{k+1} ≈ A x_k + B u_k + B_d d_k + c,    x = (q1, q2, q̇1, q̇2),
 
-where u are the env's actions (wrist torques for Wrist-v0, J1/J2 motor torques for TAWE-v0), d a
+where u are the env's actions (wrist torques for Wrist-v1, J1/J2 motor torques for TAWE-v1), d a
 generalized disturbance torque on (FE, RUD) (the muscle channel: where tremor enters), and c the affine term
 of the linearisation point. MuJoCo's raw transition matrices live in all nv coordinates and carry the
 constraint modes; they are projected onto the two minimal coordinates with the tangent map G (nv × 2) and the

@@ -14,7 +14,7 @@ K sign(s) (the chattering variant, for comparison).
 Gains and how they were chosen (defaults, per axis):
 
 - ``K = 1.5`` N·m: above the tremor torques of the presets (Parkinsonian ≈ 0.15 N·m RMS, peaks ≈ 0.5 N·m; the
-  J. Biomech. Eng. multisine peaks ≈ 0.94 N·m) and the model error of the equivalent control (on TAWE-v0
+  J. Biomech. Eng. multisine peaks ≈ 0.94 N·m) and the model error of the equivalent control (on TAWE-v1
   the exoskeleton links' inertia is not in M), well inside the torque limits (7 N·m the smallest).
 - ``φ = 0.75`` rad/s, so that the layer's slope K/φ = 2 N·m·s/rad keeps the 500 Hz loop well damped: the
   discrete velocity loop gain (K/φ)·dt/M is 0.46 for the smallest wrist inertia (M₂₂ ≈ 0.0086 kg·m²), below
@@ -23,7 +23,7 @@ Gains and how they were chosen (defaults, per axis):
   band sees a stiffer wrist than with PD; λ is well above the voluntary band (< 2 Hz) so that s ≈ 0 gives
   e ≈ 0 there, and the sliding dynamics ė = −λ e settle in 1/λ = 40 ms.
 
-Works on Wrist-v0 and TAWE-v0 (on TAWE the wrist torque goes to the J1/J2 motors through J_u⁻ᵀ of the nominal
+Works on Wrist-v1 and TAWE-v1 (on TAWE the wrist torque goes to the J1/J2 motors through J_u⁻ᵀ of the nominal
 model, ``plant.to_action`` after ``plant.linearize``, as PD). ρ̈ is the env's voluntary reference at the
 current time, read from ``info["time"]`` when present, else the controller's own clock.
 """
@@ -70,7 +70,7 @@ class SlidingModeController(Controller):
         self.model_feedforward = bool(model_feedforward)
         self.plant = NominalPlant(env, model_params)
         self.relinearize_every = max(1, int(round(1.0 / (relinearize_hz * self.dt))))
-        # g₀, J_u, M and C of MuJoCo's nominal model (with the exo's links on TAWE-v0), refreshed in phases
+        # g₀, J_u, M and C of MuJoCo's nominal model (with the exo's links on TAWE-v1), refreshed in phases
         self.refresh = Refresh(self.plant, self.relinearize_every, "dynamics", spread=spread)
 
     def _reset(self):

@@ -12,14 +12,14 @@ from its encoders) and never the person's intent.
   voluntary estimate extrapolated over its horizon, with the BMFLC's prediction of the muscle torque (tremor
   and voluntary parts) as a known disturbance (the MPC paper's stated future work).
 
-On TAWE-v0 each adds a feed-forward for the exoskeleton's own weight (the holding torque of the nominal
+On TAWE-v1 each adds a feed-forward for the exoskeleton's own weight (the holding torque of the nominal
 model with the exo minus that of the bare wrist: the device knows its own links, not the person's hand) and
 maps wrist torques to the motors through J_u⁻ᵀ of the nominal model, refreshed at ``relinearize_hz``.
 
 Tuning (the same procedure and budget for all, ``python -m wrist_gym.benchmarks.tune_suppress``): one main
 gain per controller over 6 values on a log grid, on tuning seeds that the benchmark does not use; the chosen
 value maximises the tremor-power reduction on hold + Parkinsonian subject to a voluntary distortion of at most
-2° on quasiperiodic + Parkinsonian (both Wrist-v0); the defaults below are its result.
+2° on quasiperiodic + Parkinsonian (both Wrist-v1); the defaults below are its result.
 """
 from __future__ import annotations
 
@@ -139,7 +139,7 @@ class SuppressController(Controller):
 
 
 class DampingController(SuppressController):
-    """u = −B q̇ (N·m·s/rad per axis), plus the exo-weight feed-forward on TAWE-v0."""
+    """u = −B q̇ (N·m·s/rad per axis), plus the exo-weight feed-forward on TAWE-v1."""
 
     name = "damping"
 

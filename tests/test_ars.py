@@ -141,7 +141,7 @@ def test_ars_trains_resumes_to_the_same_weights_and_saves_a_safe_policy(tmp_path
     np.testing.assert_allclose(policy.actor(x), np.clip(w @ x + bias, -1, 1), rtol=1e-12)
     name = register_policy(straight)
     try:
-        env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.3)
+        env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.3)
         ctrl = controllers.make(name, env)
         obs, info = env.reset(seed=0)
         ctrl.reset(seed=0)

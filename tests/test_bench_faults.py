@@ -28,7 +28,7 @@ seeds = 2
 controllers = ["none"]
 
 [scenarios]
-envs = ["WristGym/Wrist-v0"]
+envs = ["WristGym/Wrist-v1"]
 tasks = [["hold", "narrowband-parkinsonian"]]
 episode_seconds = 0.2
 '''
@@ -155,7 +155,7 @@ def test_every_fault_fails_its_episode_alone_and_the_run_goes_on(faults, tmp_pat
         run_suite(faults, controllers=names, jobs=jobs, out=out, progress=False, episode_timeout_s=3)
     assert time.monotonic() - start < 60                                # the 120 s hang was cut at 3 s
     failed = _failed(capsys.readouterr().out)
-    key = "faults@v1|Wrist-v0:hold+narrowband-parkinsonian|{}|0".format
+    key = "faults@v1|Wrist-v1:hold+narrowband-parkinsonian|{}|0".format
     assert set(failed) == {key(n) for n in names}                       # seed 0 of each, nothing else
     assert failed[key("f-exit")] == "SystemExit: 3"
     assert failed[key("f-hang")].startswith("timeout after 3 s")
@@ -296,7 +296,7 @@ def test_compute_time_is_the_runners_own_clock_around_act(faults, tmp_path):
     assert "compute mean / p99 / max (ms)" in summary
     bad = dict(record, compute_max_s="slow")
     assert "compute_max_s" in store.record_problem(bad)
-    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.05)       # stats() still works by itself
+    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.05)       # stats() still works by itself
     ctrl = controllers.make("pd", env)
     obs, info = env.reset(seed=0)
     ctrl.reset(seed=0)
@@ -307,7 +307,7 @@ def test_compute_time_is_the_runners_own_clock_around_act(faults, tmp_path):
 
 
 # --- C. one rule for actions -------------------------------------------------------------------------------------
-ENV_IDS = ("WristGym/Wrist-v0", "WristGym/TAWE-v0", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0")
+ENV_IDS = ("WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0")
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -348,7 +348,7 @@ class Returns(Controller):
                                            ([np.nan, 0.0], "non-finite"), ([0.0, 0.0, 0.0], r"shape \(3,\)"),
                                            ("left", "not a numeric array")])
 def test_controller_act_refuses_bad_output_instead_of_clipping_it(output, match):
-    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.05)
+    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.05)
     ctrl = Returns(env)
     ctrl.name = "returns"
     ctrl.output = output
@@ -385,7 +385,7 @@ def _fits():
             if ("assist" if "Suppress" not in env_id else "suppress") in controller_tasks(name)]
 
 
-@pytest.mark.parametrize("name, env_id", _fits() + [("mpc[daqp]", "WristGym/Wrist-v0")])
+@pytest.mark.parametrize("name, env_id", _fits() + [("mpc[daqp]", "WristGym/Wrist-v1")])
 def test_after_reset_a_controller_acts_as_a_fresh_one_to_the_bit(name, env_id):
     """Fed the same observations, a reset controller (after another, pushed episode) and a fresh one give the
     same actions bit for bit, from the first: the MPC's QP solver (its warm start, its adapted rho) included."""

@@ -23,7 +23,7 @@ def test_smoke_suite_through_the_console_script(tmp_path):
     result = subprocess.run([sys.executable, "-m", "wrist_gym.cli", "bench", "--suite", "smoke", "--out",
                              str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
-    assert "| Wrist-v0:hold+narrowband-parkinsonian | mpc |" in result.stdout
+    assert "| Wrist-v1:hold+narrowband-parkinsonian | mpc |" in result.stdout
     records = read_results(tmp_path / "results.jsonl")
     from wrist_gym.rl import available_policies
     assert sorted(r["controller"] for r in records) == sorted(["mpc", "none", "pd", *available_policies()])

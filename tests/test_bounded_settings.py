@@ -14,7 +14,7 @@ import wrist_gym  # noqa: F401  (registers the environments)
 from wrist_gym import devices, person, tremor, voluntary
 from wrist_gym.envs import wrist_v0
 
-SUPPRESS, ASSIST, TAWE = "WristGym/WristSuppress-v0", "WristGym/Wrist-v0", "WristGym/TAWESuppress-v0"
+SUPPRESS, ASSIST, TAWE = "WristGym/WristSuppress-v0", "WristGym/Wrist-v1", "WristGym/TAWESuppress-v0"
 
 # (env id, kwargs, what the message must name)
 BAD = [

@@ -12,7 +12,7 @@ from wrist_gym.reduced_model import ReducedWristModel
 
 @pytest.mark.parametrize("state", [(0.0, 0.0, 0.0, 0.0), (0.31, -0.23, 1.2, -0.7), (-0.6, 0.15, -2.0, 0.5)])
 def test_mujoco_mass_coriolis_and_gravity_match_the_reduced_model(state):
-    env = gymnasium.make("WristGym/Wrist-v0", armature=1e-9)
+    env = gymnasium.make("WristGym/Wrist-v1", armature=1e-9, stiffness=(0.0, 0.0), damping=(0.0, 0.0))   # as the model
     plant = NominalPlant(env)
     for _ in plant.phases(state, np.zeros(2), "dynamics"):
         pass
@@ -34,8 +34,8 @@ def test_mujoco_mass_coriolis_and_gravity_match_the_reduced_model(state):
 
 
 def test_computed_torque_controller_tracks_eq33_on_both_envs():
-    for env_id, bound in (("WristGym/Wrist-v0", 0.05), ("WristGym/TAWE-v0", 0.1)):
-        env = gymnasium.make(env_id, tremor="none", reference="eq33", episode_seconds=2.0, **wrist_gym.PASSIVE_IMPEDANCE)
+    for env_id, bound in (("WristGym/Wrist-v1", 0.05), ("WristGym/TAWE-v1", 0.1)):
+        env = gymnasium.make(env_id, tremor="none", reference="eq33", episode_seconds=2.0)
         ctrl = controllers.make("computed-torque", env)
         obs, info = env.reset(seed=1)
         ctrl.reset(seed=1)

@@ -1,4 +1,4 @@
-"""Controllers on Wrist-v0 and TAWE-v0: holding, limits, tracking, tremor suppression, BMFLC, the QP."""
+"""Controllers on Wrist-v1 and TAWE-v1: holding, limits, tracking, tremor suppression, BMFLC, the QP."""
 import gymnasium
 import numpy as np
 import pytest
@@ -12,7 +12,9 @@ from wrist_gym.controllers.plant import NominalPlant
 from wrist_gym.reduced_model import ReducedWristModel
 from wrist_gym.tremor import make_tremor
 
-ENVS = ("WristGym/Wrist-v0", "WristGym/TAWE-v0")
+ENVS = ("WristGym/Wrist-v1", "WristGym/TAWE-v1")
+#: the passive impedance off: the wrist the paper's reduced model describes
+FREE_HINGE = {"stiffness": (0.0, 0.0), "damping": (0.0, 0.0)}
 FS = 500.0
 
 
@@ -140,8 +142,9 @@ def test_osqp_first_move_matches_a_tight_solve():
 
 
 def test_linearisations_agree():
-    """Tangent finite differences = projected mjd_transitionFD = the analytic reduced model (Wrist-v0)."""
-    env = gymnasium.make(ENVS[0], tremor="none")
+    """Tangent finite differences = projected mjd_transitionFD = the analytic reduced model (Wrist-v1 without
+    its passive impedance, which the reduced model leaves out)."""
+    env = gymnasium.make(ENVS[0], tremor="none", **FREE_HINGE)
     state, action = np.array([0.4, -0.2, 0.8, -0.5]), np.array([0.3, -0.1])
     tangent = NominalPlant(env, method="tangent").linearize(state, action)
     mjd = NominalPlant(env, method="mjd").linearize(state, action)

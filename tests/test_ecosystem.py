@@ -168,7 +168,7 @@ def test_missing_extra_names_it(monkeypatch):
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "torch" else real(name, *a))
     with pytest.raises(extras.MissingExtraError, match=r"install wrist-gym\[rl\]"):
-        controllers.make("sac", gymnasium.make("WristGym/Wrist-v0"))
+        controllers.make("sac", gymnasium.make("WristGym/Wrist-v1"))
 
 
 def test_ci_builds_the_docs_strictly(tmp_path):
@@ -227,7 +227,7 @@ for _ in range(25):
     obs, r, terminated, truncated, info = env.step(ctrl.act(obs, info))
 assert truncated
 try:
-    controllers.make("sac", gymnasium.make("WristGym/Wrist-v0"))
+    controllers.make("sac", gymnasium.make("WristGym/Wrist-v1"))
 except ImportError as error:
     print("ERROR", error)
 """

@@ -25,7 +25,7 @@ _CACHE = {}
 def tawe_result(index, noise):
     key = (index, noise)
     if key not in _CACHE:
-        _CACHE[key] = identify(make("WristGym/TAWE-v0", PATIENTS[index]), seconds=SECONDS, seed=index,
+        _CACHE[key] = identify(make("WristGym/TAWE-v1", PATIENTS[index]), seconds=SECONDS, seed=index,
                                sensor_noise=noise, **FAST)
     return _CACHE[key]
 
@@ -69,7 +69,7 @@ def test_tawe_realistic_sensors_larger_uncertainty_looser_bound():
 
 def test_wrist_v0_imus_see_joint_and_l0_not_the_centre():
     patient = PATIENTS[3]
-    result = identify(make("WristGym/Wrist-v0", patient), seconds=SECONDS, seed=0, **FAST)
+    result = identify(make("WristGym/Wrist-v1", patient), seconds=SECONDS, seed=0, **FAST)
     assert result.device == "imu"
     assert result.joint == patient["joint"]
     assert abs(result.relative_errors()["l0"]) < 0.05
@@ -80,7 +80,7 @@ def test_wrist_v0_imus_see_joint_and_l0_not_the_centre():
 
 def test_seeded_determinism():
     def run(seed):
-        return identify(make("WristGym/Wrist-v0", seconds=3.0), seconds=3.0, seed=seed, sensor_noise="realistic")
+        return identify(make("WristGym/Wrist-v1", seconds=3.0), seconds=3.0, seed=seed, sensor_noise="realistic")
     a, b, c = run(4), run(4), run(5)
     for field in ("estimates", "uncertainty", "scores", "twist_coefficient", "residual"):
         np.testing.assert_equal(getattr(a, field), getattr(b, field))    # bitwise, NaN == NaN
@@ -88,7 +88,7 @@ def test_seeded_determinism():
 
 
 def test_realistic_encoders_are_quantised_and_seeded():
-    env = make("WristGym/TAWE-v0", seconds=1.5)
+    env = make("WristGym/TAWE-v1", seconds=1.5)
     sensors = identification.sensor_model("realistic")
     args = (np.array([0.3, 0.1]), np.array([0.0, -0.05]), np.array([0.2, 0.3]), None, 1.0)
     record = identification._record(env, 1.5, 0, sensors, *args)
@@ -110,7 +110,7 @@ def test_realistic_encoders_are_quantised_and_seeded():
     ({"frequencies": (0.0, 0.1)}, "frequencies"), ({"gains": (float("inf"), 0.1)}, "gains"),
 ])
 def test_bad_input_names_the_parameter(kwargs, name):
-    env = make("WristGym/Wrist-v0", seconds=2.0)
+    env = make("WristGym/Wrist-v1", seconds=2.0)
     kwargs = {"seconds": 2.0, **kwargs}
     with pytest.raises(ValueError, match=name):
         identify(env, **kwargs)
@@ -122,7 +122,7 @@ def test_bad_env():
 
 
 def test_cli_identify_prints_estimates_and_truth(capsys):
-    assert main(["identify", "--env", "WristGym/Wrist-v0", "--joint", "fe-rud", "--l0", "0.09",
+    assert main(["identify", "--env", "WristGym/Wrist-v1", "--joint", "fe-rud", "--l0", "0.09",
                  "--seconds", "3", "--seed", "1"]) == 0
     out = capsys.readouterr().out
     assert "l0" in out and "±" in out and "truth 90.0000 mm" in out and "joint = fe-rud" in out

@@ -73,7 +73,7 @@ def test_residual_with_zero_action_is_the_base_controller():
 
 
 def test_residual_highpass_removes_a_steady_correction_and_reset_clears_it():
-    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=2.0)
+    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=2.0)
     spec = FrontEndSpec(task="assist", history=0, residual="pd-bmflc", residual_limit=1.0, residual_highpass_hz=1.0)
     wrapped = PolicyEnv(env, spec)
     wrapped.reset(seed=0)
@@ -89,7 +89,7 @@ def test_residual_highpass_removes_a_steady_correction_and_reset_clears_it():
     wrapped.reset(seed=0)                              # reset clears the filter: the step again
     assert np.allclose(front.torque(np.full(2, 0.5)) - front._base_action, 0.5 * alpha)
     with pytest.raises(ValueError, match="residual_highpass_hz"):
-        PolicyEnv(gymnasium.make("WristGym/Wrist-v0"), FrontEndSpec(residual="pd", residual_highpass_hz=0.0))
+        PolicyEnv(gymnasium.make("WristGym/Wrist-v1"), FrontEndSpec(residual="pd", residual_highpass_hz=0.0))
 
 
 # --- randomisation without recompilation ---------------------------------------------------------------
@@ -97,7 +97,7 @@ SETTINGS = {"tremor": "narrowband-essential", "tremor_kwargs": {"rms": 0.3}, "re
             "hand_scale": 1.15, "stiffness": (1.3, 2.0), "damping": (0.05, 0.1), "obs_noise": 1e-3}
 
 
-@pytest.mark.parametrize("env_id", ["WristGym/WristSuppress-v0", "WristGym/TAWE-v0"])
+@pytest.mark.parametrize("env_id", ["WristGym/WristSuppress-v0", "WristGym/TAWE-v1"])
 def test_randomisation_by_options_gives_the_trajectory_of_the_equivalent_kwargs(env_id):
     env = Randomized(gymnasium.make(env_id, episode_seconds=0.4))
     model = env.unwrapped.wrist.model
@@ -122,7 +122,7 @@ def test_randomisation_by_options_gives_the_trajectory_of_the_equivalent_kwargs(
 
 
 def test_randomized_draws_from_ranges_and_reports_them():
-    env = Randomized(gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.1), DEFAULT_RANGES["assist"])
+    env = Randomized(gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.1), DEFAULT_RANGES["assist"])
     seen = set()
     for seed in range(8):
         _, info = env.reset(seed=seed)

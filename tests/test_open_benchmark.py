@@ -54,7 +54,7 @@ def user_bench(tmp_path_factory):
     from stable_baselines3 import PPO
     from wrist_gym.rl.front_end import FrontEndSpec
     from wrist_gym.rl.vec_env import PolicyEnv               # what a plain SB3 .zip is read with: no window
-    env = PolicyEnv(gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.5), FrontEndSpec(history=0),
+    env = PolicyEnv(gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.5), FrontEndSpec(history=0),
                     reward_scale=0.01)
     model = PPO("MlpPolicy", env, n_steps=128, batch_size=64, n_epochs=1, seed=0, policy_kwargs={"net_arch": [16]})
     model.learn(total_timesteps=256)                                 # a tiny PPO, a few hundred steps
@@ -118,13 +118,12 @@ def test_entry_points_are_discovered_by_make(monkeypatch):
 
 # --- 2. suites as files -----------------------------------------------------------------------------------------
 def _expected_suites():
-    """The shipped suites as designed: the issue-12 realism rule on top of the issue-10/16 scenario grids."""
-    from wrist_gym.parameters import PASSIVE_IMPEDANCE
+    """The shipped suites as designed: the realism rule on top of the scenario grids, on the current ids."""
 
     def grid(envs, tasks, seconds, task="assist", device="ideal"):
         extra = {} if device == "ideal" else dict(sensors=device, actuator=device, cuff=device)
         return [(f"{env.split('/')[1]}:{ref}+{tremor}", env, tremor, ref, seconds, task,
-                 dict(tremor=tremor, reference=ref, episode_seconds=seconds, **PASSIVE_IMPEDANCE, **extra))
+                 dict(tremor=tremor, reference=ref, episode_seconds=seconds, **extra))
                 for env in envs for ref, tremor in tasks]
 
     pd, et = "narrowband-parkinsonian", "narrowband-essential"
@@ -136,9 +135,9 @@ def _expected_suites():
                              "realistic"), ("none", "damping", "bmflc", "pd-lowpass", "mpc-bmflc"), 3, "suppress"),
         "suppress-smoke": (2, grid(("WristGym/WristSuppress-v0",), (("hold", pd),), 2.0, "suppress", "realistic"),
                            ("none", "damping", "bmflc"), 1, "suppress"),
-        "default": (3, grid(("WristGym/Wrist-v0", "WristGym/TAWE-v0"), default, 5.0),
+        "default": (4, grid(("WristGym/Wrist-v1", "WristGym/TAWE-v1"), default, 5.0),
                     ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "smc"), 3, "assist"),
-        "smoke": (2, grid(("WristGym/Wrist-v0",), (("hold", pd),), 2.0), ("none", "pd", "mpc"), 1, "assist"),
+        "smoke": (3, grid(("WristGym/Wrist-v1",), (("hold", pd),), 2.0), ("none", "pd", "mpc"), 1, "assist"),
     }
 
 
@@ -254,7 +253,7 @@ def test_record_filter_records_only_the_matching_episodes(tmp_path, monkeypatch)
     monkeypatch.setattr(runner, "plot", lambda *a, **k: None)
     run_suite("smoke", controllers=["pd"], seeds=3, out=tmp_path, record_filter="*|pd|1", progress=False)
     assert sorted(p.name for p in (tmp_path / "recordings").iterdir()) == [
-        "smoke_v2__Wrist-v0-hold_narrowband-parkinsonian__pd__1.rrd"]
+        "smoke_v3__Wrist-v1-hold_narrowband-parkinsonian__pd__1.rrd"]
     result = _cli("bench", "--help")
     assert "--record-filter" in result.stdout and "--executor" in result.stdout and "--policy" in result.stdout
 
@@ -285,8 +284,8 @@ def test_report_rebuilds_summary_and_figures_from_the_results_alone(user_bench, 
     result = _cli("report", str(copy))
     assert result.returncode == 0, result.stderr[-3000:]
     assert (copy / "summary.md").read_text() == (out / "summary.md").read_text()
-    figures = {"bars.png", "tradeoff.png", "traces.png", "psd_Wrist-v0-hold_narrowband-parkinsonian.png",
-               "traces_Wrist-v0-hold_narrowband-parkinsonian.png"}
+    figures = {"bars.png", "tradeoff.png", "traces.png", "psd_Wrist-v1-hold_narrowband-parkinsonian.png",
+               "traces_Wrist-v1-hold_narrowband-parkinsonian.png"}
     assert figures <= {p.name for p in copy.iterdir()}
     assert all((copy / f).stat().st_size > 10_000 for f in figures)
     assert pathlib.Path(copy / "results.parquet").exists()

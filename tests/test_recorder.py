@@ -36,7 +36,7 @@ def read(path):
     return series, properties
 
 
-def record_episode(path, env_id="WristGym/Wrist-v0", seconds=0.3, controller="pd"):
+def record_episode(path, env_id="WristGym/Wrist-v1", seconds=0.3, controller="pd"):
     """Record one episode; returns what the env and the controller said at every step, to compare with the file."""
     env = wrist_gym.RerunRecorder(gymnasium.make(env_id, episode_seconds=seconds, reference="eq33"), path,
                                   properties={"scenario": "test", "controller": controller})
@@ -64,7 +64,7 @@ def scalars(series, entity):
     return np.array(times) / 1e9, np.array([v[0] for v in values["Scalars:scalars"]])
 
 
-@pytest.mark.parametrize("env_id", ["WristGym/Wrist-v0", "WristGym/TAWE-v0"])
+@pytest.mark.parametrize("env_id", ["WristGym/Wrist-v1", "WristGym/TAWE-v1"])
 def test_recording_round_trip(tmp_path, env_id):
     path = tmp_path / "episode.rrd"
     log = record_episode(path, env_id)
@@ -74,7 +74,7 @@ def test_recording_round_trip(tmp_path, env_id):
     assert properties["controller"] == "pd" and properties["scenario"] == "test"
     assert properties["seed"] == "3" and properties["status"] == "complete" and properties["env_id"] == env_id
     bodies = ["/world/bodies/hand", "/world/bodies/focal_rod_pos", "/world/bodies/focal_rod_neg"]
-    if env_id.endswith("TAWE-v0"):
+    if env_id.endswith("TAWE-v1"):
         bodies += [f"/world/bodies/tawe_link{i}" for i in range(1, 5)]
     for entity in bodies + ["/plots/angles/q1", "/plots/angles/rho2", "/plots/tremor/fe", "/plots/control/rud",
                             "/plots/reward/total", "/plots/reward/tracking", "/plots/reward/effort"]:
@@ -125,7 +125,7 @@ def test_recording_logs_the_tremor_estimate_and_qp_iterations(tmp_path):
 
 def test_recording_closes_cleanly_on_an_exception(tmp_path):
     path = tmp_path / "aborted.rrd"
-    env = wrist_gym.RerunRecorder(gymnasium.make("WristGym/Wrist-v0", episode_seconds=1.0), path)
+    env = wrist_gym.RerunRecorder(gymnasium.make("WristGym/Wrist-v1", episode_seconds=1.0), path)
     env.reset(seed=0)
     for _ in range(10):
         env.step(np.zeros(2))

@@ -19,7 +19,7 @@ from wrist_gym.recorder import EpisodeRecording  # noqa: E402
 
 
 def recorder(path, seconds=0.05, **kwargs):
-    return wrist_gym.RerunRecorder(gymnasium.make("WristGym/Wrist-v0", episode_seconds=seconds), path, **kwargs)
+    return wrist_gym.RerunRecorder(gymnasium.make("WristGym/Wrist-v1", episode_seconds=seconds), path, **kwargs)
 
 
 def record(path, steps=5, seed=0, **kwargs):
@@ -43,7 +43,7 @@ def test_a_second_recording_on_an_existing_path_is_refused_unless_overwrite(tmp_
     with pytest.raises(FileExistsError, match="episode.rrd exists: pass overwrite=True"):
         recorder(path)
     with pytest.raises(FileExistsError, match="overwrite=True"):      # the lower-level class refuses too
-        EpisodeRecording(gymnasium.make("WristGym/Wrist-v0").unwrapped.model, path)
+        EpisodeRecording(gymnasium.make("WristGym/Wrist-v1").unwrapped.model, path)
     assert path.read_bytes() == before and not path.with_name("episode.rrd.partial").exists()
     record(path, steps=3, seed=2, overwrite=True)                     # explicit: replaced
     _, properties = read(path)
@@ -98,7 +98,7 @@ import numpy as np
 import wrist_gym
 
 def main():
-    env = wrist_gym.RerunRecorder(gymnasium.make("WristGym/Wrist-v0", episode_seconds=1.0), sys.argv[1],
+    env = wrist_gym.RerunRecorder(gymnasium.make("WristGym/Wrist-v1", episode_seconds=1.0), sys.argv[1],
                                   properties={"scenario": "crash"}, flush_every=100)
     env.reset(seed=0)
     times = []
@@ -159,7 +159,7 @@ def test_a_killed_process_leaves_the_flushed_rows_in_the_partial_file(tmp_path):
 
 def test_bad_recorder_input_raises_naming_the_parameter(tmp_path):
     (tmp_path / "file").write_text("")
-    model = gymnasium.make("WristGym/Wrist-v0").unwrapped.model
+    model = gymnasium.make("WristGym/Wrist-v1").unwrapped.model
     with pytest.raises(TypeError, match="path must be a str or os.PathLike"):
         recorder(3)
     with pytest.raises(ValueError, match="path .* is a folder"):

@@ -157,9 +157,9 @@ def test_resume_only_appends_and_a_torn_tail_is_quarantined(tmp_path, fake_episo
 
 def test_corrupted_and_foreign_lines_are_quarantined_and_reported(tmp_path, fake_episodes, capsys):
     good = fake_record(smoke_task(0, out=tmp_path))
-    missing = dict(good, key="smoke@v1|Wrist-v0:hold+parkinsonian|pd|1", seed=1)
+    missing = dict(good, key="smoke@v1|Wrist-v1:hold+parkinsonian|pd|1", seed=1)
     del missing["control_rms"]
-    wrong_type = dict(good, key="smoke@v1|Wrist-v0:hold+parkinsonian|pd|2", seed=2, steps="10")
+    wrong_type = dict(good, key="smoke@v1|Wrist-v1:hold+parkinsonian|pd|2", seed=2, steps="10")
     bad = ["{not json", "42", "{}", json.dumps(missing), json.dumps(wrong_type), "[1, 2]"]
     (tmp_path / "results.jsonl").write_text("\n".join([json.dumps(good), *bad]) + "\n")
     for _ in range(2):                                                  # reported each time, kept once
@@ -400,7 +400,7 @@ def mean_tracking_error(ctrl, env, seed):
 
 
 def test_a_controller_without_reset_tracks_like_one_with_reset():
-    env = gymnasium.make("WristGym/Wrist-v0", tremor="none", reference="eq33", episode_seconds=1.0)
+    env = gymnasium.make("WristGym/Wrist-v1", tremor="none", reference="eq33", episode_seconds=1.0)
     ctrl = controllers.make("mpc", env)
     ctrl.reset(seed=0)
     with_reset = mean_tracking_error(ctrl, env, 0)
@@ -410,7 +410,7 @@ def test_a_controller_without_reset_tracks_like_one_with_reset():
 
 
 def test_act_before_reset_and_a_wrong_env_say_what_to_do():
-    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.1)
+    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.1)
     obs, info = env.reset(seed=0)
     for name in ("none", "pd", "mpc"):
         with pytest.raises(RuntimeError, match="call ctrl.reset"):
@@ -465,7 +465,7 @@ CONTROLLER_SETTINGS = [
 
 @pytest.mark.parametrize("name,kwargs,match", CONTROLLER_SETTINGS, ids=[m for *_, m in CONTROLLER_SETTINGS])
 def test_every_bad_controller_setting_raises_naming_it(name, kwargs, match):
-    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.1)
+    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.1)
     with pytest.raises(ValueError, match=match):
         controllers.make(name, env, **kwargs)
 
@@ -473,7 +473,7 @@ def test_every_bad_controller_setting_raises_naming_it(name, kwargs, match):
 # --- the recorder ------------------------------------------------------------------------------------------
 def test_a_recorder_that_raised_fails_cleanly_before_stepping(tmp_path, monkeypatch):
     pytest.importorskip("rerun")
-    env = wrist_gym.RerunRecorder(gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.2), tmp_path / "e.rrd")
+    env = wrist_gym.RerunRecorder(gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.2), tmp_path / "e.rrd")
     env.reset(seed=0)
     calls = [0]
     original = env.recording.log_step

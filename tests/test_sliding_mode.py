@@ -1,4 +1,4 @@
-"""Sliding-mode control (``smc``) on Wrist-v0 and TAWE-v0: holding under tremor, tracking Eq. 33, chattering."""
+"""Sliding-mode control (``smc``) on Wrist-v1 and TAWE-v1: holding under tremor, tracking Eq. 33, chattering."""
 import gymnasium
 import numpy as np
 import pytest

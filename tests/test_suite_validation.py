@@ -20,7 +20,7 @@ seeds = 1
 controllers = ["none", "pd"]
 
 [scenarios]
-envs = ["WristGym/Wrist-v0"]
+envs = ["WristGym/Wrist-v1"]
 tasks = [["hold", "parkinsonian"]]
 episode_seconds = 0.2
 '''
@@ -88,10 +88,10 @@ def test_the_limit_is_raised_only_explicitly(tmp_path, monkeypatch):
     (lambda t: "colour = 'red'\n" + t, ["unknown key(s) colour", "valid keys: name (", "seeds (an integer"]),
     (lambda t: t.replace("episode_seconds = 0.2", "episode_seconds = 0.2\nepisode_second = 0.4"),
      ["scenarios.episode_second", "valid keys of [scenarios]: envs", "episode_seconds (a number"]),
-    (lambda t: t.replace('envs = ["WristGym/Wrist-v0"]', 'envs = "WristGym/Wrist-v0"'),
-     ["scenarios.envs must be a non-empty list of env ids", "'WristGym/Wrist-v0'"]),
-    (lambda t: t.replace('envs = ["WristGym/Wrist-v0"]', 'envs = ["WristGym/Wirst-v0"]'),
-     ["unknown env id(s) ['WristGym/Wirst-v0']", "WristGym/TAWE-v0"]),
+    (lambda t: t.replace('envs = ["WristGym/Wrist-v1"]', 'envs = "WristGym/Wrist-v1"'),
+     ["scenarios.envs must be a non-empty list of env ids", "'WristGym/Wrist-v1'"]),
+    (lambda t: t.replace('envs = ["WristGym/Wrist-v1"]', 'envs = ["WristGym/Wirst-v0"]'),
+     ["unknown env id(s) ['WristGym/Wirst-v0']", "WristGym/TAWE-v1"]),
     (lambda t: t.replace('[["hold", "parkinsonian"]]', '[["hold", "parkinson"]]'),
      ["scenarios.tasks[0][1] (the tremor)", "'narrowband-parkinsonian'"]),
     (lambda t: t.replace('[["hold", "parkinsonian"]]', '["hold", "parkinsonian"]'),
@@ -149,12 +149,12 @@ def test_a_realistic_device_takes_a_table_of_options_and_keeps_it(tmp_path):
     kwargs = suite.scenarios[0].env_kwargs()
     assert kwargs["cuff"] == {"stiffness": 40.0} and kwargs["sensors"] == kwargs["actuator"] == "realistic"
     import gymnasium
-    env = gymnasium.make("WristGym/Wrist-v0", **kwargs)
+    env = gymnasium.make("WristGym/Wrist-v1", **kwargs)
     assert env.unwrapped.cuff.spec["stiffness"] == 40.0 and env.unwrapped.cuff.spec["inertia"] == 2e-4
 
 
 def test_a_nested_table_of_env_kwargs_reaches_the_env_as_a_dict(tmp_path):
-    text = (BASE.replace('task = "assist"', 'task = "suppress"').replace("Wrist-v0", "WristSuppress-v0")
+    text = (BASE.replace('task = "assist"', 'task = "suppress"').replace("Wrist-v1", "WristSuppress-v0")
             + "[env_kwargs.person_kwargs]\nactivation_time = 0.02\n[grid]\n[grid.params]\ntremor_rms = [0.1, 0.2]\n")
     suite = suites.load_suite(_write(tmp_path, text))
     for scenario in suite.scenarios:
@@ -177,7 +177,7 @@ def test_tremor_hz_moves_a_narrow_band_presets_centre_range_with_its_band(tmp_pa
     import gymnasium
     for scenario in suite.scenarios:
         hz = scenario.param_dict()["tremor_hz"]
-        tremor = gymnasium.make("WristGym/Wrist-v0", **scenario.env_kwargs()).unwrapped.tremor
+        tremor = gymnasium.make("WristGym/Wrist-v1", **scenario.env_kwargs()).unwrapped.tremor
         assert sum(tremor.band) / 2 == pytest.approx(hz) and scenario.band == pytest.approx(tremor.band)
         low, high = tremor.centre_range
         assert tremor.band[0] <= low < hz < high <= tremor.band[1] and high - low == pytest.approx(1.5)
@@ -200,7 +200,7 @@ def test_an_impossible_combination_is_refused_before_the_first_episode_with_its_
         suites.check_envs(suite)
     message = str(caught.value)
     assert "1 scenario run(s) cannot start" in message and "drift_hz" in message and str(path) in message
-    assert "Wrist-v0:hold+parkinsonian[tremor_kwargs.drift_hz=3.5]" in message and "=0.5]" not in message
+    assert "Wrist-v1:hold+parkinsonian[tremor_kwargs.drift_hz=3.5]" in message and "=0.5]" not in message
     ran = []
     monkeypatch.setattr(runner, "run_episode", lambda task: ran.append(task))
     with pytest.raises(SuiteError, match=r"drift_hz=3\.5"):

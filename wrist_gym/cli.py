@@ -251,13 +251,13 @@ def build_parser() -> argparse.ArgumentParser:
     identify = sub.add_parser(
         "identify", help="identify a simulated patient's wrist (c0, kc, l0, joint type) from a calibration motion",
         description="Drive a slow Lissajous calibration motion through the device, record what its sensors see "
-                    "(TAWE-v0: the six exo encoders through the exo's own forward kinematics, and the motor "
-                    "torques; Wrist-v0: an IMU pair and the device torque) and fit the wrist: joint type from "
+                    "(TAWE-v1: the six exo encoders through the exo's own forward kinematics, and the motor "
+                    "torques; Wrist-v1: an IMU pair and the device torque) and fit the wrist: joint type from "
                     "the twist pattern (the paper's r_zθ), c0 and kc from the centre path (TAWE only: IMUs do "
                     "not see translation), l0 from the holding torque. Prints estimates ± standard error and "
                     "the simulation's truth. --population N prints the accuracy table over N patients instead.")
-    identify.add_argument("--env", default="WristGym/TAWE-v0", choices=("WristGym/TAWE-v0", "WristGym/Wrist-v0"),
-                          help="the device: TAWE-v0 (exo encoders, default) or Wrist-v0 (an IMU pair)")
+    identify.add_argument("--env", default="WristGym/TAWE-v1", choices=("WristGym/TAWE-v1", "WristGym/Wrist-v1"),
+                          help="the device: TAWE-v1 (exo encoders, default) or Wrist-v1 (an IMU pair)")
     identify.add_argument("--joint", default="ellipsoidal",
                           choices=("ellipsoidal", "fe-rud", "rud-fe", "double-universal"),
                           help="the simulated patient's joint (the truth)")

@@ -10,11 +10,11 @@ Sensors (the wrist angles a controller gets are an *estimate*, never the simulat
 =================  ======================================  =================================================
 device             realistic model                         values (source / reasoning)
 =================  ======================================  =================================================
-Wrist-v0: IMUs     relative orientation of a forearm and    angle noise 0.1° sd (fused 9-axis IMUs, static
+Wrist-v1: IMUs     relative orientation of a forearm and    angle noise 0.1° sd (fused 9-axis IMUs, static
 on forearm and     a hand IMU: white noise + a bias that     accuracy 0.1–0.5°), bias random walk 0.02°/√s
 hand               drifts (random walk); rates from the      (drift of fused heading/tilt), gyro noise 0.3 °/s
                    gyros: white noise + a constant bias     sd and bias U(±0.2) °/s (MEMS gyros)
-TAWE-v0: joint     the six 14-bit joint encoders J1..J6,     quantum 2π/2¹⁴ = 3.8e-4 rad per joint; the cuff
+TAWE-v1: joint     the six 14-bit joint encoders J1..J6,     quantum 2π/2¹⁴ = 3.8e-4 rad per joint; the cuff
 encoders           quantised, through the exoskeleton's     strapped on at neutral (its orientation on the
                    own forward kinematics (assets/tawe.xml  hand known); the nominal (ellipsoidal) joint's
                    alone) to the cuff's, hence the hand's,  (q1, q2) = (θy, θx) of R = Rz Ry Rx; rates by
@@ -35,7 +35,7 @@ current loop as a first-order lag of time constant ``time_constant`` (realistic:
 Cuff: the soft tissue and strap between device and hand as a torsional spring–damper in the wrist's (FE, RUD)
 coordinates, between a motor-side inertia and the hand: τ_hand = k(θ_m − q) + b(θ̇_m − q̇),
 J θ̈_m = τ_device − τ_hand (realistic: k = 20 N·m/rad, b = 0.2 N·m·s/rad, J = 2e-4 kg·m² reflected; soft
-tissue under a cuff is 1–10 kN/m, i.e. 10–60 N·m/rad about the wrist at 5–8 cm lever arms). On TAWE-v0 the
+tissue under a cuff is 1–10 kN/m, i.e. 10–60 N·m/rad about the wrist at 5–8 cm lever arms). On TAWE-v1 the
 exoskeleton's links stay on the hand side of the spring (the weld is kept; documented simplification).
 
 Bounds, checked at construction (a ``ValueError`` names the option, its value and the valid range): every

@@ -11,18 +11,18 @@ Calibration motion
     ``frequencies``; one full figure in 10 s), tracked by a PD on the wrist angles the device estimates from
     its own sensors (the zyx angles (θy, θx) of the sensed hand rotation, joint-type agnostic) plus the
     *nominal* wrist's gravity compensation (population defaults :data:`NOMINAL`), in the env's action units:
-    Wrist-v0 applies the wrist torque directly, TAWE-v0 maps it to motor torques with J_u of the nominal
+    Wrist-v1 applies the wrist torque directly, TAWE-v1 maps it to motor torques with J_u of the nominal
     wrist at neutral. The tracking need not be good: the fit only needs the motion to sweep the ROM.
 
 What the sensors see
-    TAWE-v0: the six joint encoders J1..J6, turned into the hand-cuff pose by the exoskeleton's own forward
+    TAWE-v1: the six joint encoders J1..J6, turned into the hand-cuff pose by the exoskeleton's own forward
     kinematics (``assets/tawe.xml`` compiled alone: the maker's model of the TAWE, base frame aligned with
     the forearm, gravity along −x as the forearm is horizontal, palm down), plus the motor torques at J1, J2.
     The cuff is strapped on with the wrist at neutral and the exo at its published neutral angles
     (0, 45, −90, 45, 0, 0)°, so the cuff's orientation in the hand is known; where the cuff sits relative to
     the (internal) ellipsoid centre is fitted (3 parameters r_c, plus a constant 3-vector b for the mounting).
-    Wrist-v0: an IMU on the forearm and one on the hand (their orientations), and the device torque on
-    (FE, RUD). Orientations alone do not see the centre's translation, so on Wrist-v0 c0 and kc are *not
+    Wrist-v1: an IMU on the forearm and one on the hand (their orientations), and the device torque on
+    (FE, RUD). Orientations alone do not see the centre's translation, so on Wrist-v1 c0 and kc are *not
     observable* (reported as NaN with infinite uncertainty); the joint type and l0 are.
 
 Sensor imperfections (``sensor_noise``; None or ``"ideal"``: exact; ``"realistic"``: :data:`REALISTIC`;
@@ -51,7 +51,7 @@ Method
        (Gauss-Newton in q); the residual is the twist each variant cannot explain. Reported as well:
        β of r_zθ = β sin(θy/2) sin(θx/2) (least squares on the sensed zyx angles), which Eqs. 5-8 predict to
        be 0 (ellipsoidal), +1 (fe-rud), −1 (rud-fe), +½ (double-universal).
-    2. *Centre path* (TAWE-v0): for each variant, the cuff displacement b + c0·h(q; kc) + R(q) r_c, with
+    2. *Centre path* (TAWE-v1): for each variant, the cuff displacement b + c0·h(q; kc) + R(q) r_c, with
        c0·h = q_d − c0 ẑ of Eqs. 9-11, is fitted by separable least squares (linear in c0, r_c, b; a bounded
        1-D search in kc). Standard errors from the Jacobian and the residual variance, inflated by the
        residuals' correlation time (an effective number of independent samples).
@@ -59,12 +59,12 @@ Method
        of each variant, with the noise variance of the best one and scaled by the effective fraction of
        independent samples; the estimate is the best-scoring variant.
     4. *l0* from the holding torque vs posture (gravity on): the generalized torque the device exerts on
-       (q1, q2) (TAWE-v0: Gᵀ(u − τ_exo), G = J_exo⁻¹ J_cuff from the exo's own model and the fitted wrist,
+       (q1, q2) (TAWE-v1: Gᵀ(u − τ_exo), G = J_exo⁻¹ J_cuff from the exo's own model and the fitted wrist,
        τ_exo the exo's own inverse dynamics) balances −g(q) + M q̈ + C q̇ of the identified wrist; −g is
        linear in l0 given the hand mass, which the device must be told (``hand_mass``, default 1 kg, the
        paper's Eq. 32): statics identify the static moment m·l0. The hand's inertia uses the nominal
        Φ = diag(3, 3, 1.5)e-3 kg·m² (a 2nd-order effect for the slow motion); a passive wrist stiffness and
-       damping on (q1, q2) are fitted alongside as nuisance parameters. Wrist-v0 uses the nominal c0 = 0.02 m,
+       damping on (q1, q2) are fitted alongside as nuisance parameters. Wrist-v1 uses the nominal c0 = 0.02 m,
        kc = 1.5 for the small centre term of g. The l0 standard error adds the torque sensor's gain
        uncertainty (``torque_scale``) in quadrature: a gain error is invisible in the residuals.
 
@@ -614,7 +614,7 @@ def fit(record: dict[str, Any], hand_mass: float = 1.0, torque_scale: float = 0.
 def _check_env(env):
     base = getattr(env, "unwrapped", None)
     if base is None or not hasattr(base, "wrist") or not hasattr(base, "control_dt"):
-        raise ValueError(f"env must be a wrist-gym environment (WristGym/Wrist-v0 or WristGym/TAWE-v0), got {env!r}")
+        raise ValueError(f"env must be a wrist-gym environment (WristGym/Wrist-v1 or WristGym/TAWE-v1), got {env!r}")
     return base
 
 
@@ -626,15 +626,15 @@ def identify(env: gymnasium.Env, seconds: float = 10.0, seed: int = 0,
     """Identify the wrist of ``env``'s patient from a calibration motion through the device.
 
     Args:
-        env: a ``WristGym/TAWE-v0`` or ``WristGym/Wrist-v0`` env (``gymnasium.make`` or the class), made with
+        env: a ``WristGym/TAWE-v1`` or ``WristGym/Wrist-v1`` env (``gymnasium.make`` or the class), made with
             ``episode_seconds >= seconds``; the device's sensors decide what can be identified (module doc).
         seconds: calibration length (s, > 1.5; the first second is the ramp-in).
         seed: seeds the env's reset and the sensor imperfections (int >= 0).
         sensor_noise: None/"ideal", "realistic", or a dict of overrides (keys of :data:`IDEAL`).
         hand_mass: the hand mass the device is told (kg): the holding torque gives m·l0.
         amplitude, centre, frequencies: the Lissajous (rad, rad, Hz) of (FE, RUD).
-        gains: PD (Kp N·m/rad, Kd N·m·s/rad) on the sensed wrist angles; default (15, 0.6) on TAWE-v0's
-            encoders, (6, 0.25) on Wrist-v0's noisier IMUs (plus the nominal wrist's gravity compensation).
+        gains: PD (Kp N·m/rad, Kd N·m·s/rad) on the sensed wrist angles; default (15, 0.6) on TAWE-v1's
+            encoders, (6, 0.25) on Wrist-v1's noisier IMUs (plus the nominal wrist's gravity compensation).
         report_truth: attach the simulation's true parameters to the result (report only; never fitted).
     """
     base = _check_env(env)
