@@ -25,6 +25,7 @@ import numpy as np
 
 import wrist_gym  # noqa: F401
 from wrist_gym import controllers
+from wrist_gym.controllers.rollout import rollout
 
 from .metrics import FS_DEFAULT, band_power, tremor_band
 
@@ -48,22 +49,15 @@ def episode(env_id: str, name: str, kwargs: Mapping[str, Any], seconds: float, s
             **env_kwargs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     env = gymnasium.make(env_id, episode_seconds=seconds, **env_kwargs)
     ctrl = controllers.make(name, env, **kwargs)
-    obs, info = env.reset(seed=seed)
-    ctrl.reset(seed=seed)
-    angles, errors, cpu = [], [], []
     gc.collect()
-    while True:
-        start = time.thread_time()
-        action = ctrl.act(obs, info)
-        cpu.append(time.thread_time() - start)
-        obs, _, terminated, truncated, info = env.step(action)
-        angles.append(info["angles"])
-        errors.append(info["angles"] - info["reference"])
-        if terminated or truncated:
-            break
+    # the CPU time of each act() (the rollout's clock), and the controller's own wall-clock stats beside it
+    run = rollout(env, ctrl, seed=seed, fields={"angles": "angles", "reference": "reference"}, name=name,
+                  clock=time.thread_time)
+    angles, errors, cpu, terminated = run.log["angles"], run.log["angles"] - run.log["reference"], run.compute_s, \
+        run.terminated
     wall, cpu = np.asarray(ctrl._times), np.asarray(cpu)
     times, other = (wall, cpu) if CLOCK == "wall" else (cpu, wall)
-    return np.array(angles), np.array(errors), times, other, terminated
+    return angles, errors, times, other, terminated
 
 
 def timing(times: npt.ArrayLike) -> tuple[float, float, float, float]:

@@ -50,7 +50,7 @@ def episode(task: tuple[Any, ...]) -> tuple[tuple[Any, ...], float, bool]:
 
     import wrist_gym
     from wrist_gym import controllers
-    from wrist_gym.tasks import device_info
+    from wrist_gym.controllers.rollout import rollout
 
     from .metrics import band_power, tremor_band
     env_id, controller, condition, seed, seconds = task
@@ -60,15 +60,8 @@ def episode(task: tuple[Any, ...]) -> tuple[tuple[Any, ...], float, bool]:
         ctrl_kwargs = {}
     env = gymnasium.make(env_id, reference="hold", episode_seconds=seconds, **env_kwargs)
     ctrl = controllers.make(controller, env, **ctrl_kwargs)
-    obs, info = env.reset(seed=seed)
-    ctrl.reset(seed=seed)
-    suppress = env.unwrapped.task.name == "suppress"
-    angles, terminated, truncated = [], False, False
-    while not (terminated or truncated):
-        obs, _, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info) if suppress else info))
-        angles.append(info["angles"])
-    angles = np.asarray(angles)
-    ended = bool(terminated or info["unstable"])
+    run = rollout(env, ctrl, seed=seed, fields={"angles": "angles"}, name=controller)
+    angles, ended = run.log["angles"], run.ended_early
     fs = 1.0 / env.unwrapped.control_dt
     power = band_power(angles[int(fs):], fs, tremor_band(env_kwargs["tremor"])) if len(angles) > 2 * fs else np.nan
     return task, power, ended

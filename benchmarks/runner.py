@@ -79,8 +79,7 @@ def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
     import wrist_gym  # noqa: F401  (registers the environments)
     from wrist_gym import controllers
 
-    from wrist_gym.controllers.base import check_action
-    from wrist_gym.tasks import device_info
+    from wrist_gym.controllers.rollout import rollout
 
     suite, scenario, controller_name, seed, out, record = task
     env_id, env_kwargs, runs = scenario.run_spec(controller_name)
@@ -94,34 +93,16 @@ def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
     ctrl = controllers.make(runs, env, **(scenario.controller_kwargs(runs) if runs != "none" else {}))
     if record:
         env.attach_controller(ctrl)                  # its tremor estimate and QP iterations in the recording
-    obs, info = env.reset(seed=seed)
-    ctrl.reset(seed=seed)
-    fields = ("angles", "reference", "action", "applied", "tremor", "limit_violation")
+    fields = dict(angles="angles", reference="reference", action="action", applied="applied_torque",
+                  tremor="tremor_torque", limit_violation="limit_violation")
     if suppress:
-        fields += ("velocities", "wrist_torque", "muscle")
-    rows = {k: [] for k in fields}
-    who = f"controller {controller_name!r}"
-    compute = []                           # the runner's own clock around each act() call: no controller skips it
-    clock = time.perf_counter
-    start = clock()
-    terminated = truncated = False
-    while not (terminated or truncated):
-        # in suppress, a controller gets only what a worn device knows (no intent, no tremor)
-        seen = device_info(info) if suppress else info
-        before = clock()
-        action = ctrl.act(obs, seen)
-        compute.append(clock() - before)
-        action = check_action(action, who)         # NaN, ±inf or a wrong shape fails the episode, named
-        obs, reward, terminated, truncated, info = env.step(action)
-        rows["angles"].append(info["angles"]), rows["reference"].append(info["reference"])
-        rows["action"].append(action), rows["applied"].append(info["applied_torque"])
-        rows["tremor"].append(info["tremor_torque"]), rows["limit_violation"].append(info["limit_violation"])
-        if suppress:
-            rows["velocities"].append(info["velocities"]), rows["muscle"].append(info["muscle_torque"])
-            rows["wrist_torque"].append(info["device_torque"])
-    wall = time.perf_counter() - start
+        fields.update(velocities="velocities", wrist_torque="device_torque", muscle="muscle_torque")
+    # the one rollout loop: in suppress the controller sees only what a worn device knows; the clock runs
+    # around each act() call (no controller skips it); a non-finite or misshapen action fails the episode
+    episode = rollout(env, ctrl, seed=seed, fields=fields, name=controller_name)
     env.close()
-    log = {k: np.asarray(v, float) for k, v in rows.items()}
+    log, wall, terminated, info = episode.log, episode.wall_s, episode.terminated, episode.info
+    compute = episode.compute_s
     fs = 1.0 / env.unwrapped.control_dt
     key = episode_key(suite, scenario, controller_name, seed)
     folder = pathlib.Path(out) / "trajectories"
@@ -129,7 +110,7 @@ def run_episode(task: tuple[Any, ...]) -> dict[str, Any]:
     partial = folder / f".{_safe_name(key)}.partial.npz"        # complete or absent: another episode reads it
     np.savez_compressed(partial, fs=fs, **log)
     partial.replace(folder / f"{_safe_name(key)}.npz")
-    compute = np.asarray(compute) if compute else np.zeros(1)
+    compute = compute if compute.size else np.zeros(1)
     band = scenario.band
     metrics = episode_metrics(log, fs, scenario.tremor, band)
     if suppress:

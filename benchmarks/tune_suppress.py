@@ -38,19 +38,13 @@ def episode(reference: str, tremor: str, name: str, seed: int | None, seconds: f
 
     import wrist_gym  # noqa: F401
     from wrist_gym import controllers
-    from wrist_gym.tasks import device_info
+    from wrist_gym.controllers.rollout import rollout
     device = DEVICE if name != "none" else {}           # the reference runs wear no device
     env = gymnasium.make(ENV_ID, reference=reference, tremor=tremor, episode_seconds=seconds, **device)
     ctrl = controllers.make(name, env, **(dict(model="nominal", **kwargs) if name != "none" else {}))
-    obs, info = env.reset(seed=seed)
-    ctrl.reset(seed=seed)
-    rows = {k: [] for k in ("angles", "velocities", "wrist_torque", "muscle")}
-    terminated = truncated = False
-    while not (terminated or truncated):
-        obs, _, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info)))
-        rows["angles"].append(info["angles"]), rows["velocities"].append(info["velocities"])
-        rows["wrist_torque"].append(info["device_torque"]), rows["muscle"].append(info["muscle_torque"])
-    return {k: np.asarray(v) for k, v in rows.items()}, bool(terminated or info["unstable"])
+    run = rollout(env, ctrl, seed=seed, fields={"angles": "angles", "velocities": "velocities",
+                                                "wrist_torque": "device_torque", "muscle": "muscle_torque"}, name=name)
+    return run.log, run.ended_early
 
 
 def evaluate(name: str, seeds: Sequence[int], **kwargs: Any) -> tuple[float, float, int]:

@@ -12,6 +12,7 @@ import gymnasium
 
 import wrist_gym
 from wrist_gym import controllers
+from wrist_gym.controllers.rollout import rollout
 from wrist_gym.extras import require
 from wrist_gym.rl.controller import register_policy
 
@@ -21,17 +22,20 @@ gymnasium.register_envs(wrist_gym)
 def main(config: str = "smoke", steps: int | None = None, out: str = "out/example-train") -> pathlib.Path:
     require("rl", "examples/train_policy.py")
     from wrist_gym.rl.configs import get_config
-    from wrist_gym.rl.front_end import controller_info
     from wrist_gym.rl.train import train
     path = train(config, out, steps=steps, seed=0)
     settings = get_config(config)                      # run it where it was trained: its env id and env kwargs
     env = gymnasium.make(settings["env_id"], episode_seconds=0.5, **settings["env_kwargs"])
     name = register_policy(path)
     policy = controllers.make(name, env, **settings["controller_kwargs"])
-    obs, info = env.reset(seed=1)
-    policy.reset(seed=1)
-    for _ in range(10):                                # a suppress controller sees the device's info only
-        obs, reward, terminated, truncated, info = env.step(policy.act(obs, controller_info(env, info)))
+    # the one rollout loop (a suppress controller sees the device's info only), for 10 steps of the policy
+    steps = []
+
+    def ten_steps(obs, info):
+        steps.append(info["time"])
+        return len(steps) < 10                         # False ends the episode
+
+    info = rollout(env, policy, seed=1, on_step=ten_steps).info
     print(f"trained {path} ({config}); {name} acts: {info['applied_torque']}")
     return path
 

@@ -12,8 +12,8 @@ import time
 from typing import Any
 
 from . import controllers
+from .controllers.rollout import rollout
 from .display import NO_DISPLAY, has_display
-from .tasks import device_info
 
 
 def view(env: Any, seconds: float | None = None, controller: str = "none") -> None:
@@ -23,18 +23,20 @@ def view(env: Any, seconds: float | None = None, controller: str = "none") -> No
     import mujoco.viewer
     base = env.unwrapped
     ctrl = controllers.make(controller, env)
-    obs, info = env.reset(seed=0)
-    ctrl.reset()
-    suppress = base.task.name == "suppress"
+    elapsed, seed = 0.0, 0
     with mujoco.viewer.launch_passive(base.model, base.data) as handle:
-        start = time.perf_counter()
-        while handle.is_running() and (seconds is None or base._step_index * base.dt < seconds):
-            obs, _, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info) if suppress else info))
-            if terminated or truncated:
-                obs, info = env.reset()
-                ctrl.reset()
-                start = time.perf_counter()
-            handle.sync()
-            lag = base._step_index * base.dt - (time.perf_counter() - start)
-            if lag > 0:
-                time.sleep(lag)
+        def running(episode_time=0.0):
+            return handle.is_running() and (seconds is None or elapsed + episode_time < seconds)
+
+        while running():
+            start = time.perf_counter()
+
+            def pace(obs, info):                     # shown at wall-clock speed; False ends the episode
+                handle.sync()
+                lag = info["time"] - (time.perf_counter() - start)
+                if lag > 0:
+                    time.sleep(lag)
+                return running(info["time"])
+
+            elapsed += rollout(env, ctrl, seed=seed, on_step=pace).info["time"]
+            seed += 1                                # the next episode when one ends (out of the ROM, or its end)

@@ -9,7 +9,9 @@ from typing import TYPE_CHECKING
 import gymnasium
 import numpy as np
 
-from .front_end import FrontEndSpec, PolicyFrontEnd, controller_info
+from wrist_gym.controllers.rollout import rollout
+
+from .front_end import FrontEndSpec, PolicyFrontEnd
 
 if TYPE_CHECKING:
     from collections.abc import Callable, Mapping, Sequence
@@ -44,18 +46,20 @@ def run_controller(config: Mapping[str, Any],
                    seed: int) -> tuple[float, float, bool]:
     """(return, tremor power, ended early) of one evaluation episode; act_factory(env) -> (reset, act)."""
     env = eval_env(config)
-    reset, act = act_factory(env)
-    obs, info = env.reset(seed=seed)
-    reset(seed)
-    total, done, angles, terminated = 0.0, False, [], False
-    while not done:
-        obs, reward, terminated, truncated, info = env.step(act(obs, controller_info(env, info)))
-        total += reward
-        angles.append(info["angles"])
-        done = terminated or truncated
+    run = rollout(env, _Pair(*act_factory(env)), seed=seed, fields={"angles": "angles"}, name="policy")
     fs = 1.0 / env.unwrapped.control_dt
     env.close()
-    return total, tremor_power(angles, fs, config["eval"]["tremor"]), bool(terminated or info.get("unstable", False))
+    return run.total_reward, tremor_power(run.log["angles"], fs, config["eval"]["tremor"]), run.ended_early
+
+
+class _Pair:
+    """(reset(seed), act(obs, info)) functions as a controller for :func:`rollout`."""
+
+    def __init__(self, reset: Callable[[int], None], act: Callable[..., np.ndarray]) -> None:
+        self._reset, self.act = reset, act
+
+    def reset(self, seed: int | None = None) -> None:
+        self._reset(seed)
 
 
 def evaluate(config: Mapping[str, Any], predict: Callable[[np.ndarray], np.ndarray] | None,

@@ -219,9 +219,3 @@ class PolicyFrontEnd:
             torque = action * self.scale
         return np.clip(torque, self.low, self.high)
 
-
-def controller_info(env: gymnasium.Env, info: dict[str, Any]) -> dict[str, Any]:
-    """What a controller may read from info: in suppress only :func:`wrist_gym.tasks.device_info`."""
-    from wrist_gym.tasks import device_info
-    return device_info(info) if env.unwrapped.task.name == "suppress" else info
-

@@ -8,7 +8,9 @@ from typing import TYPE_CHECKING
 import gymnasium
 import numpy as np
 
-from .front_end import FrontEndSpec, PolicyFrontEnd, controller_info
+from wrist_gym.controllers.rollout import controller_info
+
+from .front_end import FrontEndSpec, PolicyFrontEnd
 from .shaping import TremorBandShaping, make_shaping
 
 if TYPE_CHECKING:
