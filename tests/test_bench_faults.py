@@ -420,6 +420,7 @@ def test_after_reset_a_controller_acts_as_a_fresh_one_to_the_bit(name, env_id):
     np.testing.assert_array_equal(after_reset, first)
 
 
+@pytest.mark.slow
 # --- Ray: the same rules, and nothing outlives the driver ----------------------------------------------------------
 def test_ray_episodes_fail_alone_too(faults, tmp_path, capsys):
     pytest.importorskip("ray")
@@ -455,6 +456,7 @@ runner.run_suite(sys.argv[1], controllers=["hangs"], seeds=2, jobs=2, out=sys.ar
 '''
 
 
+@pytest.mark.slow
 def test_ray_workers_end_with_a_killed_driver(faults, tmp_path):
     pytest.importorskip("ray")
     psutil = pytest.importorskip("psutil")

@@ -332,6 +332,7 @@ def _die_once(task):
     return {"key": task["key"], "pid": os.getpid()}
 
 
+@pytest.mark.slow
 def test_ray_gives_the_results_of_jobs_2_and_retries_a_lost_worker(tmp_path, ray_session):
     run_suite("smoke", controllers=["pd", "mpc"], jobs=2, out=tmp_path / "process", progress=False)
     run_suite("smoke", controllers=["pd", "mpc"], jobs=2, out=tmp_path / "ray", executor="ray", progress=False)
@@ -346,6 +347,7 @@ def test_ray_gives_the_results_of_jobs_2_and_retries_a_lost_worker(tmp_path, ray
     assert (tmp_path / "died-1").exists()
 
 
+@pytest.mark.slow
 def test_ray_bench_resumes_after_a_kill(tmp_path, ray_session):
     out = tmp_path / "out"
     process = subprocess.Popen([sys.executable, "-m", "wrist_gym.cli", "bench", "--suite", "smoke", "--controllers",

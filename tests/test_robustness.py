@@ -203,6 +203,7 @@ runner.run_suite("smoke", controllers=["pd"], seeds=40, out=out, progress=False)
 '''
 
 
+@pytest.mark.slow
 def test_sigkill_anywhere_in_the_resume_path_loses_and_duplicates_nothing(tmp_path):
     script = tmp_path / "child.py"
     script.write_text(KILLED_CHILD)
