@@ -166,7 +166,7 @@ def physics_scaling(threads: int, num_envs: int = 64, steps: int = 100, repeats:
     def run(chunk: list) -> None:
         for _ in range(steps):
             for env in chunk:
-                mujoco.mj_step(env._model, env._data, nstep=env.substeps)
+                mujoco.mj_step(env.model, env.data, nstep=env.substeps)
     with ThreadPoolExecutor(threads) as pool:
         best = {1: 0.0, threads: 0.0}
         for _ in range(repeats):

@@ -321,7 +321,7 @@ def test_envs_refuse_non_finite_and_misshapen_actions(env_id):
         with pytest.raises(ValueError, match=r"action must have shape \(2,\).*got \("):
             env.step(bad)
     env.step(np.array([1e9, -1e9]))                                     # finite: clipped to the box
-    assert env.unwrapped._applied.tolist() == [env.action_space.high[0], env.action_space.low[1]]
+    assert env.unwrapped.physics.applied_torque.tolist() == [env.action_space.high[0], env.action_space.low[1]]
 
 
 def test_the_vector_env_refuses_them_too():

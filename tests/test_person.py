@@ -146,9 +146,9 @@ def test_suppress_observation_cannot_contain_the_intent():
     b = env.unwrapped.reference.evaluate(np.array([3.0]))[0]
     assert np.abs(a - b).max() > 1e-3
     env.reset(seed=5, options={"intent_seed": 2})
-    tremor_2 = env.unwrapped._tremor_torque[:50].copy()
+    tremor_2 = env.unwrapped.physics.tremor_block()[1][:50].copy()
     env.reset(seed=5, options={"intent_seed": 1})
-    np.testing.assert_array_equal(tremor_2, env.unwrapped._tremor_torque[:50])
+    np.testing.assert_array_equal(tremor_2, env.unwrapped.physics.tremor_block()[1][:50])
 
 
 def test_suppress_reward_terms_and_ground_truth_in_info():

@@ -316,8 +316,8 @@ def test_copied_env_steps_like_the_original(cls, how):
         assert a[1] == b[1] and a[4]["time"] == b[4]["time"]
         np.testing.assert_array_equal(a[4]["tremor_torque"], b[4]["tremor_torque"])
         other.step(-action)                                              # a copy responds to its own actions
-    assert not np.allclose(other._state, env._state)
-    assert np.all(np.isfinite(twin._state)) and twin._step_index == env._step_index == 45
+    assert not np.allclose(other.physics.state, env.physics.state)
+    assert np.all(np.isfinite(twin.physics.state)) and twin.physics.step_index == env.physics.step_index == 45
 
 
 def test_subproc_vec_env_with_a_prebuilt_env_simulates():
@@ -487,10 +487,10 @@ def test_a_recorder_that_raised_fails_cleanly_before_stepping(tmp_path, monkeypa
     env.step(np.zeros(2))
     with pytest.raises(OSError, match="disk full"):
         env.step(np.zeros(2))
-    steps = env.unwrapped._step_index
+    steps = env.unwrapped.physics.step_index
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(np.zeros(2))
-    assert env.unwrapped._step_index == steps                          # the env did not step
+    assert env.unwrapped.physics.step_index == steps                          # the env did not step
     assert (tmp_path / "e.rrd").exists()                                # what was recorded is kept (aborted)
     env.reset(seed=1)
     env.step(np.zeros(2))

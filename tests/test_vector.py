@@ -6,7 +6,8 @@ import pytest
 import wrist_gym  # noqa: F401
 from wrist_gym.vector import WristVectorEnv
 
-IDS = ["WristGym/Wrist-v0", "WristGym/TAWE-v0", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0"]
+IDS = ["WristGym/Wrist-v0", "WristGym/TAWE-v0", "WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/WristSuppress-v0",
+       "WristGym/TAWESuppress-v0"]
 
 
 def _single_runs(env_id, n, seed, actions, **kwargs):
@@ -81,7 +82,6 @@ def test_vector_env_equals_single_envs_for_other_joints(joint):
     actions = np.random.default_rng(4).uniform(-2, 2, (30, 4, 2))
     single = _single_runs("WristGym/Wrist-v0", 4, 1, actions, **kwargs)
     obs, _ = vec.reset(seed=1)
-    assert vec._fast.all()
     np.testing.assert_array_equal(obs, single[0])
     for k in range(30):
         obs, reward, terminated, truncated, info = vec.step(actions[k])
@@ -100,7 +100,7 @@ def test_vector_env_mixes_the_vectorised_and_the_per_env_path_bitwise():
                                    threads=2)
     singles = [gymnasium.make("WristGym/Wrist-v0", tremor=t, **kwargs) for t in tremors]
     obs, _ = vec.reset(seed=3)
-    assert vec._fast.tolist() == [True, False, True]
+    assert [p.stateful_tremor for p in vec.physics.physics] == [False, True, False]   # its own before_step
     expected = [env.reset(seed=3 + i)[0] for i, env in enumerate(singles)]
     np.testing.assert_array_equal(obs, expected)
     rng = np.random.default_rng(2)

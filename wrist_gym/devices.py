@@ -125,7 +125,8 @@ class Sensors:
         self.ideal = self.spec is None
         self._buffer = []
 
-    def reset(self, rng: np.random.Generator, state: np.ndarray) -> None:
+    def reset(self, rng: np.random.Generator, state: np.ndarray, exo_angles: np.ndarray | None = None) -> None:
+        """Start an episode at ``state`` (and the exo's joint angles, for an encoder on the TAWE)."""
         if self.ideal:
             return
         s = self.spec
@@ -135,7 +136,7 @@ class Sensors:
         self._previous = None
         self._rate = np.zeros(2)
         n = int(s["latency_steps"]) + 1
-        first = self._estimate(np.asarray(state, float), getattr(self, "_reset_exo", None))
+        first = self._estimate(np.asarray(state, float), exo_angles)
         self._buffer = [first.copy() for _ in range(n)]
         self._head = 0
 

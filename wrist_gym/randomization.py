@@ -138,7 +138,7 @@ class ModelEditor:
                                            stiffness=tuple(map(float, stiffness)),
                                            damping=tuple(map(float, damping))).validate()
         if base.task.name == "suppress":            # the person's internal model is their own (new) wrist
-            base.task.bind(base)
+            base.task.bind(base.physics)
         return True
 
 
@@ -153,7 +153,6 @@ def apply_settings(env: gymnasium.Env, editor: ModelEditor, settings: dict) -> N
     if "tremor" in settings or "tremor_kwargs" in settings:
         name = settings.get("tremor", getattr(base.tremor, "name", "parkinsonian"))
         base.tremor = make_tremor(name, **(settings.get("tremor_kwargs") or {}))
-        base._stateful_tremor = bool(getattr(base.tremor, "stateful", False))
     if "reference" in settings or "reference_kwargs" in settings:
         current = base.reference
         onset = current.onset if isinstance(current, Onset) else None

@@ -1,7 +1,9 @@
 """Tasks of the wrist environments: what the person does, what the device observes, and what is rewarded.
 
-The environment (:mod:`wrist_gym.envs.wrist_v0`) is the physics loop: actions, stepping, termination and
-divergence. A task is an object of its own (dm_control's physics/task split):
+The plant is :class:`wrist_gym.physics.WristPhysics` (model, streams, devices, state, divergence); the env
+(:mod:`wrist_gym.envs.wrist`) owns the action rule and the seeding. A task is an object of its own
+(dm_control's physics/task split) that computes the muscle torque, observation, reward and termination from the
+physics' public API only:
 
 * :class:`AssistTask` (``task="assist"``, the MPC paper's formulation): the person is passive; the tremor is a
   torque added at the joint; the exoskeleton is handed the voluntary reference ρ, ρ̇ in its observation and
@@ -11,25 +13,32 @@ divergence. A task is an object of its own (dm_control's physics/task split):
   person's motor command. The observation holds what a worn device senses (encoder angles and velocities);
   the reward is minus the tremor-band motion, the effort and the resistance to the voluntary motion.
 
+Each task has a batched form, ``task.batched(tasks)``, over N envs stepped together by a
+:class:`wrist_gym.physics.PhysicsBatch` (arrays with a leading N axis; bitwise the N tasks' own results):
+the vector env (:mod:`wrist_gym.vector`) is that batch plus these methods.
+
 Ground truth (the tremor, the intent, the person's muscle torque) stays in ``info`` for metrics;
 :func:`device_info` is the part of ``info`` a real device could know, which the benchmark hands to
 controllers in ``suppress``.
 """
 from __future__ import annotations
 
+import itertools
 import math
+import operator
 from typing import TYPE_CHECKING
 
 import numpy as np
 from gymnasium import spaces
 
 from .person import Person, make_person_parameters
+from .physics import ROM_HIGH, ROM_LOW
 
 if TYPE_CHECKING:
-    from collections.abc import Mapping, Sequence
+    from collections.abc import Callable, Mapping, Sequence
     from typing import Any
 
-    from wrist_gym.envs.wrist_v0 import WristEnv
+    from wrist_gym.physics import PhysicsBatch, WristPhysics
 
 TASKS = ("assist", "suppress")
 #: info keys a device can know: its own clock and commands, and the simulation status
@@ -59,40 +68,135 @@ def _weights(value, name, n):
     return w
 
 
-class AssistTask:
+def _pow2(array):
+    """``x ** 2`` elementwise exactly as Python floats do it (libm pow, which is not always x * x)."""
+    return np.fromiter(map(operator.pow, array.ravel().tolist(), itertools.repeat(2)), float,
+                       array.size).reshape(array.shape)
+
+
+class _Task:
+    """What both tasks share: the observation noise and the termination rule (q outside the ROM by more than
+    ``termination_margin`` rad, on a step that did not diverge)."""
+
+    name = ""
+    observation_size = 0
+
+    def __init__(self, obs_noise: Sequence[float] | float = 0.0, termination_margin: float = 0.2) -> None:
+        self.obs_noise = np.broadcast_to(np.asarray(obs_noise, float), (4,)).copy()
+        self.termination_margin = float(termination_margin)
+        low, high, margin = ROM_LOW.tolist(), ROM_HIGH.tolist(), self.termination_margin
+        self._end_low = [low[0] - margin, low[1] - margin]
+        self._end_high = [high[0] + margin, high[1] + margin]
+
+    @property
+    def obs_noise(self) -> np.ndarray:
+        """Observation noise std of (q1, q2, q̇1, q̇2), rad and rad/s."""
+        return self._obs_noise
+
+    @obs_noise.setter
+    def obs_noise(self, value: np.ndarray) -> None:
+        self._obs_noise = np.broadcast_to(np.asarray(value, float), (4,)).copy()
+
+    def observation_space(self) -> spaces.Box:
+        return spaces.Box(-np.inf, np.inf, shape=(self.observation_size,), dtype=np.float64)
+
+    def bind(self, physics: WristPhysics) -> None:
+        """Prepare for this plant (called at construction and when the plant's model changes)."""
+
+    def terminated(self, physics: WristPhysics) -> bool:
+        if physics.unstable:
+            return False
+        state = physics.state
+        q1, q2 = float(state[0]), float(state[1])
+        low, high = self._end_low, self._end_high
+        return not (low[0] <= q1 <= high[0] and low[1] <= q2 <= high[1])
+
+    def _noisy(self, obs, rng):
+        noise = self._obs_noise
+        if noise.any():
+            obs[:4] += noise * rng.standard_normal(4)
+
+    @classmethod
+    def batched(cls, tasks: Sequence[_Task]) -> TaskBatch:
+        """The batched form of these tasks (one per env, of this class)."""
+        return TaskBatch(tasks)
+
+
+class TaskBatch:
+    """N tasks over a :class:`wrist_gym.physics.PhysicsBatch`: each method acts on the batch's rows stepped
+    (``batch.rows``) and returns arrays with a leading axis over them. This generic form calls each task's own
+    method (tasks with per-env state, e.g. the suppress task's person and filters); :class:`AssistTaskBatch`
+    vectorises. ``rng(i)`` is env i's generator (its observation noise)."""
+
+    def __init__(self, tasks: Sequence[_Task]) -> None:
+        self.tasks = list(tasks)
+        n = len(self.tasks)
+        self._end_low = np.array([t._end_low for t in self.tasks]).reshape(n, 2)
+        self._end_high = np.array([t._end_high for t in self.tasks]).reshape(n, 2)
+
+    def refresh(self, i: int) -> None:
+        """Take task i's settings after its env's reset (e.g. a randomised observation noise)."""
+
+    def muscle_torque(self, batch: PhysicsBatch) -> np.ndarray:
+        tasks, physics = self.tasks, batch.physics
+        return np.array([tasks[i].muscle_torque(physics[i]) for i in batch.rows], float).reshape(-1, 2)
+
+    def reward(self, batch: PhysicsBatch) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        tasks, physics = self.tasks, batch.physics
+        results = [tasks[i].reward(physics[i]) for i in batch.rows]
+        terms = {key: np.array([r[1][key] for r in results], float) for key in self.tasks[0].zero_reward_terms()}
+        return np.array([r[0] for r in results], float), terms
+
+    def terminated(self, batch: PhysicsBatch) -> np.ndarray:
+        """:meth:`_Task.terminated` of the rows stepped."""
+        sel = batch.sel
+        q = batch.state[sel, :2]
+        inside = ((self._end_low[sel] <= q) & (q <= self._end_high[sel])).all(axis=1)
+        return ~batch.unstable[sel] & ~inside
+
+    def observe(self, batch: PhysicsBatch, rng: Callable[[int], np.random.Generator]) -> np.ndarray:
+        tasks, physics = self.tasks, batch.physics
+        size = self.tasks[0].observation_size
+        return np.array([tasks[i].observe(physics[i], rng(i)) for i in batch.rows], float).reshape(-1, size)
+
+    def info(self, batch: PhysicsBatch) -> dict[str, np.ndarray]:
+        tasks, physics = self.tasks, batch.physics
+        infos = [tasks[i].info(physics[i]) for i in batch.rows]
+        if not infos or not infos[0]:
+            return {}
+        return {key: np.array([info[key] for info in infos]) for key in infos[0]}
+
+
+class AssistTask(_Task):
     """Movement assistance (the MPC paper): track ρ; observation (q, q̇, ρ, ρ̇); reward −eᵀQe − uᵀRu."""
 
     name = "assist"
     observation_size = 8
 
     def __init__(self, tracking_weights: Sequence[float] = (200.0, 1000.0, 0.1, 0.1),
-                 effort_weights: Sequence[float] = (0.4, 0.4)) -> None:
+                 effort_weights: Sequence[float] = (0.4, 0.4), obs_noise: Sequence[float] | float = 0.0,
+                 termination_margin: float = 0.2) -> None:
+        super().__init__(obs_noise, termination_margin)
         self.tracking_weights = np.asarray(tracking_weights, float)
         self.effort_weights = np.asarray(effort_weights, float)
         if self.tracking_weights.shape != (4,) or self.effort_weights.shape != (2,):
             raise ValueError("tracking_weights needs 4 values (q1, q2, q̇1, q̇2), effort_weights 2 (FE, RUD)")
         self._tracking_w, self._effort_w = self.tracking_weights.tolist(), self.effort_weights.tolist()
+        self._observation = np.zeros(8)
 
-    def observation_space(self) -> spaces.Box:
-        return spaces.Box(-np.inf, np.inf, shape=(self.observation_size,), dtype=np.float64)
-
-    def reset(self, env: WristEnv) -> None:
+    def reset(self, physics: WristPhysics) -> None:
         pass
 
-    def muscle_torque(self, env: WristEnv, k: int) -> list[float]:
-        return env._tremor_list[k - env._block_start]
+    def muscle_torque(self, physics: WristPhysics) -> list[float]:
+        """The person is passive: the tremor torque of the step about to be taken."""
+        return physics.tremor_at(physics.step_index)
 
-    def after_step(self, env: WristEnv) -> None:
-        pass
-
-    def reward(self, env: WristEnv) -> tuple[float, dict[str, float]]:
-        k = env._step_index - env._block_start
-        q1, q2, v1, v2 = env._state.tolist()
-        r1, r2 = env._rho_list[k]
-        w1, w2 = env._drho_list[k]
+    def reward(self, physics: WristPhysics) -> tuple[float, dict[str, float]]:
+        q1, q2, v1, v2 = physics.state.tolist()
+        (r1, r2), (w1, w2) = physics.reference_sample()
         w = self._tracking_w
         tracking = -(w[0] * (q1 - r1) ** 2 + w[1] * (q2 - r2) ** 2 + w[2] * (v1 - w1) ** 2 + w[3] * (v2 - w2) ** 2)
-        u1, u2 = env._applied.tolist()
+        u1, u2 = physics.applied_torque.tolist()
         r = self._effort_w
         effort = -(r[0] * u1 * u1 + r[1] * u2 * u2)
         return tracking + effort, {"reward_tracking": tracking, "reward_effort": effort}
@@ -100,17 +204,71 @@ class AssistTask:
     def zero_reward_terms(self) -> dict[str, float]:
         return {"reward_tracking": 0.0, "reward_effort": 0.0}
 
-    def observe(self, env: WristEnv) -> np.ndarray:
-        k = env._step_index - env._block_start
-        obs = env._observation
-        obs[:4] = env.sensed_state() if env._device_models else env._state
-        if env.obs_noise.any():
-            obs[:4] += env.obs_noise * env.np_random.standard_normal(4)
-        obs[4:6] = env._rho[k]
-        obs[6:8] = env._drho[k]
+    def observe(self, physics: WristPhysics, rng: np.random.Generator) -> np.ndarray:
+        obs = self._observation
+        obs[:4] = physics.sensed_state()
+        self._noisy(obs, rng)
+        rho, drho = physics.reference_sample()
+        obs[4:6] = rho
+        obs[6:8] = drho
         return obs.copy()
 
-    def info(self, env: WristEnv) -> dict[str, Any]:
+    def info(self, physics: WristPhysics) -> dict[str, Any]:
+        return {}
+
+    @classmethod
+    def batched(cls, tasks: Sequence[AssistTask]) -> AssistTaskBatch:
+        return AssistTaskBatch(tasks)
+
+
+class AssistTaskBatch(TaskBatch):
+    """:class:`AssistTask` over N envs, vectorised: the same IEEE operations in the same order as the scalar
+    methods (``x ** 2`` through ``operator.pow``, libm's ``pow``), so the same bits."""
+
+    def __init__(self, tasks: Sequence[AssistTask]) -> None:
+        super().__init__(tasks)
+        n = len(self.tasks)
+        self._tracking = np.array([t._tracking_w for t in self.tasks]).reshape(n, 4)
+        self._effort = np.array([t._effort_w for t in self.tasks]).reshape(n, 2)
+        self._noise = np.zeros((n, 4))
+        for i in range(n):
+            self.refresh(i)
+
+    def refresh(self, i: int) -> None:
+        self._noise[i] = self.tasks[i].obs_noise
+
+    def muscle_torque(self, batch: PhysicsBatch) -> np.ndarray:
+        return batch.tremor[batch.sel]
+
+    def reward(self, batch: PhysicsBatch) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        sel = batch.sel
+        # term by term in AssistTask.reward's order: w_i (e_i ** 2) summed left to right, r_i u_i u_i
+        e = _pow2(batch.state[sel] - batch.reference[sel]) * self._tracking[sel]
+        tracking = -(e[:, 0] + e[:, 1] + e[:, 2] + e[:, 3])
+        u = batch.applied[sel]
+        uu = self._effort[sel] * u * u
+        effort = -(uu[:, 0] + uu[:, 1])
+        return tracking + effort, {"reward_tracking": tracking, "reward_effort": effort}
+
+    def observe(self, batch: PhysicsBatch, rng: Callable[[int], np.random.Generator]) -> np.ndarray:
+        sel, rows, physics = batch.sel, batch.rows, batch.physics
+        observations = np.empty((len(rows), 8))
+        if batch.ideal_sensors:
+            observations[:, :4] = batch.state[sel]
+        else:
+            for row, i in enumerate(rows):
+                observations[row, :4] = physics[i].sensed_state()
+        noise = self._noise[sel]
+        noisy = noise.any(axis=1)
+        if noisy.any():
+            draws = np.zeros((len(rows), 4))
+            for row in np.flatnonzero(noisy).tolist():
+                draws[row] = rng(rows[row]).standard_normal(4)
+            observations[noisy, :4] += noise[noisy] * draws[noisy]
+        observations[:, 4:] = batch.reference[sel]
+        return observations
+
+    def info(self, batch: PhysicsBatch) -> dict[str, np.ndarray]:
         return {}
 
 
@@ -134,7 +292,7 @@ class _Biquad:
         return y
 
 
-class SuppressTask:
+class SuppressTask(_Task):
     """Tremor suppression with the person in the loop; see the module docstring and the env tables.
 
     Reward per step (true state, after the step):
@@ -142,6 +300,7 @@ class SuppressTask:
     tremor-band motion), ``reward_effort = −Σ R_i u_i²`` (device torque, the env's ``effort_weights``), and
     ``reward_resistance = −Σ W_r,i lp(τ_i)²`` with lp the matching 2 Hz low-pass of the device's torque on
     the wrist (its voluntary-band part: what the person has to push against or is pushed by).
+    Its batched form calls these methods per env (the person and the filters are each env's own).
     """
 
     name = "suppress"
@@ -149,7 +308,9 @@ class SuppressTask:
 
     def __init__(self, effort_weights: Sequence[float] = (0.4, 0.4), tremor_weights: Sequence[float] = (1000.0, 1000.0),
                  resistance_weights: Sequence[float] = (4.0, 4.0), person_kwargs: Mapping[str, Any] | None = None,
-                 band_split_hz: float = 2.0) -> None:
+                 band_split_hz: float = 2.0, obs_noise: Sequence[float] | float = 0.0,
+                 termination_margin: float = 0.2) -> None:
+        super().__init__(obs_noise, termination_margin)
         self.effort_weights = _weights(effort_weights, "effort_weights", 2)
         self.tremor_weights = _weights(tremor_weights, "tremor_weights", 2)
         self.resistance_weights = _weights(resistance_weights, "resistance_weights", 2)
@@ -163,13 +324,10 @@ class SuppressTask:
         self._resistance_w = self.resistance_weights.tolist()
         self.person = None
 
-    def observation_space(self) -> spaces.Box:
-        return spaces.Box(-np.inf, np.inf, shape=(self.observation_size,), dtype=np.float64)
-
-    def bind(self, env: WristEnv) -> None:
-        """Build the person for this env (their internal model is their own wrist, without any device)."""
-        self.person = Person(env.wrist.reference_model(), env.control_dt, self.person_params)
-        fs = 1.0 / env.control_dt
+    def bind(self, physics: WristPhysics) -> None:
+        """Build the person for this plant (their internal model is their own wrist, without any device)."""
+        self.person = Person(physics.wrist.reference_model(), physics.control_dt, self.person_params)
+        fs = 1.0 / physics.control_dt
         if not self.band_split_hz < fs / 2:
             raise ValueError(f"band_split_hz must be below the control rate's Nyquist frequency {fs / 2:g} Hz, got "
                              f"{self.band_split_hz!r}")
@@ -177,30 +335,28 @@ class SuppressTask:
         self._low = _Biquad(self.band_split_hz, fs, "low")
         self._muscle = np.zeros(2)
 
-    def reset(self, env: WristEnv) -> None:
+    def reset(self, physics: WristPhysics) -> None:
         self._high.reset()
         self._low.reset()
-        state = env._state
-        intended = [*env._rho_list[0], *env._drho_list[0]]
-        self.person.reset(state, intended, env.reference)
+        rho, drho = physics.reference_sample(0)
+        self.person.reset(physics.state, [*rho, *drho], physics.reference)
         self._muscle[:] = self.person.torque
 
-    def muscle_torque(self, env: WristEnv, k: int) -> np.ndarray | list[float]:
-        j = k - env._block_start
-        rho, drho = env._rho_list[j], env._drho_list[j]
-        torque = self.person.step(k, env._state, (rho[0], rho[1], drho[0], drho[1]), env._tremor_list[j])
+    def muscle_torque(self, physics: WristPhysics) -> np.ndarray | list[float]:
+        """The person's command (intent tracking plus the tremor in it) for the step about to be taken."""
+        k = physics.step_index
+        rho, drho = physics.reference_sample(k)
+        torque = self.person.step(k, physics.state, (rho[0], rho[1], drho[0], drho[1]), physics.tremor_at(k))
         self._muscle[:] = torque
         return torque
 
-    def after_step(self, env: WristEnv) -> None:
-        pass
-
-    def reward(self, env: WristEnv) -> tuple[float, dict[str, float]]:
-        q1, q2 = float(env._state[0]), float(env._state[1])
+    def reward(self, physics: WristPhysics) -> tuple[float, dict[str, float]]:
+        state = physics.state
+        q1, q2 = float(state[0]), float(state[1])
         h1, h2 = self._high(0, q1), self._high(1, q2)
-        tau = env._wrist_torque()
+        tau = physics.wrist_torque()
         l1, l2 = self._low(0, float(tau[0])), self._low(1, float(tau[1]))
-        u1, u2 = env._applied.tolist()
+        u1, u2 = physics.applied_torque.tolist()
         wt, wr, r = self._tremor_w, self._resistance_w, self._effort_w
         tremor = -(wt[0] * h1 * h1 + wt[1] * h2 * h2)
         resistance = -(wr[0] * l1 * l1 + wr[1] * l2 * l2)
@@ -211,23 +367,24 @@ class SuppressTask:
     def zero_reward_terms(self) -> dict[str, float]:
         return {"reward_tremor": 0.0, "reward_effort": 0.0, "reward_resistance": 0.0}
 
-    def observe(self, env: WristEnv) -> np.ndarray:
-        obs = np.array(env.sensed_state(), float) if env._device_models else env._state.copy()
-        if env.obs_noise.any():
-            obs += env.obs_noise * env.np_random.standard_normal(4)
+    def observe(self, physics: WristPhysics, rng: np.random.Generator) -> np.ndarray:
+        obs = np.array(physics.sensed_state(), float)
+        self._noisy(obs, rng)
         return obs
 
-    def info(self, env: WristEnv) -> dict[str, Any]:
+    def info(self, physics: WristPhysics) -> dict[str, Any]:
         # (the env's info["tremor_torque"] is the tremor signal of the step just taken: here in the command)
         return {"muscle_torque": self._muscle.copy()}
 
 
 def make_task(task: str, *, tracking_weights: Sequence[float], effort_weights: Sequence[float],
               tremor_weights: Sequence[float], resistance_weights: Sequence[float],
-              person_kwargs: Mapping[str, Any] | None) -> AssistTask | SuppressTask:
+              person_kwargs: Mapping[str, Any] | None, obs_noise: Sequence[float] | float = 0.0,
+              termination_margin: float = 0.2) -> AssistTask | SuppressTask:
     check_task(task)
     if task == "assist":
         if person_kwargs:
             raise ValueError("person_kwargs needs task='suppress' (in 'assist' the person is passive)")
-        return AssistTask(tracking_weights, effort_weights)
-    return SuppressTask(effort_weights, tremor_weights, resistance_weights, person_kwargs)
+        return AssistTask(tracking_weights, effort_weights, obs_noise, termination_margin)
+    return SuppressTask(effort_weights, tremor_weights, resistance_weights, person_kwargs, obs_noise=obs_noise,
+                        termination_margin=termination_margin)

@@ -28,13 +28,13 @@ def view(env: Any, seconds: float | None = None, controller: str = "none") -> No
     suppress = base.task.name == "suppress"
     with mujoco.viewer.launch_passive(base.model, base.data) as handle:
         start = time.perf_counter()
-        while handle.is_running() and (seconds is None or base._step_index * base.dt < seconds):
+        while handle.is_running() and (seconds is None or base.physics.step_index * base.dt < seconds):
             obs, _, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info) if suppress else info))
             if terminated or truncated:
                 obs, info = env.reset()
                 ctrl.reset()
                 start = time.perf_counter()
             handle.sync()
-            lag = base._step_index * base.dt - (time.perf_counter() - start)
+            lag = base.physics.step_index * base.dt - (time.perf_counter() - start)
             if lag > 0:
                 time.sleep(lag)

@@ -239,7 +239,24 @@ class Wrist:
         Solves J_eq G = 0, T G = I with MuJoCo's equality Jacobian J_eq and the angle map T (least squares
         where the system is not square or singular). Call after mj_fwdPosition/mj_forward (set_angles does).
         """
-        _, j_eq = self._equality_jacobian()
+        return self._tangent_of(self._equality_jacobian()[1])
+
+    def tangent_maps(self, equality_jacobians: np.ndarray) -> np.ndarray:
+        """:meth:`tangent_map` (N, nv, 2) of N equality Jacobians (N, :attr:`n_equality_rows`, nv) of this
+        model, e.g. copied from N MjData after ``mj_fwdPosition``: one batched solve (the same bits as N calls
+        of :meth:`tangent_map`), per posture where a system is singular."""
+        n = len(equality_jacobians)
+        if self._square_tangent:
+            systems = np.concatenate([equality_jacobians[:, self._independent_rows],
+                                      np.broadcast_to(self.angle_map, (n,) + self.angle_map.shape)], axis=1)
+            try:
+                return np.linalg.solve(systems, self._tangent_rhs)
+            except np.linalg.LinAlgError:
+                pass
+        return np.stack([self._tangent_of(j_eq) for j_eq in equality_jacobians]) if n else \
+            np.zeros((0,) + self._tangent_rhs.shape)
+
+    def _tangent_of(self, j_eq):
         if self._square_tangent:
             system = np.concatenate([j_eq[self._independent_rows], self.angle_map])
             try:
@@ -257,6 +274,37 @@ class Wrist:
     def exo_angles(self) -> np.ndarray:
         """The six TAWE joint angles J1..J6 (rad)."""
         return self._exo("exo_angles").angles()
+
+    @property
+    def n_equality_rows(self) -> int:
+        """MuJoCo's equality constraint rows of this model (first in its constraint list; fixed)."""
+        return self._n_equality_rows
+
+    @property
+    def angle_terms(self) -> list[list[tuple[int, float]]]:
+        """The angle map as (qpos/qvel index, coefficient) terms per angle: q_i = Σ c qpos[index]."""
+        return self._angle_terms
+
+    @property
+    def torque_actuators(self) -> tuple[int, int]:
+        """Actuator ids of the device's two inputs: the generalized torques on (q1, q2), or TAWE's J1, J2 motors."""
+        return tuple(self.loop.motors) if self.loop is not None else (self._motor_fe, self._motor_rud)
+
+    @property
+    def muscle_actuators(self) -> tuple[int, int]:
+        """Actuator ids of the muscle (tremor) torques on (q1, q2)."""
+        return self._muscle_fe, self._muscle_rud
+
+    def input_jacobians(self, equality_jacobians: np.ndarray) -> np.ndarray:
+        """:meth:`input_jacobian` (N, 2, 2) from N equality Jacobians (see :meth:`tangent_maps`)."""
+        if self.loop is None:
+            return np.broadcast_to(np.eye(2), (len(equality_jacobians), 2, 2)).copy()
+        return self.tangent_maps(equality_jacobians)[:, self.loop.dofs[:2]]
+
+    def kinematics_changed(self) -> None:
+        """Say that the data moved outside :meth:`step` (e.g. ``mj_step`` called directly): the next kinematic
+        query recomputes MuJoCo's kinematics."""
+        self._kinematics_current = False
 
     def input_jacobian(self) -> np.ndarray:
         """J_u (2, 2) = ∂(θ_J1, θ_J2)/∂(q1, q2) at the current posture: motor torques u give the wrist the

@@ -24,66 +24,20 @@ state where the torque was applied.
 """
 from __future__ import annotations
 
-import itertools
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-from ..wrist import Wrist
-from .wrist_v0 import WristEnv, torque_box
-
-if TYPE_CHECKING:
-    from typing import Any
+from ..physics import TawePhysics
+from .wrist_v0 import WristEnv
 
 
 class TaweEnv(WristEnv):
+    """The wrist inside the TAWE exoskeleton, driven by its motors J1, J2 (see the module docstring); the plant
+    is a :class:`wrist_gym.physics.TawePhysics`."""
+
     exo = "tawe"
+    physics_class = TawePhysics
 
-    def _make_plant(self, **kwargs):
-        return Wrist(exo="tawe", **kwargs)
-
-    def _action_bounds(self, torque_limits):
-        low, high = torque_box(torque_limits)
-        self.wrist.set_angles(0.0, 0.0)
-        jacobian = self.wrist.input_jacobian()
-        corners = np.array(list(itertools.product(*zip(low, high))))        # (4, 2) wrist torques
-        motor = np.linalg.solve(jacobian.T, corners.T).T                   # u = J_u^{-T} τ
-        self.neutral_input_jacobian = jacobian
-        return motor.min(axis=0), motor.max(axis=0)
-
-    def _apply_action(self, applied):
-        self._input_jacobian = self.wrist.input_jacobian()
-        self.wrist.apply_exo_torque(applied[0], applied[1])
-
-    def _wrist_torque(self):
-        if self._device_models:
-            return self._device_torque
-        jacobian = getattr(self, "_input_jacobian", None)
-        return self._applied if jacobian is None else jacobian.T @ self._applied
-
-    def _deliver(self, command):
-        """Motor torques through the actuator; with a cuff, its torque on the hand (in wrist coordinates) is
-        produced by the motors through J_u⁻ᵀ (the exo's links stay on the hand side of the spring)."""
-        self._input_jacobian = jacobian = self.wrist.input_jacobian()
-        delivered = self.actuator(command)
-        self._delivered[:] = delivered
-        if self.cuff.ideal:
-            self._device_torque[:] = jacobian.T @ delivered
-            motor = delivered
-        else:
-            self._device_torque[:] = self.cuff(jacobian.T @ delivered, self._state)
-            motor = np.linalg.solve(jacobian.T, self._device_torque)
-        self.wrist.apply_exo_torque(float(motor[0]), float(motor[1]))
-
-    def _info(self, terms, unstable):
-        info = super()._info(terms, unstable)
-        jacobian = getattr(self, "_input_jacobian", None)
-        info["wrist_torque_equivalent"] = (np.zeros(2) if jacobian is None or self._step_index == 0
-                                           else (jacobian.T @ info["applied_torque"] if not self._device_models
-                                                 else self._device_torque.copy()))
-        return info
-
-    def reset(self, *, seed: int | None = None,
-              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        self._input_jacobian = None
-        return super().reset(seed=seed, options=options)
+    @property
+    def neutral_input_jacobian(self) -> np.ndarray:
+        """J_u at neutral, from which the action box is derived."""
+        return self.physics.neutral_input_jacobian

@@ -69,9 +69,7 @@ time and memory do not depend on ``episode_seconds``. The env survives ``copy.de
 from __future__ import annotations
 
 import math
-
-from typing import Any
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import mujoco
@@ -80,8 +78,9 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from .. import validation
-from ..devices import Actuator, Cuff, Sensors
 from ..display import has_display
+from ..physics import (BLOCK_STEPS, CONSTRAINT_DIVERGENCE, DEFAULT_TORQUE_LIMITS, FIRST_BLOCK_STEPS,  # noqa: F401
+                       ROM_HIGH, ROM_LOW, VELOCITY_LIMIT, WristPhysics, torque_box)
 from ..tasks import make_task
 from ..tremor import make_tremor
 from ..voluntary import Onset, make_reference
@@ -90,17 +89,6 @@ from ..wrist import Wrist
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
 
-ROM_LOW = np.radians([-75.0, -45.0])        # flexion, ulnar (MPC paper)
-ROM_HIGH = np.radians([75.0, 25.0])         # extension, radial
-VELOCITY_LIMIT = 1.5 * math.pi              # 270 °/s
-DEFAULT_TORQUE_LIMITS = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
-CONSTRAINT_DIVERGENCE = 1e-3                # m or rad: an equality residual this large means the solver broke
-_BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
-                 int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADCTRL)]
-#: control steps of tremor and reference evaluated at a time (16 s at 500 Hz)
-BLOCK_STEPS = 8192
-#: the first block of an episode (then doubling up to BLOCK_STEPS): a reset evaluates 0.13 s, not 16 s
-FIRST_BLOCK_STEPS = 64
 #: the free camera's view when ``camera_name=None`` and ``camera_id=None`` (Gymnasium v5's default_camera_config)
 DEFAULT_CAMERA_CONFIG = {"distance": 0.6, "azimuth": 90.0, "elevation": -15.0, "lookat": np.array([0.0, 0.0, 0.06])}
 #: the most physics steps per control step (``1 / (control_hz · sim_dt)``)
@@ -109,17 +97,6 @@ MAX_FRAME_SKIP = 1000
 MAX_RENDER_SIZE = 8192
 #: keys of ``reset(options=...)``; the seeds are the suppress task's
 RESET_OPTIONS = ("angles", "velocities", "tremor_seed", "intent_seed")
-
-
-def torque_box(limits: dict | None) -> tuple[np.ndarray, np.ndarray]:
-    """(low, high) of the action box from magnitudes {flexion, extension, radial, ulnar} in N·m."""
-    limits = dict(DEFAULT_TORQUE_LIMITS, **(limits or {}))
-    unknown = sorted(set(limits) - set(DEFAULT_TORQUE_LIMITS))
-    if unknown:
-        raise ValueError(f"unknown torque limit(s) {unknown}; valid: {', '.join(DEFAULT_TORQUE_LIMITS)}")
-    for key, value in limits.items():
-        validation.number(f"torque_limits[{key!r}]", value, low=0.0, low_open=True, unit="a magnitude in N·m")
-    return (np.array([-limits["flexion"], -limits["ulnar"]]), np.array([limits["extension"], limits["radial"]]))
 
 
 RENDER_MODES = ("human", "rgb_array", "depth_array")
@@ -139,6 +116,8 @@ class WristEnv(gymnasium.Env, EzPickle):
     metadata = {"render_modes": (["human"] if has_display() else []) + ["rgb_array", "depth_array"],
                 "render_fps": 500}
     exo = None
+    #: the plant (TAWE-v0: wrist_gym.physics.TawePhysics)
+    physics_class = WristPhysics
 
     def __init__(self, joint: str = "ellipsoidal", hand: str = "paper", tremor: str = "parkinsonian",
                  tremor_kwargs: dict | None = None, reference: str = "hold", reference_kwargs: dict | None = None,
@@ -192,62 +171,40 @@ class WristEnv(gymnasium.Env, EzPickle):
                 raise ValueError(f"{name} must be a dict (or None), got {value!r}")
         #: what a controller needs to build its nominal copy of the plant (same MJCF, no tremor)
         self.plant_kwargs = dict(joint=joint, hand=hand, **model_params)
-        self.wrist = self._make_plant(joint=joint, hand=hand, timestep=sim_dt, **model_params)
-        self.tremor = make_tremor(tremor, **(tremor_kwargs or {}))
-        self.reference = make_reference(reference, **(reference_kwargs or {}))
+        wrist = Wrist(joint=joint, hand=hand, timestep=sim_dt, exo=self.exo, **model_params)
+        tremor = make_tremor(tremor, **(tremor_kwargs or {}))
+        reference = make_reference(reference, **(reference_kwargs or {}))
         if task == "suppress":            # the person's intent starts from rest (see voluntary.Onset)
-            self.reference = Onset(self.reference, intent_onset)
+            reference = Onset(reference, intent_onset)
         self.control_dt = 1.0 / control_hz
         self.substeps = int(substeps)
         self.episode_steps = int(round(episode_seconds * control_hz))
+        #: the plant: model and data, tremor and reference, devices, state (wrist_gym.physics)
+        self.physics = self.physics_class(wrist, tremor, reference, control_dt=self.control_dt,
+                                          substeps=self.substeps, episode_steps=self.episode_steps,
+                                          torque_limits=torque_limits, sensors=sensors, actuator=actuator, cuff=cuff)
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=int(round(control_hz)))
-
-        low, high = self._action_bounds(torque_limits)
-        self.action_space = spaces.Box(low=low, high=high, dtype=np.float64)
+        self.action_space = spaces.Box(low=self.physics.action_low, high=self.physics.action_high, dtype=np.float64)
+        noise = np.broadcast_to(np.asarray(obs_noise, float), (2,))
+        #: what is observed and rewarded (wrist_gym.tasks), from the physics' public API
         self.task = make_task(task, tracking_weights=tracking_weights, effort_weights=effort_weights,
                               tremor_weights=tremor_weights, resistance_weights=resistance_weights,
-                              person_kwargs=person_kwargs)
+                              person_kwargs=person_kwargs, obs_noise=np.repeat(noise, 2),
+                              termination_margin=termination_margin)
         self.observation_space = self.task.observation_space()
         self.tracking_weights = np.asarray(tracking_weights, float)
         self.effort_weights = np.asarray(effort_weights, float)
-        noise = np.broadcast_to(np.asarray(obs_noise, float), (2,))
-        if np.any(noise < 0):
-            raise ValueError(f"obs_noise must be non-negative, got {obs_noise!r}")
-        self.obs_noise = np.repeat(noise, 2)               # (q1, q2, q̇1, q̇2) standard deviations
         self.reset_noise_scale = float(reset_noise_scale)
         self.termination_margin = float(termination_margin)
-
-        # Per-episode blocks of tremor and reference (samples _block_start.., filled as the episode runs)
-        # and per-step preallocations.
-        self._block_start, self._block_length = 0, 0
-        self._step_index = 0
-        self._state = np.zeros(4)
-        self._applied = np.zeros(2)
-        self._observation = np.zeros(8)
-        self._bind_views()
-        # equality rows come first in MuJoCo's constraint list; their count is fixed for this model
-        mujoco.mj_forward(self._model, self._data)
-        self._equality_rows = int((self._data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY).sum())
-        self._low, self._high = self.action_space.low.tolist(), self.action_space.high.tolist()
-        self._rom_low, self._rom_high = ROM_LOW.tolist(), ROM_HIGH.tolist()
+        self._renderer = None
         self._camera_name, self._camera_id = self._check_camera(camera_name, camera_id)
         self._width, self._height = int(width), int(height)
         if default_camera_config is not None and not isinstance(default_camera_config, dict):
             raise ValueError(f"default_camera_config must be a dict (MujocoRenderer's default_cam_config: distance, "
                              f"azimuth, elevation, lookat), got {default_camera_config!r}")
         self.default_camera_config = dict(DEFAULT_CAMERA_CONFIG, **(default_camera_config or {}))
-        self._stateful_tremor = bool(getattr(self.tremor, "stateful", False))
-        # what the device senses and does (wrist_gym.devices); all "ideal" = the simulation's state and a rigid,
-        # instantaneous torque, exactly as before
-        self.sensors = Sensors(sensors, self.exo, self.control_dt)
-        self.actuator = Actuator(actuator, self.control_dt)
-        self.cuff = Cuff(cuff, self.control_dt)
-        self._device_models = not (self.sensors.ideal and self.actuator.ideal and self.cuff.ideal)
-        self._delivered = np.zeros(2)
-        self._device_torque = np.zeros(2)
-        if hasattr(self.task, "bind"):
-            self.task.bind(self)
+        self.task.bind(self.physics)
 
     def _check_camera(self, camera_name, camera_id):
         """Validate ``camera_name`` / ``camera_id`` against the model's cameras (both None: the free camera)."""
@@ -289,34 +246,58 @@ class WristEnv(gymnasium.Env, EzPickle):
         """Physics steps per ``step()``."""
         return self.substeps
 
-    def _bind_views(self):
-        """Cached views into MjData (valid for the data's lifetime) keep pybind lookups off the hot path;
-        re-bound after a copy or unpickling, whose MjData is a new one."""
-        self._model, self._data = self.wrist.model, self.wrist.data
-        self._efc_pos, self._warning_numbers = self._data.efc_pos, self._data.warning.number
-        self._renderer = None
+    # --- the plant's parts, as attributes of the env (they live in self.physics) ----------------------
+    @property
+    def wrist(self) -> Wrist:
+        """The :class:`wrist_gym.Wrist` (MuJoCo model and data) of the physics."""
+        return self.physics.wrist
 
-    _VIEWS = ("_model", "_data", "_efc_pos", "_warning_numbers", "_renderer")
+    @property
+    def tremor(self) -> Any:
+        """The tremor stream (replaceable between episodes)."""
+        return self.physics.tremor
 
-    def __getstate__(self):
+    @tremor.setter
+    def tremor(self, value: Any) -> None:
+        self.physics.tremor = value
+
+    @property
+    def reference(self) -> Any:
+        """The voluntary reference (the intent in the suppress task; replaceable between episodes)."""
+        return self.physics.reference
+
+    @reference.setter
+    def reference(self, value: Any) -> None:
+        self.physics.reference = value
+
+    @property
+    def sensors(self):
+        return self.physics.sensors
+
+    @property
+    def actuator(self):
+        return self.physics.actuator
+
+    @property
+    def cuff(self):
+        return self.physics.cuff
+
+    @property
+    def obs_noise(self) -> np.ndarray:
+        """Observation noise std of (q1, q2, q̇1, q̇2) (the task's)."""
+        return self.task.obs_noise
+
+    @obs_noise.setter
+    def obs_noise(self, value: np.ndarray) -> None:
+        self.task.obs_noise = value
+
+    def __getstate__(self):          # the state itself (not EzPickle's rebuild from the kwargs)
         state = self.__dict__.copy()
-        for key in self._VIEWS:
-            state.pop(key, None)
+        state["_renderer"] = None
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
-        self._bind_views()
-
-    # --- plant hooks (TAWE-v0 overrides these) -----------------------------------------------------------
-    def _make_plant(self, **kwargs):
-        return Wrist(**kwargs)
-
-    def _action_bounds(self, torque_limits):
-        return torque_box(torque_limits)
-
-    def _apply_action(self, applied):
-        self.wrist.apply_torque(applied[0], applied[1])
 
     # --- Gymnasium API -----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -353,80 +334,30 @@ class WristEnv(gymnasium.Env, EzPickle):
                 tremor_rng = np.random.default_rng(options["tremor_seed"])
             if "intent_seed" in options:
                 intent_rng = np.random.default_rng(options["intent_seed"])
-        self.tremor.start(tremor_rng, self.episode_steps, self.control_dt)
-        self.reference.reset(intent_rng)
-        self._load_block(0, FIRST_BLOCK_STEPS)
-        q0 = self._rho[0] + rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, 2)
-        dq0 = self._drho[0]
-        q0 = start.get("angles", q0)
-        dq0 = start.get("velocities", dq0)
-        mujoco.mj_resetData(self._model, self._data)
-        self.wrist.set_angles(q0[0], q0[1], dq0[0], dq0[1])
-        self._step_index = 0
-        self._warnings = self._warning_count()
-        self._read_state()
-        if self._device_models:              # their own stream: the ideal path's draws are untouched
-            device_rng = rng.spawn(1)[0]
-            self.sensors._reset_exo = self.wrist.exo_angles() if self.exo else None
-            self.sensors.reset(device_rng, self._state)
-            self.actuator.reset()
-            self.cuff.reset(self._state)
-        self._delivered[:] = 0.0
-        self._device_torque[:] = 0.0
-        self.task.reset(self)
-        return self._observe(), self._info(self.task.zero_reward_terms(), unstable=False)
+        self.physics.reset(rng, tremor_rng, intent_rng, self.reset_noise_scale, start.get("angles"),
+                           start.get("velocities"))
+        self.task.reset(self.physics)
+        return self._observe(), self._info(self.task.zero_reward_terms())
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One control period: clip the action to the box, apply it and the tremor, ``frame_skip`` physics steps."""
-        previous = self._begin_step(action)
-        mujoco.mj_step(self._model, self._data, nstep=self.substeps)
-        return self._finish_step(previous)
-
-    def _begin_step(self, action):
-        """Everything of step() before the physics (the vector env steps the physics of all envs at once)."""
         action = np.asarray(action, dtype=float)
         if action.shape != (2,):
             raise ValueError(f"action must have shape (2,) (FE, RUD torques in N·m), got {action.shape}")
         a0, a1 = float(action[0]), float(action[1])
         if not (math.isfinite(a0) and math.isfinite(a1)):
             raise ValueError(f"action must be finite (FE, RUD torques in N·m; NaN and ±inf are refused), got {action}")
-        low, high = self._low, self._high
-        applied = self._applied
-        applied[0] = min(max(a0, low[0]), high[0])
-        applied[1] = min(max(a1, low[1]), high[1])
-        k = self._step_index
-        if k + 1 - self._block_start >= self._block_length:    # samples k and k + 1 must be in the block
-            self._load_block(k, min(BLOCK_STEPS, 2 * self._block_length))
-        if self._device_models:
-            self._deliver(applied)
-        else:
-            self._apply_action(applied)
-            self._delivered[:] = applied
-        if self._stateful_tremor:        # a tremor that reacts to the limb: one oscillator step per control step
-            j = k - self._block_start
-            value = self.tremor.step(self.control_dt, self._state[:2], self._state[2:])
-            self._tremor_torque[j] = value
-            self._tremor_list[j] = [float(value[0]), float(value[1])]
-        muscle = self.task.muscle_torque(self, k)
-        self.wrist.apply_muscle_torque(muscle[0], muscle[1])
-        return self._state.copy()
-
-    def _finish_step(self, previous):
-        """Everything of step() after the physics: state, divergence, reward, end, observation, info."""
-        self.wrist._kinematics_current = False
-        self._step_index += 1
-        self._read_state()
-        unstable = self._diverged()
-        if unstable:
-            self._state[:] = previous                   # report the last finite state, never the reset one
-        reward, terms = self.task.reward(self)
-        q1, q2 = float(self._state[0]), float(self._state[1])
-        margin = self.termination_margin
-        terminated = (not unstable) and not (self._rom_low[0] - margin <= q1 <= self._rom_high[0] + margin
-                                             and self._rom_low[1] - margin <= q2 <= self._rom_high[1] + margin)
-        truncated = unstable or self._step_index >= self.episode_steps
-        observation = self._observe()
-        info = self._info(terms, unstable)
+        physics, task = self.physics, self.task
+        physics.before_step(a0, a1)
+        muscle = task.muscle_torque(physics)
+        physics.apply_muscle_torque(muscle[0], muscle[1])
+        physics.advance()
+        physics.after_step()
+        reward, terms = task.reward(physics)
+        terminated = task.terminated(physics)
+        truncated = physics.truncated()
+        observation = task.observe(physics, self.np_random)
+        info = self._info(terms)
         if self.render_mode == "human":
             self.render()
         return observation, reward, terminated, truncated, info
@@ -441,10 +372,10 @@ class WristEnv(gymnasium.Env, EzPickle):
             return None
         if self._renderer is None:
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
-            self._renderer = MujocoRenderer(self._model, self._data, default_cam_config=self.default_camera_config,
+            self._renderer = MujocoRenderer(self.model, self.data, default_cam_config=self.default_camera_config,
                                             width=self._width, height=self._height, camera_id=self._camera_id,
                                             camera_name=self._camera_name)
-        mujoco.mj_forward(self._model, self._data)
+        mujoco.mj_forward(self.model, self.data)
         return self._renderer.render(self.render_mode)
 
     def close(self) -> None:
@@ -452,72 +383,12 @@ class WristEnv(gymnasium.Env, EzPickle):
             self._renderer.close()
             self._renderer = None
 
-    # --- internals ---------------------------------------------------------------------------------------
-    def _load_block(self, start, length=BLOCK_STEPS):
-        """Tremor and reference at samples start .. start + length − 1 (t = k·control_dt)."""
-        stop = start + length
-        self._tremor_torque = np.asarray(self.tremor.block(start, stop), float)
-        self._rho, self._drho, _ = self.reference.evaluate(np.arange(start, stop) * self.control_dt)
-        self._rho_list, self._drho_list = self._rho.tolist(), self._drho.tolist()
-        self._tremor_list = self._tremor_torque.tolist()
-        self._block_start, self._block_length = start, stop - start
-
-    def _warning_count(self):
-        numbers = self._warning_numbers
-        return (int(numbers[_BAD_WARNINGS[0]]) + int(numbers[_BAD_WARNINGS[1]]) + int(numbers[_BAD_WARNINGS[2]])
-                + int(numbers[_BAD_WARNINGS[3]]))
-
-    def _diverged(self):
-        """MuJoCo's bad-state warnings (it resets the data itself), a non-finite state, or broken constraints."""
-        count = self._warning_count()
-        bad = count != self._warnings
-        self._warnings = count
-        if not bad:
-            bad = not math.isfinite(float(self._state.sum()))
-        if not bad and self._equality_rows:
-            bad = max(map(abs, self._efc_pos[: self._equality_rows].tolist())) > CONSTRAINT_DIVERGENCE
-        return bad
-
-    def _read_state(self):
-        self.wrist.read_state(self._state)
-
-    def _wrist_torque(self):
-        """The device's generalized torque on (FE, RUD) in the step just taken (TAWE-v0: J_uᵀ u)."""
-        return self._device_torque if self._device_models else self._applied
-
-    def _deliver(self, command):
-        """The commanded torque through the actuator model and the cuff to the hand."""
-        delivered = self.actuator(command)
-        self._delivered[:] = delivered
-        self._device_torque[:] = self.cuff(delivered, self._state)
-        self.wrist.apply_torque(self._device_torque[0], self._device_torque[1])
-
     def sensed_state(self) -> np.ndarray:
         """The device's estimate of (q1, q2, q̇1, q̇2) now (the state itself with ideal sensors); call once per step."""
-        return self.sensors.measure(self._state, self.wrist.exo_angles() if self.exo else None)
+        return self.physics.sensed_state()
 
     def _observe(self):
-        return self.task.observe(self)
+        return self.task.observe(self.physics, self.np_random)
 
-    def _info(self, terms, unstable):
-        k = self._step_index
-        j = k - self._block_start
-        q, dq = self._state[:2], self._state[2:]
-        violation = not (self._rom_low[0] <= q[0] <= self._rom_high[0] and self._rom_low[1] <= q[1] <= self._rom_high[1]
-                         and abs(dq[0]) <= VELOCITY_LIMIT and abs(dq[1]) <= VELOCITY_LIMIT)
-        previous = max(k - 1, 0) - self._block_start
-        return {
-            **terms,
-            **self.task.info(self),
-            "tremor_torque": self._tremor_torque[previous].copy(),
-            "reference": self._rho[j].copy(),
-            "reference_velocity": self._drho[j].copy(),
-            "applied_torque": self._applied.copy(),
-            "delivered_torque": self._delivered.copy(),
-            "device_torque": np.array(self._wrist_torque(), float),
-            "angles": q.copy(),
-            "velocities": dq.copy(),
-            "limit_violation": violation,
-            "unstable": bool(unstable),
-            "time": k * self.control_dt,
-        }
+    def _info(self, terms):
+        return {**terms, **self.task.info(self.physics), **self.physics.info()}
