@@ -318,13 +318,14 @@ class WristPhysics:
         return not (_ROM_LOW[0] <= q1 <= _ROM_HIGH[0] and _ROM_LOW[1] <= q2 <= _ROM_HIGH[1]
                     and abs(v1) <= VELOCITY_LIMIT and abs(v2) <= VELOCITY_LIMIT)
 
-    def info(self) -> dict[str, Any]:
-        """The plant's part of the env's ``info`` (copies)."""
+    def info(self, head: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The plant's part of the env's ``info`` (copies), after the items of ``head`` (the task's)."""
         k = self.step_index
         j = k - self._block_start
         state = self.state
         previous = max(k - 1, 0) - self._block_start
         return {
+            **(head or {}),
             "tremor_torque": self._tremor_torque[previous].copy(),
             "reference": self._rho[j].copy(),
             "reference_velocity": self._drho[j].copy(),
@@ -389,8 +390,8 @@ class TawePhysics(WristPhysics):
             motor = np.linalg.solve(jacobian.T, self._device_torque)
         self.wrist.apply_exo_torque(float(motor[0]), float(motor[1]))
 
-    def info(self) -> dict[str, Any]:
-        info = super().info()
+    def info(self, head: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        info = super().info(head)
         jacobian = self.input_jacobian
         info["wrist_torque_equivalent"] = (np.zeros(2) if jacobian is None or self.step_index == 0
                                            else (jacobian.T @ info["applied_torque"] if not self._device_models_on
@@ -483,8 +484,10 @@ class PhysicsBatch:
             columns = np.array([row[t][0] for row in terms] + [nq + row[t][0] for row in terms])
             coefficients = np.array([[row[t][1] for row in p.wrist.angle_terms] * 2 for p in self.physics])
             self._state_terms.append((columns, coefficients))
+        self._kinematics_changed = [p.wrist.kinematics_changed for p in self.physics]
         if self.tawe:
             self._eq_jacobian = np.zeros((n, wrist.n_equality_rows, nv))
+            self._input_jacobian = np.zeros((n, 2, 2))         # J_u of the vectorised rows' last step
         self._views = [(p._model, p._data, p._data.ctrl, p._data.qpos, p._data.qvel, p._warning_numbers,
                         p._efc_pos) for p in self.physics]
         self.rows, self.sel = [], slice(0, 0)
@@ -612,11 +615,11 @@ class PhysicsBatch:
         self.unstable[sel] = unstable
         steps = self.steps[sel] + 1
         self.steps[sel] = steps
-        physics = self.physics
+        physics, stale = self.physics, self._kinematics_changed
         for i, k, w, u in zip(self.rows, steps.tolist(), count.tolist(), unstable.tolist()):
             p = physics[i]
             p.step_index, p._warnings, p.unstable = k, w, u
-            p.wrist.kinematics_changed()
+            stale[i]()
         if self.tawe:
             self._input_jacobians()
 
@@ -626,8 +629,10 @@ class PhysicsBatch:
         if not rows:
             return
         jacobians = self.physics[rows[0]].wrist.input_jacobians(self._eq_jacobian[rows])
+        self._input_jacobian[rows] = jacobians
+        physics = self.physics
         for row, i in enumerate(rows):
-            self.physics[i].input_jacobian = jacobians[row]
+            physics[i].input_jacobian = jacobians[row]
 
     def truncated(self) -> np.ndarray:
         """:meth:`WristPhysics.truncated` of the rows stepped."""
@@ -642,8 +647,7 @@ class PhysicsBatch:
         if self.tawe and self._simple[sel].all():
             # J_uᵀ u as ``jacobian.T @ applied``: one stacked matmul runs the same product per env (the same
             # bits, tested; an elementwise a*b + c*d would not be: BLAS fuses the multiply-adds)
-            jacobians = np.stack([physics[i].input_jacobian for i in self.rows])
-            return np.matmul(np.swapaxes(jacobians, 1, 2), u[:, :, None])[:, :, 0]
+            return np.matmul(np.swapaxes(self._input_jacobian[sel], 1, 2), u[:, :, None])[:, :, 0]
         return np.array([physics[i].wrist_torque() for i in self.rows], float).reshape(len(self.rows), 2)
 
     def info(self) -> dict[str, np.ndarray]:

@@ -129,9 +129,10 @@ class WristVectorEnv(VectorEnv):
         return self._observations.copy(), _stack_infos(infos)
 
     def step(self, actions: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        return self._step(actions, None)
+        return self.step_masked(actions, None)
 
-    def _step(self, actions, active, rows=False):
+    def step_masked(self, actions: npt.ArrayLike, active: npt.ArrayLike | None, rows: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any] | RowInfos]:
         """step() of the envs in the bool mask ``active`` (all if None); the others are left as they are (their
         observation row is their last one, reward 0, not ended, absent from the infos): the SB3 adapter holds
         an env that ended within an ``action_repeat`` this way. ``rows=True``: the infos as :class:`RowInfos`

@@ -391,4 +391,5 @@ class WristEnv(gymnasium.Env, EzPickle):
         return self.task.observe(self.physics, self.np_random)
 
     def _info(self, terms):
-        return {**terms, **self.task.info(self.physics), **self.physics.info()}
+        physics = self.physics
+        return physics.info({**terms, **self.task.info(physics)})

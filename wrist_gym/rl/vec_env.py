@@ -164,7 +164,7 @@ class BatchedTrainingEnv:
             indices = np.flatnonzero(active).tolist()
             for i in indices:
                 torques[i] = self.fronts[i].torque(actions[i])
-            obs, rewards, term, trunc, infos = self.vector._step(torques, active, rows=True)
+            obs, rewards, term, trunc, infos = self.vector.step_masked(torques, active, rows=True)
             for i in indices:
                 total[i] += rewards[i]
                 if self.shapings[i] is not None:
