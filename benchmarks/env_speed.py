@@ -156,7 +156,7 @@ def physics_scaling(threads: int, num_envs: int = 64, steps: int = 100, repeats:
     other jobs hold them: the ceiling of the vector env's gain from threads on this machine now; the one-thread
     rate is the physics' own one-core ceiling for that many envs (colder caches than one env's)."""
     from concurrent.futures import ThreadPoolExecutor
-    from wrist_gym.envs.wrist_v0 import WristEnv
+    from wrist_gym.envs.wrist import WristEnv
     envs = [WristEnv(gravity=False, **wrist_gym.PASSIVE_IMPEDANCE) for _ in range(num_envs)]
     for env in envs:
         env.reset(seed=0)

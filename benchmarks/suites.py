@@ -388,7 +388,7 @@ def env_kwarg_names() -> tuple:
     """The keyword arguments of the wrist-gym envs: the env's own, then the plant's (:mod:`wrist_gym.wrist`)."""
     import inspect
 
-    from wrist_gym.envs.wrist_v0 import WristEnv
+    from wrist_gym.envs.wrist import WristEnv
     from wrist_gym.parameters import paper_hand, tawe_hand
     own = [n for n, p in inspect.signature(WristEnv.__init__).parameters.items()
            if n != "self" and p.kind is not p.VAR_KEYWORD]

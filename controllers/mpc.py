@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 
-from wrist_gym.envs.wrist_v0 import ROM_HIGH, ROM_LOW, VELOCITY_LIMIT
+from wrist_gym.physics import ROM_HIGH, ROM_LOW, VELOCITY_LIMIT
 
 from .base import Controller
 from .bmflc import TremorEstimator, make_bmflc

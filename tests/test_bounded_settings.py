@@ -12,7 +12,7 @@ import pytest
 
 import wrist_gym  # noqa: F401  (registers the environments)
 from wrist_gym import devices, person, tremor, voluntary
-from wrist_gym.envs import wrist_v0
+from wrist_gym.envs import wrist as wrist_env
 
 SUPPRESS, ASSIST, TAWE = "WristGym/WristSuppress-v0", "WristGym/Wrist-v0", "WristGym/TAWESuppress-v0"
 
@@ -88,8 +88,8 @@ def test_the_bounds_themselves_are_accepted_and_run():
     assert env.unwrapped.task.person._history == round(person.MAX_DELAY / env.unwrapped.control_dt) + 1
     obs, *_ = env.step(np.zeros(2))
     assert np.all(np.isfinite(obs))
-    assert wrist_v0.MAX_FRAME_SKIP == 1000
-    gymnasium.make(ASSIST, sim_dt=0.002 / wrist_v0.MAX_FRAME_SKIP)     # exactly the most physics steps
+    assert wrist_env.MAX_FRAME_SKIP == 1000
+    gymnasium.make(ASSIST, sim_dt=0.002 / wrist_env.MAX_FRAME_SKIP)     # exactly the most physics steps
 
 
 def test_a_light_cuff_with_enough_substeps_gives_a_finite_torque():

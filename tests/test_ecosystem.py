@@ -14,7 +14,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.wrappers import TimeAwareObservation
 
 import wrist_gym
-from wrist_gym.envs.wrist_v0 import ROM_HIGH, ROM_LOW
+from wrist_gym.physics import ROM_HIGH, ROM_LOW
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 IDS = sorted(k for k in gymnasium.registry if k.startswith("WristGym/"))     # every registered id

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import wrist_gym
-from wrist_gym.envs.wrist_v0 import WristEnv
+from wrist_gym.envs.wrist import WristEnv
 
 ENV_ID = "WristGym/Wrist-v0"
 

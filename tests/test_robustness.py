@@ -19,8 +19,8 @@ import wrist_gym
 from wrist_gym import controllers
 from wrist_gym.benchmarks import runner, store
 from wrist_gym.benchmarks.runner import read_results, run_suite
-from wrist_gym.envs.tawe_v0 import TaweEnv
-from wrist_gym.envs.wrist_v0 import WristEnv
+from wrist_gym.envs.tawe import TaweEnv
+from wrist_gym.envs.wrist import WristEnv
 
 FAKE = '''
 import os, time
@@ -366,7 +366,7 @@ def test_an_hour_long_episode_resets_fast_in_little_memory():
 
 
 def test_blocks_give_the_same_tremor_and_reference_as_one_array():
-    from wrist_gym.envs import wrist_v0
+    from wrist_gym import physics
     from wrist_gym.tremor import make_tremor
     for kwargs in ({}, {"drift_hz": 1.5, "am_depth": 0.4}):
         whole = make_tremor("essential", **kwargs).reset(np.random.default_rng(4), 20000, 0.002)
@@ -375,7 +375,7 @@ def test_blocks_give_the_same_tremor_and_reference_as_one_array():
         parts = np.concatenate([chunked.block(s, min(s + 3000, 20001)) for s in range(0, 20001, 3000)])
         np.testing.assert_array_equal(parts, whole)
     # an episode crossing a block boundary: per seed deterministic, and the tremor as one array gives it
-    n = wrist_v0.BLOCK_STEPS + 50
+    n = physics.BLOCK_STEPS + 50
     a, b = (WristEnv(episode_seconds=n / 500.0, tremor="parkinsonian", reference="quasiperiodic") for _ in "ab")
     tremor = make_tremor("parkinsonian")
     logs = []

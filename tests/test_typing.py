@@ -80,10 +80,10 @@ MODULES = public_modules()
 
 def test_the_walk_sees_the_public_api():
     """The walk itself: it finds the modules and callables it is meant to check (a broken walk passes nothing)."""
-    assert {"wrist_gym.recorder", "wrist_gym.envs.wrist_v0", "wrist_gym.controllers.mpc",
+    assert {"wrist_gym.recorder", "wrist_gym.envs.wrist", "wrist_gym.controllers.mpc",
             "wrist_gym.benchmarks.runner"} <= set(MODULES)
     found = {qual for name in MODULES for qual, _, _ in public_callables(importlib.import_module(name))}
-    for qual in ("wrist_gym.envs.wrist_v0.WristEnv.__init__", "wrist_gym.envs.wrist_v0.WristEnv.step",
+    for qual in ("wrist_gym.envs.wrist.WristEnv.__init__", "wrist_gym.envs.wrist.WristEnv.step",
                  "wrist_gym.controllers.make", "wrist_gym.controllers.mpc.MPCController.__init__",
                  "wrist_gym.controllers.base.Controller.tremor_estimate", "wrist_gym.recorder.RerunRecorder.step",
                  "wrist_gym.benchmarks.runner.run_suite", "wrist_gym.controllers.base.DeviceView.unwrapped"):

@@ -648,7 +648,7 @@ def identify(env: gymnasium.Env, seconds: float = 10.0, seed: int = 0,
     frequencies = validation.array("frequencies", frequencies, (2,), low=0.0, low_open=True, unit="Hz")
     if gains is not None:
         gains = validation.array("gains", gains, (2,), low=0.0, unit="N·m/rad, N·m·s/rad")
-    from .envs.wrist_v0 import ROM_HIGH, ROM_LOW
+    from .physics import ROM_HIGH, ROM_LOW
     if np.any(centre - amplitude < ROM_LOW) or np.any(centre + amplitude > ROM_HIGH):
         raise ValueError(f"amplitude={amplitude.tolist()} around centre={centre.tolist()} rad leaves the ROM "
                          f"(FE ±75°, RUD −45°..25°)")

@@ -46,7 +46,7 @@ if TYPE_CHECKING:
 
     import numpy.typing as npt
 
-    from wrist_gym.envs.wrist_v0 import WristEnv
+    from wrist_gym.envs.wrist import WristEnv
 
 
 class WristVectorEnv(VectorEnv):
@@ -57,7 +57,7 @@ class WristVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, *, env_class: type[WristEnv] | str | None = None, threads: int | None = None,
                  envs: Sequence[gymnasium.Env] | None = None, **kwargs: Any) -> None:
-        from .envs.wrist_v0 import WristEnv
+        from .envs.wrist import WristEnv
         if envs is None:
             env_class = WristEnv if env_class is None else env_class
             if isinstance(env_class, str):
@@ -292,9 +292,9 @@ def _stack_infos(infos):
 
 def make_wrist_vector(num_envs: int = 1, **kwargs: Any) -> WristVectorEnv:
     """Vector entry point of WristGym/Wrist-v0 and WristSuppress-v0."""
-    return WristVectorEnv(num_envs, env_class="wrist_gym.envs.wrist_v0:WristEnv", **kwargs)
+    return WristVectorEnv(num_envs, env_class="wrist_gym.envs.wrist:WristEnv", **kwargs)
 
 
 def make_tawe_vector(num_envs: int = 1, **kwargs: Any) -> WristVectorEnv:
     """Vector entry point of WristGym/TAWE-v0 and TAWESuppress-v0."""
-    return WristVectorEnv(num_envs, env_class="wrist_gym.envs.tawe_v0:TaweEnv", **kwargs)
+    return WristVectorEnv(num_envs, env_class="wrist_gym.envs.tawe:TaweEnv", **kwargs)

@@ -1,1 +1,7 @@
-"""Gymnasium environments of wrist-gym (registered when ``wrist_gym`` is imported)."""
+"""Gymnasium environments of wrist-gym (registered when ``wrist_gym`` is imported): :class:`WristEnv`
+(``WristGym/Wrist-v0``, ``Wrist-v1``, ``WristSuppress-v0``) and :class:`TaweEnv` (``TAWE-v0``, ``TAWE-v1``,
+``TAWESuppress-v0``)."""
+from .tawe import TaweEnv
+from .wrist import WristEnv
+
+__all__ = ["TaweEnv", "WristEnv"]

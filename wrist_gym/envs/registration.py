@@ -21,8 +21,8 @@ from typing import Any
 import gymnasium
 from gymnasium.wrappers import TimeLimit
 
-from .tawe_v0 import TaweEnv
-from .wrist_v0 import WristEnv
+from .tawe import TaweEnv
+from .wrist import WristEnv
 
 
 def _limited(env: WristEnv) -> gymnasium.Env:

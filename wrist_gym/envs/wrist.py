@@ -1,71 +1,5 @@
-"""``WristGym/Wrist-v0``: a person's wrist following a voluntary motion while a tremor shakes it, and the
-exoskeleton's torques on (FE, RUD) fighting the tremor without fighting the person.
-
-## Action space
-
-``Box(low=(-flexion, -ulnar), high=(extension, radial), dtype=float64)``, N·m, generalized torques on
-(q1, q2). Defaults are the MPC paper's limits: flexion 12, extension 7, radial 11, ulnar 9.5 N·m (q1 < 0 is
-flexion, q2 < 0 ulnar deviation). Out-of-range actions are clipped to the box (``info["applied_torque"]``
-is what acted); a NaN or infinite action raises ``ValueError``.
-
-| Num | Action                      | Min    | Max   | Unit |
-|-----|-----------------------------|--------|-------|------|
-| 0   | exoskeleton torque on FE q1 | -12.0  | 7.0   | N·m  |
-| 1   | exoskeleton torque on RUD q2| -9.5   | 11.0  | N·m  |
-
-## Observation space
-
-``Box(-inf, inf, (8,), float64)``; angles and velocities carry ``obs_noise`` (Gaussian, std in rad and rad/s).
-
-| Num | Observation                       | Unit  |
-|-----|-----------------------------------|-------|
-| 0   | q1, FE angle (extension > 0)      | rad   |
-| 1   | q2, RUD angle (radial > 0)        | rad   |
-| 2   | q̇1                               | rad/s |
-| 3   | q̇2                               | rad/s |
-| 4   | ρ1, voluntary FE reference        | rad   |
-| 5   | ρ2, voluntary RUD reference       | rad   |
-| 6   | ρ̇1                               | rad/s |
-| 7   | ρ̇2                               | rad/s |
-
-## Rewards
-
-The MPC paper's stage cost, negated, on the true (noise-free) state after the step:
-``reward_tracking = −Σ Q_i e_i²`` with e = (q − ρ, q̇ − ρ̇), Q = ``tracking_weights`` = (200, 1000, 0.1, 0.1);
-``reward_effort = −Σ R_i u_i²`` with u the applied torque, R = ``effort_weights`` = (0.4, 0.4).
-``reward = reward_tracking + reward_effort``.
-
-## Episode end
-
-Truncation after ``episode_seconds``; termination when q leaves the ROM (FE ±75°, RUD −45°..25°) by more than
-``termination_margin`` rad; a diverging simulation (MuJoCo's bad-acceleration/velocity/position warnings, its
-bad-control warning (an input above 1e10 that MuJoCo zeroes), a non-finite state, or a constraint residual
-above 1 mm) truncates with ``info["unstable"] = True``.
-
-## Info
-
-``reward_tracking``, ``reward_effort``, ``tremor_torque`` (the true tremor, for metrics only),
-``reference``, ``reference_velocity``, ``applied_torque`` (all (2,) in (FE, RUD) order), ``angles`` and
-``velocities`` (true state), ``limit_violation`` (state outside the ROM or |q̇| > 270°/s), ``unstable``, ``time``.
-
-## Arguments
-
-``joint``, ``hand`` and model parameters (``c0``, ``kc``, ``l0``, ``m``, ``phi0``, ``kphi``, ``com``,
-``inertia``, ``gravity``) go to :class:`wrist_gym.Wrist`; ``tremor`` / ``tremor_kwargs``
-(:mod:`wrist_gym.tremor`), ``reference`` / ``reference_kwargs`` (:mod:`wrist_gym.voluntary`),
-``control_hz`` (500), ``sim_dt`` (0.001 s, must divide the control period), ``episode_seconds`` (10),
-``torque_limits`` (dict: flexion, extension, radial, ulnar), ``obs_noise`` (std, a number or
-(angle, velocity)), ``tracking_weights``, ``effort_weights``, ``reset_noise_scale`` (uniform noise on the initial
-angles, rad), ``termination_margin``, ``render_mode``, ``width``, ``height``, ``camera_name``.
-
-Every numeric setting is checked at construction (finite, in range; the ``ValueError`` names it), and every
-size is bounded: at most ``MAX_FRAME_SKIP`` = 1000 physics steps per control step, ``width`` and ``height`` at
-most ``MAX_RENDER_SIZE`` = 8192, and the bounds of the device models (:mod:`wrist_gym.devices`), the person
-(:mod:`wrist_gym.person`), tremor and reference (``n_components``).
-Tremor and reference are evaluated in blocks of ``BLOCK_STEPS`` control steps as the episode runs, so reset
-time and memory do not depend on ``episode_seconds``. The env survives ``copy.deepcopy`` and pickling
-(views into MjData are re-bound), e.g. ``SubprocVecEnv([lambda: env])`` with a pre-built env.
-"""
+"""The wrist environments ``WristGym/Wrist-v0``, ``Wrist-v1`` and ``WristSuppress-v0``: :class:`WristEnv` (its
+docstring is the env's documentation page)."""
 from __future__ import annotations
 
 import math
@@ -79,8 +13,7 @@ from gymnasium.utils import EzPickle
 
 from .. import validation
 from ..display import has_display
-from ..physics import (BLOCK_STEPS, CONSTRAINT_DIVERGENCE, DEFAULT_TORQUE_LIMITS, FIRST_BLOCK_STEPS,  # noqa: F401
-                       ROM_HIGH, ROM_LOW, VELOCITY_LIMIT, WristPhysics, torque_box)
+from ..physics import WristPhysics
 from ..tasks import make_task
 from ..tremor import make_tremor
 from ..voluntary import Onset, make_reference
@@ -88,6 +21,8 @@ from ..wrist import Wrist
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
+
+    from ..devices import Actuator, Cuff, Sensors
 
 #: the free camera's view when ``camera_name=None`` and ``camera_id=None`` (Gymnasium v5's default_camera_config)
 DEFAULT_CAMERA_CONFIG = {"distance": 0.6, "azimuth": 90.0, "elevation": -15.0, "lookat": np.array([0.0, 0.0, 0.06])}
@@ -108,8 +43,88 @@ def camera_names(model: mujoco.MjModel) -> list[str]:
 
 
 class WristEnv(gymnasium.Env, EzPickle):
-    """The forearm-wrist-hand under a tremor, with the exoskeleton's torques on (FE, RUD) as the action (see the
-    module docstring for spaces, reward, episode end and kwargs)."""
+    """``WristGym/Wrist-v1`` (and ``Wrist-v0``, ``WristSuppress-v0``): a person's wrist following a voluntary motion
+    while a tremor shakes it, and the exoskeleton's torques on (FE, RUD) fighting the tremor without fighting the
+    person. The plant is ``self.physics`` (:class:`wrist_gym.physics.WristPhysics`), the observation, reward and
+    termination ``self.task`` (:mod:`wrist_gym.tasks`).
+
+    ## Action space
+
+    ``Box(low=(-flexion, -ulnar), high=(extension, radial), dtype=float64)``, N·m, generalized torques on
+    (q1, q2). Defaults are the MPC paper's limits: flexion 12, extension 7, radial 11, ulnar 9.5 N·m (q1 < 0 is
+    flexion, q2 < 0 ulnar deviation). Out-of-range actions are clipped to the box (``info["applied_torque"]``
+    is what acted); a NaN or infinite action raises ``ValueError``.
+
+    | Num | Action                      | Min    | Max   | Unit |
+    |-----|-----------------------------|--------|-------|------|
+    | 0   | exoskeleton torque on FE q1 | -12.0  | 7.0   | N·m  |
+    | 1   | exoskeleton torque on RUD q2| -9.5   | 11.0  | N·m  |
+
+    ## Observation space
+
+    ``Box(-inf, inf, (8,), float64)``; angles and velocities carry ``obs_noise`` (Gaussian, std in rad and rad/s).
+
+    | Num | Observation                       | Unit  |
+    |-----|-----------------------------------|-------|
+    | 0   | q1, FE angle (extension > 0)      | rad   |
+    | 1   | q2, RUD angle (radial > 0)        | rad   |
+    | 2   | q̇1                               | rad/s |
+    | 3   | q̇2                               | rad/s |
+    | 4   | ρ1, voluntary FE reference        | rad   |
+    | 5   | ρ2, voluntary RUD reference       | rad   |
+    | 6   | ρ̇1                               | rad/s |
+    | 7   | ρ̇2                               | rad/s |
+
+    ## Rewards
+
+    The MPC paper's stage cost, negated, on the true (noise-free) state after the step:
+    ``reward_tracking = −Σ Q_i e_i²`` with e = (q − ρ, q̇ − ρ̇), Q = ``tracking_weights`` = (200, 1000, 0.1, 0.1);
+    ``reward_effort = −Σ R_i u_i²`` with u the applied torque, R = ``effort_weights`` = (0.4, 0.4).
+    ``reward = reward_tracking + reward_effort``.
+
+    ## Episode end
+
+    Truncation after ``episode_seconds``; termination when q leaves the ROM (FE ±75°, RUD −45°..25°) by more than
+    ``termination_margin`` rad; a diverging simulation (MuJoCo's bad-acceleration/velocity/position warnings, its
+    bad-control warning (an input above 1e10 that MuJoCo zeroes), a non-finite state, or a constraint residual
+    above 1 mm) truncates with ``info["unstable"] = True``.
+
+    ## Info
+
+    ``reward_tracking``, ``reward_effort``, ``tremor_torque`` (the true tremor, for metrics only),
+    ``reference``, ``reference_velocity``, ``applied_torque`` (all (2,) in (FE, RUD) order), ``angles`` and
+    ``velocities`` (true state), ``limit_violation`` (state outside the ROM or |q̇| > 270°/s), ``unstable``, ``time``.
+
+    ## Arguments
+
+    ``joint``, ``hand`` and model parameters (``c0``, ``kc``, ``l0``, ``m``, ``phi0``, ``kphi``, ``com``,
+    ``inertia``, ``gravity``) go to :class:`wrist_gym.Wrist`; ``tremor`` / ``tremor_kwargs``
+    (:mod:`wrist_gym.tremor`), ``reference`` / ``reference_kwargs`` (:mod:`wrist_gym.voluntary`),
+    ``control_hz`` (500), ``sim_dt`` (0.001 s, must divide the control period), ``episode_seconds`` (10),
+    ``torque_limits`` (dict: flexion, extension, radial, ulnar), ``obs_noise`` (std, a number or
+    (angle, velocity)), ``tracking_weights``, ``effort_weights``, ``reset_noise_scale`` (uniform noise on the initial
+    angles, rad), ``termination_margin``, ``render_mode``, ``width``, ``height``, ``camera_name``.
+
+    Every numeric setting is checked at construction (finite, in range; the ``ValueError`` names it), and every
+    size is bounded: at most ``MAX_FRAME_SKIP`` = 1000 physics steps per control step, ``width`` and ``height`` at
+    most ``MAX_RENDER_SIZE`` = 8192, and the bounds of the device models (:mod:`wrist_gym.devices`), the person
+    (:mod:`wrist_gym.person`), tremor and reference (``n_components``).
+    Tremor and reference are evaluated in blocks of ``BLOCK_STEPS`` control steps as the episode runs, so reset
+    time and memory do not depend on ``episode_seconds``. The env survives ``copy.deepcopy`` and pickling
+    (views into MjData are re-bound), e.g. ``SubprocVecEnv([lambda: env])`` with a pre-built env.
+
+    ## Version History
+
+    * ``Wrist-v1``: ``Wrist-v0`` with the person's passive impedance (``wrist_gym.PASSIVE_IMPEDANCE``: stiffness FE
+      0.992, RUD 2.920 N·m/rad; damping 0.028, 0.082 N·m·s/rad), as the benchmark's assist scenarios use; with zero
+      torque the hand stays in the ROM. Everything else is v0's.
+    * ``Wrist-v0``: the MPC paper's assist task on a free hinge (no passive impedance: with zero torque the hand
+      leaves the ROM in 0.22 s); kept bit for bit (golden trajectories in the tests).
+    * ``WristSuppress-v0``: ``task="suppress"`` with the passive impedance: the person moves by their own muscles
+      (:class:`wrist_gym.person.Person`) towards an intent the device does not see, the tremor is in their motor
+      command; observation (q, q̇) as a worn device senses it (4), reward minus the tremor-band motion, the effort
+      and the resistance (:class:`wrist_gym.tasks.SuppressTask`).
+    """
 
     #: "human" is declared only where a window can open (check_env renders every declared mode; without a
     #: display GLFW aborts the process): see :func:`wrist_gym.display.has_display`
@@ -271,15 +286,18 @@ class WristEnv(gymnasium.Env, EzPickle):
         self.physics.reference = value
 
     @property
-    def sensors(self):
+    def sensors(self) -> Sensors:
+        """The device's sensor model (:mod:`wrist_gym.devices`)."""
         return self.physics.sensors
 
     @property
-    def actuator(self):
+    def actuator(self) -> Actuator:
+        """The device's actuator model."""
         return self.physics.actuator
 
     @property
-    def cuff(self):
+    def cuff(self) -> Cuff:
+        """The cuff between the device and the hand."""
         return self.physics.cuff
 
     @property
