@@ -119,3 +119,21 @@ def test_vector_env_mixes_the_vectorised_and_the_per_env_path_bitwise():
             for key, value in single_info.items():
                 assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key
     vec.close()
+
+
+@pytest.mark.parametrize("env_id", ["WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/TAWESuppress-v0"])
+def test_vector_env_with_device_models_equals_single_envs_bitwise(env_id):
+    """Realistic sensors, actuator and cuff: each env's own before_step and sensed state inside the batch."""
+    kwargs = dict(episode_seconds=0.04, obs_noise=0.01, sensors="realistic", actuator="realistic", cuff="realistic")
+    vec = gymnasium.make_vec(env_id, 3, vectorization_mode="vector_entry_point", threads=2, **kwargs)
+    actions = np.random.default_rng(5).uniform(-2, 2, (45, 3, 2))
+    single = _single_runs(env_id, 3, 8, actions, **kwargs)
+    obs, _ = vec.reset(seed=8)
+    np.testing.assert_array_equal(obs, single[0])
+    for k in range(45):
+        obs, reward, terminated, truncated, info = vec.step(actions[k])
+        for i, (o, r, te, tr, single_info) in enumerate(single[k + 1]):
+            assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
+            for key, value in single_info.items():
+                assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key
+    vec.close()

@@ -500,8 +500,8 @@ class PhysicsBatch:
         self._warnings[i] = p._warnings
         self.steps[i] = p.step_index
         self.unstable[i] = p.unstable
-        self._control[i] = p._data.ctrl
-        self._simple[i] = not p._device_models_on and not p._stateful_tremor
+        self._control[i] = p.data.ctrl
+        self._simple[i] = not p.device_models and not p.stateful_tremor
 
     def close(self) -> None:
         if self._pool is not None:

@@ -89,6 +89,11 @@ class _Task:
         self._end_high = [high[0] + margin, high[1] + margin]
 
     @property
+    def termination_bounds(self) -> tuple[list[float], list[float]]:
+        """(low, high) of (q1, q2) beyond which an episode terminates: the ROM widened by the margin, rad."""
+        return self._end_low, self._end_high
+
+    @property
     def obs_noise(self) -> np.ndarray:
         """Observation noise std of (q1, q2, q̇1, q̇2), rad and rad/s."""
         return self._obs_noise
@@ -131,8 +136,8 @@ class TaskBatch:
     def __init__(self, tasks: Sequence[_Task]) -> None:
         self.tasks = list(tasks)
         n = len(self.tasks)
-        self._end_low = np.array([t._end_low for t in self.tasks]).reshape(n, 2)
-        self._end_high = np.array([t._end_high for t in self.tasks]).reshape(n, 2)
+        self._end_low = np.array([t.termination_bounds[0] for t in self.tasks]).reshape(n, 2)
+        self._end_high = np.array([t.termination_bounds[1] for t in self.tasks]).reshape(n, 2)
 
     def refresh(self, i: int) -> None:
         """Take task i's settings after its env's reset (e.g. a randomised observation noise)."""
@@ -228,8 +233,8 @@ class AssistTaskBatch(TaskBatch):
     def __init__(self, tasks: Sequence[AssistTask]) -> None:
         super().__init__(tasks)
         n = len(self.tasks)
-        self._tracking = np.array([t._tracking_w for t in self.tasks]).reshape(n, 4)
-        self._effort = np.array([t._effort_w for t in self.tasks]).reshape(n, 2)
+        self._tracking = np.array([t.tracking_weights for t in self.tasks], float).reshape(n, 4)
+        self._effort = np.array([t.effort_weights for t in self.tasks], float).reshape(n, 2)
         self._noise = np.zeros((n, 4))
         for i in range(n):
             self.refresh(i)
