@@ -11,7 +11,7 @@
 3. the batched vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``,
    :mod:`wrist_gym.vector`) against ``SyncVectorEnv`` of the same env at each ``--vector-envs`` count:
    total env steps/s and their ratio (target at 64 envs on 2 cores: >= 1.8), as a table over ``--vector-ids``
-   (default: all four ids; the suppress ids take the vector env's per-env path) and ``--vector-envs``; the
+   (default: all four ids) and ``--vector-envs``; the
    vector env and ``SyncVectorEnv`` alternate in each repeat. Before it, raw ``mj_step`` cycling over 64 envs
    on one thread and on ``--threads``: their ratio says whether the cores were free (~2 on a quiet 2-core
    machine, ~1 when other jobs hold the second core, and then no thread pool can help).

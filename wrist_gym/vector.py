@@ -246,7 +246,7 @@ def _merge_infos(n, sel, step_info, row_infos):
     if step_info is None:
         return _stack_infos([row_infos.get(i) for i in range(n)])
     out = {}
-    if isinstance(sel, slice):                      # every env on the vectorised path: its arrays as they are
+    if isinstance(sel, slice):                      # every env stepped: its arrays as they are
         mask = np.ones(n, dtype=bool)
         for key, values in step_info.items():
             out[key], out["_" + key] = values, mask.copy()
