@@ -11,7 +11,7 @@ optional, defaults shown)::
     controllers = ["none", "pd"]               # default --controllers
 
     [scenarios]
-    envs = ["WristGym/Wrist-v0"]
+    envs = ["WristGym/Wrist-v1"]
     tasks = [["hold", "parkinsonian"]]         # [reference, tremor] pairs
     episode_seconds = 5.0
 
@@ -27,10 +27,12 @@ optional, defaults shown)::
     tremor_rms = {range = [0.05, 0.2], num = 3}  # crossed: num points (log-spaced if log); sampled: uniform
 
 A grid parameter is a patient parameter (:data:`PATIENT_PARAMS`) or any env kwarg, dotted into dict kwargs
-(``person_kwargs.activation_time``). Every scenario gives the wrist the Charles-lab passive impedance (a
-person's wrist is not a free hinge, and without it the no-control baseline falls out of the ROM) and gravity.
+(``person_kwargs.activation_time``). A scenario's env is its id's as registered: the current ids (``Wrist-v1``,
+``TAWE-v1`` and the Suppress ids) give the wrist the Charles-lab passive impedance (a person's wrist is not a free
+hinge, and without it the no-control baseline falls out of the ROM) and gravity; an older id keeps its own
+behaviour (``Wrist-v0``: no impedance).
 
-**The realism rule** (issue 12): the tremor of every suite is one no estimator is tuned to (the narrow-band
+**The realism rule**: the tremor of every suite is one no estimator is tuned to (the narrow-band
 stochastic presets, the multisine presets with random frequencies, or the limit-cycle oscillator); the
 suppress suites, and every suite added from now on, run the device as it really is — ``device = "realistic"``
 (sensors, actuator and cuff of ``wrist_gym.devices``) and ``model = "nominal"`` (controllers on the
@@ -84,7 +86,9 @@ except ModuleNotFoundError:                      # Python 3.10
 
 import numpy as np
 
+from wrist_gym.controllers import controller_tasks
 from wrist_gym.parameters import PASSIVE_IMPEDANCE
+from wrist_gym.rl.controller import available_policies
 
 #: the suppress task's reference runs, per scenario and seed, on the bare wrist (no device worn):
 #: the same person with their tremor, and the same person without tremor (their own voluntary motion)
@@ -233,8 +237,7 @@ class Scenario:
     model: str = "true"
 
     def env_kwargs(self) -> dict:
-        kwargs = dict(tremor=self.tremor, reference=self.reference, episode_seconds=self.episode_seconds,
-                      **PASSIVE_IMPEDANCE)
+        kwargs = dict(tremor=self.tremor, reference=self.reference, episode_seconds=self.episode_seconds)
         for name, value in self.env_overrides:
             _set_path(kwargs, name, _thaw(value))
         for name, value in self.params:
@@ -776,7 +779,6 @@ def check_run(suite: Suite, controllers: Sequence[str] | None = None, seeds: int
     (:func:`check_envs`). Returns the number of episodes."""
     names = tuple(controllers or ())
     if not names:
-        from wrist_gym.controllers import available_policies, controller_tasks
         names = tuple(suite.controllers) + tuple(a for a in available_policies() if suite.task in controller_tasks(a))
     episodes = episode_count(suite, names, seeds)
     runs = len(dict.fromkeys(tuple(suite.baselines) + names))

@@ -13,6 +13,7 @@ from wrist_gym.rl.front_end import FrontEndSpec, HistoryWindow
 from wrist_gym.rl.policy_file import load_policy, load_weights
 from wrist_gym.rl.vec_env import PolicyEnv
 from wrist_gym.randomization import DEFAULT_RANGES, Randomized, equivalent_kwargs
+from wrist_gym.rl.controller import register_policy
 
 
 # --- history window ------------------------------------------------------------------------------------
@@ -72,7 +73,7 @@ def test_residual_with_zero_action_is_the_base_controller():
 
 
 def test_residual_highpass_removes_a_steady_correction_and_reset_clears_it():
-    env = gymnasium.make("WristGym/Wrist-v0", episode_seconds=2.0)
+    env = gymnasium.make("WristGym/Wrist-v1", episode_seconds=2.0)
     spec = FrontEndSpec(task="assist", history=0, residual="pd-bmflc", residual_limit=1.0, residual_highpass_hz=1.0)
     wrapped = PolicyEnv(env, spec)
     wrapped.reset(seed=0)
@@ -88,7 +89,7 @@ def test_residual_highpass_removes_a_steady_correction_and_reset_clears_it():
     wrapped.reset(seed=0)                              # reset clears the filter: the step again
     assert np.allclose(front.torque(np.full(2, 0.5)) - front._base_action, 0.5 * alpha)
     with pytest.raises(ValueError, match="residual_highpass_hz"):
-        PolicyEnv(gymnasium.make("WristGym/Wrist-v0"), FrontEndSpec(residual="pd", residual_highpass_hz=0.0))
+        PolicyEnv(gymnasium.make("WristGym/Wrist-v1"), FrontEndSpec(residual="pd", residual_highpass_hz=0.0))
 
 
 # --- randomisation without recompilation ---------------------------------------------------------------
@@ -96,7 +97,7 @@ SETTINGS = {"tremor": "narrowband-essential", "tremor_kwargs": {"rms": 0.3}, "re
             "hand_scale": 1.15, "stiffness": (1.3, 2.0), "damping": (0.05, 0.1), "obs_noise": 1e-3}
 
 
-@pytest.mark.parametrize("env_id", ["WristGym/WristSuppress-v0", "WristGym/TAWE-v0"])
+@pytest.mark.parametrize("env_id", ["WristGym/WristSuppress-v0", "WristGym/TAWE-v1"])
 def test_randomisation_by_options_gives_the_trajectory_of_the_equivalent_kwargs(env_id):
     env = Randomized(gymnasium.make(env_id, episode_seconds=0.4))
     model = env.unwrapped.wrist.model
@@ -121,7 +122,7 @@ def test_randomisation_by_options_gives_the_trajectory_of_the_equivalent_kwargs(
 
 
 def test_randomized_draws_from_ranges_and_reports_them():
-    env = Randomized(gymnasium.make("WristGym/Wrist-v0", episode_seconds=0.1), DEFAULT_RANGES["assist"])
+    env = Randomized(gymnasium.make("WristGym/Wrist-v1", episode_seconds=0.1), DEFAULT_RANGES["assist"])
     seen = set()
     for seed in range(8):
         _, info = env.reset(seed=seed)
@@ -165,9 +166,8 @@ def test_a_crafted_pickle_payload_is_refused_and_runs_nothing(tmp_path):
     with zipfile.ZipFile(archive, "w") as z:
         z.writestr("data", json.dumps({"policy_kwargs": {}}))
         z.writestr("policy.pth", buffer.getvalue())
-    from wrist_gym import controllers
     with pytest.raises(ValueError, match="refused"):
-        controllers.register_policy(archive)
+        register_policy(archive)
     assert not marker.exists()
 
 
@@ -212,7 +212,7 @@ def test_train_writes_a_safe_policy_curve_and_resumes(tmp_path):
     resumed = train("smoke", out=tmp_path, steps=200, resume=True)
     meta2 = json.loads(resumed.with_suffix(".json").read_text())
     assert meta2["training"]["steps"] >= 200 and len(meta2["curve"]) > len(meta["curve"])
-    name = controllers.register_policy(resumed)
+    name = register_policy(resumed)
     try:
         assert controllers.controller_tasks(name) == ("suppress",)
         env = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.2)
