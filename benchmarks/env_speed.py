@@ -11,7 +11,7 @@
 3. the batched vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``,
    :mod:`wrist_gym.vector`) against ``SyncVectorEnv`` of the same env at each ``--vector-envs`` count:
    total env steps/s and their ratio (target at 64 envs on 2 cores: >= 1.8), as a table over ``--vector-ids``
-   (default: all four ids; the suppress ids take the vector env's per-env path) and ``--vector-envs``; the
+   (default: all four ids) and ``--vector-envs``; the
    vector env and ``SyncVectorEnv`` alternate in each repeat. Before it, raw ``mj_step`` cycling over 64 envs
    on one thread and on ``--threads``: their ratio says whether the cores were free (~2 on a quiet 2-core
    machine, ~1 when other jobs hold the second core, and then no thread pool can help).
@@ -156,7 +156,7 @@ def physics_scaling(threads: int, num_envs: int = 64, steps: int = 100, repeats:
     other jobs hold them: the ceiling of the vector env's gain from threads on this machine now; the one-thread
     rate is the physics' own one-core ceiling for that many envs (colder caches than one env's)."""
     from concurrent.futures import ThreadPoolExecutor
-    from wrist_gym.envs.wrist_v0 import WristEnv
+    from wrist_gym.envs.wrist import WristEnv
     envs = [WristEnv(gravity=False, **wrist_gym.PASSIVE_IMPEDANCE) for _ in range(num_envs)]
     for env in envs:
         env.reset(seed=0)
@@ -166,7 +166,7 @@ def physics_scaling(threads: int, num_envs: int = 64, steps: int = 100, repeats:
     def run(chunk: list) -> None:
         for _ in range(steps):
             for env in chunk:
-                mujoco.mj_step(env._model, env._data, nstep=env.substeps)
+                mujoco.mj_step(env.model, env.data, nstep=env.substeps)
     with ThreadPoolExecutor(threads) as pool:
         best = {1: 0.0, threads: 0.0}
         for _ in range(repeats):

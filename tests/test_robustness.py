@@ -19,8 +19,8 @@ import wrist_gym
 from wrist_gym import controllers
 from wrist_gym.benchmarks import runner, store
 from wrist_gym.benchmarks.runner import read_results, run_suite
-from wrist_gym.envs.tawe_v0 import TaweEnv
-from wrist_gym.envs.wrist_v0 import WristEnv
+from wrist_gym.envs.tawe import TaweEnv
+from wrist_gym.envs.wrist import WristEnv
 
 FAKE = '''
 import os, time
@@ -318,8 +318,8 @@ def test_copied_env_steps_like_the_original(cls, how):
         assert a[1] == b[1] and a[4]["time"] == b[4]["time"]
         np.testing.assert_array_equal(a[4]["tremor_torque"], b[4]["tremor_torque"])
         other.step(-action)                                              # a copy responds to its own actions
-    assert not np.allclose(other._state, env._state)
-    assert np.all(np.isfinite(twin._state)) and twin._step_index == env._step_index == 45
+    assert not np.allclose(other.physics.state, env.physics.state)
+    assert np.all(np.isfinite(twin.physics.state)) and twin.physics.step_index == env.physics.step_index == 45
 
 
 def test_subproc_vec_env_with_a_prebuilt_env_simulates():
@@ -367,7 +367,7 @@ def test_an_hour_long_episode_resets_fast_in_little_memory():
 
 
 def test_blocks_give_the_same_tremor_and_reference_as_one_array():
-    from wrist_gym.envs import wrist_v0
+    from wrist_gym import physics
     from wrist_gym.tremor import make_tremor
     for kwargs in ({}, {"drift_hz": 1.5, "am_depth": 0.4}):
         whole = make_tremor("essential", **kwargs).reset(np.random.default_rng(4), 20000, 0.002)
@@ -376,7 +376,7 @@ def test_blocks_give_the_same_tremor_and_reference_as_one_array():
         parts = np.concatenate([chunked.block(s, min(s + 3000, 20001)) for s in range(0, 20001, 3000)])
         np.testing.assert_array_equal(parts, whole)
     # an episode crossing a block boundary: per seed deterministic, and the tremor as one array gives it
-    n = wrist_v0.BLOCK_STEPS + 50
+    n = physics.BLOCK_STEPS + 50
     a, b = (WristEnv(episode_seconds=n / 500.0, tremor="parkinsonian", reference="quasiperiodic") for _ in "ab")
     tremor = make_tremor("parkinsonian")
     logs = []
@@ -489,10 +489,10 @@ def test_a_recorder_that_raised_fails_cleanly_before_stepping(tmp_path, monkeypa
     env.step(np.zeros(2))
     with pytest.raises(OSError, match="disk full"):
         env.step(np.zeros(2))
-    steps = env.unwrapped._step_index
+    steps = env.unwrapped.physics.step_index
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(np.zeros(2))
-    assert env.unwrapped._step_index == steps                          # the env did not step
+    assert env.unwrapped.physics.step_index == steps                          # the env did not step
     assert (tmp_path / "e.rrd").exists()                                # what was recorded is kept (aborted)
     env.reset(seed=1)
     env.step(np.zeros(2))
