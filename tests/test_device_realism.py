@@ -139,7 +139,7 @@ def test_cuff_stiffness_from_a_step():
 
 
 def test_realistic_envs_run_and_are_seeded():
-    for env_id in ("WristGym/Wrist-v0", "WristGym/TAWESuppress-v0"):
+    for env_id in ("WristGym/Wrist-v1", "WristGym/TAWESuppress-v0"):
         env = gymnasium.make(env_id, sensors="realistic", actuator="realistic", cuff="realistic", episode_seconds=0.5)
         runs = []
         for _ in range(2):
@@ -154,13 +154,13 @@ def test_realistic_envs_run_and_are_seeded():
         assert np.abs(runs[0][-1][:2] - info["angles"]).max() > 0
         assert np.abs(info["device_torque"] - info["applied_torque"]).max() > 1e-3
     with pytest.raises(ValueError, match="sensors"):
-        gymnasium.make("WristGym/Wrist-v0", sensors="perfect")
+        gymnasium.make("WristGym/Wrist-v1", sensors="perfect")
     with pytest.raises(ValueError, match="unknown actuator option"):
-        gymnasium.make("WristGym/Wrist-v0", actuator={"bandwidth": 3})
+        gymnasium.make("WristGym/Wrist-v1", actuator={"bandwidth": 3})
 
 
 # --- nominal models -----------------------------------------------------------------------------------------
-@pytest.mark.parametrize("env_id, name", [("WristGym/Wrist-v0", "mpc"), ("WristGym/TAWESuppress-v0", "damping")])
+@pytest.mark.parametrize("env_id, name", [("WristGym/Wrist-v1", "mpc"), ("WristGym/TAWESuppress-v0", "damping")])
 def test_nominal_controllers_cannot_see_the_patient(env_id, name):
     env = gymnasium.make(env_id, m=0.9, l0=0.11)
     ctrl = controllers.make(name, env, model="nominal")
@@ -181,8 +181,11 @@ def test_nominal_controllers_cannot_see_the_patient(env_id, name):
 
 
 def test_identified_model_comes_from_identify():
+    """The identified kinematics reach the controller's plant (on a free hinge: with the passive stiffness the
+    holding-torque fit of l0 is biased low by about 8 %, a limit of the identification, not of this plumbing)."""
     from wrist_gym.identification import identify
-    env = gymnasium.make("WristGym/TAWE-v0", joint="rud-fe", c0=0.022, kc=1.7, l0=0.11)
+    env = gymnasium.make("WristGym/TAWE-v1", joint="rud-fe", c0=0.022, kc=1.7, l0=0.11, stiffness=(0.0, 0.0),
+                         damping=(0.0, 0.0))
     result = identify(env, seconds=5.0, seed=0)
     ctrl = controllers.make("pd", env, model="identified", identified=result)
     params = ctrl.plant.wrist.params
@@ -195,13 +198,13 @@ def test_identified_model_comes_from_identify():
 
 def test_tawe_angles_come_from_the_encoders_forward_kinematics():
     """Unquantised, undelayed encoders through the exo's own kinematics give the wrist angles (ellipsoidal)."""
-    env = gymnasium.make("WristGym/TAWE-v0", sensors={"quantum": 0.0, "latency_steps": 0})
+    env = gymnasium.make("WristGym/TAWE-v1", sensors={"quantum": 0.0, "latency_steps": 0})
     obs, info = env.reset(seed=0)
     errors = []
     for k in range(150):
         obs, _, _, _, info = env.step(np.array([3 * np.sin(k / 30), -2 * np.cos(k / 20)]))
         errors.append(np.abs(obs[:2] - info["angles"]).max())
     assert max(errors) < 2e-4                      # the weld's compliance, not the estimator
-    quantised = gymnasium.make("WristGym/TAWE-v0", sensors={"latency_steps": 0})
+    quantised = gymnasium.make("WristGym/TAWE-v1", sensors={"latency_steps": 0})
     obs, info = quantised.reset(seed=0)
     assert 0 < np.abs(obs[:2] - info["angles"]).max() < 2e-3        # a few encoder counts through J_u

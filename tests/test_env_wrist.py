@@ -1,4 +1,4 @@
-"""WristGym/Wrist-v0: Gymnasium/SB3 conformance, determinism, rewards, limits, errors, rendering."""
+"""WristGym/Wrist-v1: Gymnasium/SB3 conformance, determinism, rewards, limits, errors, rendering."""
 import hashlib
 import os
 import subprocess
@@ -11,7 +11,7 @@ import pytest
 import wrist_gym
 from wrist_gym.envs.wrist import WristEnv
 
-ENV_ID = "WristGym/Wrist-v0"
+ENV_ID = "WristGym/Wrist-v1"
 
 
 def rollout(env, seed, steps=300, action_seed=0):
@@ -129,7 +129,8 @@ def test_at_rest_without_tremor_gravity_or_action():
 
 
 def test_gravity_makes_an_uncontrolled_hand_leave_the_rom():
-    env = gymnasium.make(ENV_ID, tremor="none")
+    """Without the passive impedance (a free hinge, as Wrist-v0) gravity takes the hand out of the ROM."""
+    env = gymnasium.make(ENV_ID, tremor="none", stiffness=(0.0, 0.0), damping=(0.0, 0.0))
     env.reset(seed=0)
     violated = False
     for step in range(2000):

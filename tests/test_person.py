@@ -96,9 +96,9 @@ def test_bad_person_parameters_name_the_parameter():
     with pytest.raises(ValueError, match="unknown person parameter"):
         gymnasium.make(BARE, person_kwargs={"reflex": 1.0})
     with pytest.raises(ValueError, match="task"):
-        gymnasium.make("WristGym/Wrist-v0", task="supress")
+        gymnasium.make("WristGym/Wrist-v1", task="supress")
     with pytest.raises(ValueError, match="person_kwargs"):
-        gymnasium.make("WristGym/Wrist-v0", person_kwargs={"activation_time": 0.02})
+        gymnasium.make("WristGym/Wrist-v1", person_kwargs={"activation_time": 0.02})
 
 
 # --- assist stays what it was ------------------------------------------------------------------------
@@ -164,7 +164,7 @@ def test_suppress_reward_terms_and_ground_truth_in_info():
 
 def test_make_refuses_wrong_pairings():
     suppress = gymnasium.make(BARE)
-    assist = gymnasium.make("WristGym/Wrist-v0")
+    assist = gymnasium.make("WristGym/Wrist-v1")
     for name in ("pd", "mpc", "computed-torque", "pd-bmflc"):
         with pytest.raises(ValueError, match="suppress"):
             controllers.make(name, suppress)
@@ -279,7 +279,7 @@ def test_bmflc_tremor_torque_limit_bounds_its_torque_and_bad_values_are_refused(
             controllers.make("bmflc", env, tremor_torque_limit=bad)
 
 
-@pytest.mark.parametrize("name, env_id", [("pd-bmflc", "WristGym/Wrist-v0"), ("computed-torque", "WristGym/TAWE-v0"),
+@pytest.mark.parametrize("name, env_id", [("pd-bmflc", "WristGym/Wrist-v1"), ("computed-torque", "WristGym/TAWE-v1"),
                                           ("bmflc", TAWE), ("damping", TAWE)])
 def test_an_episode_after_reset_repeats_a_fresh_controller_to_the_bit(name, env_id):
     """The nominal plant's MjData (its solver warm start, the loop closure's Newton start) goes back to its

@@ -1,4 +1,4 @@
-"""The forearm-hand-TAWE closed chain and WristGym/TAWE-v0."""
+"""The forearm-hand-TAWE closed chain and WristGym/TAWE-v1."""
 import gymnasium
 import mujoco
 import numpy as np
@@ -122,9 +122,9 @@ def test_power_balance_without_gravity_and_tremor():
 def test_tawe_env_conformance_and_info():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
-    env = gymnasium.make("WristGym/TAWE-v0", episode_seconds=0.5)
+    env = gymnasium.make("WristGym/TAWE-v1", episode_seconds=0.5)
     check_env(env.unwrapped, skip_render_check=True)
-    sb3_check_env(gymnasium.make("WristGym/TAWE-v0", episode_seconds=0.5).unwrapped, warn=True)
+    sb3_check_env(gymnasium.make("WristGym/TAWE-v1", episode_seconds=0.5).unwrapped, warn=True)
     low, high = env.action_space.low, env.action_space.high
     assert np.all(low < 0) and np.all(high > 0)
     obs, info = env.reset(seed=3)
@@ -140,7 +140,7 @@ def test_tawe_env_conformance_and_info():
 
 def test_tawe_env_is_deterministic():
     def run(seed):
-        env = gymnasium.make("WristGym/TAWE-v0", episode_seconds=0.3, tremor="jbme")
+        env = gymnasium.make("WristGym/TAWE-v1", episode_seconds=0.3, tremor="jbme")
         obs, _ = env.reset(seed=seed)
         rows = [obs]
         for k in range(150):

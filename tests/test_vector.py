@@ -60,7 +60,7 @@ def test_vector_env_equals_single_envs_bitwise(env_id, threads):
 
 
 def test_vector_env_reset_mask_and_spaces():
-    vec = gymnasium.make_vec("WristGym/Wrist-v0", 4, vectorization_mode="vector_entry_point", threads=2)
+    vec = gymnasium.make_vec("WristGym/Wrist-v1", 4, vectorization_mode="vector_entry_point", threads=2)
     assert vec.observation_space.shape == (4, 8) and vec.action_space.shape == (4, 2)
     assert vec.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
     first, _ = vec.reset(seed=0)
@@ -78,9 +78,9 @@ def test_vector_env_reset_mask_and_spaces():
 def test_vector_env_equals_single_envs_for_other_joints(joint):
     """The vectorised state read repeats Wrist.read_state for angle maps of two terms per angle (and swapped)."""
     kwargs = dict(joint=joint, episode_seconds=0.04, obs_noise=0.01, reference="quasiperiodic")
-    vec = gymnasium.make_vec("WristGym/Wrist-v0", 4, vectorization_mode="vector_entry_point", threads=2, **kwargs)
+    vec = gymnasium.make_vec("WristGym/Wrist-v1", 4, vectorization_mode="vector_entry_point", threads=2, **kwargs)
     actions = np.random.default_rng(4).uniform(-2, 2, (30, 4, 2))
-    single = _single_runs("WristGym/Wrist-v0", 4, 1, actions, **kwargs)
+    single = _single_runs("WristGym/Wrist-v1", 4, 1, actions, **kwargs)
     obs, _ = vec.reset(seed=1)
     np.testing.assert_array_equal(obs, single[0])
     for k in range(30):
@@ -96,9 +96,9 @@ def test_vector_env_mixes_the_vectorised_and_the_per_env_path_bitwise():
     in one step, the same trajectories and infos as the single envs."""
     tremors = ("parkinsonian", "oscillator", "essential")
     kwargs = dict(episode_seconds=0.06, obs_noise=0.01, reference="quasiperiodic")
-    vec = WristVectorEnv.from_envs([gymnasium.make("WristGym/Wrist-v0", tremor=t, **kwargs) for t in tremors],
+    vec = WristVectorEnv.from_envs([gymnasium.make("WristGym/Wrist-v1", tremor=t, **kwargs) for t in tremors],
                                    threads=2)
-    singles = [gymnasium.make("WristGym/Wrist-v0", tremor=t, **kwargs) for t in tremors]
+    singles = [gymnasium.make("WristGym/Wrist-v1", tremor=t, **kwargs) for t in tremors]
     obs, _ = vec.reset(seed=3)
     assert [p.stateful_tremor for p in vec.physics.physics] == [False, True, False]   # its own before_step
     expected = [env.reset(seed=3 + i)[0] for i, env in enumerate(singles)]
