@@ -129,6 +129,7 @@ def test_every_shipped_algo_runs_on_every_current_id(env_id):
         assert steps == 100 and not terminated, (env_id, algo)
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 @pytest.mark.parametrize("env_id", ["WristGym/Wrist-v0", "WristGym/TAWE-v0"])
 def test_a_shipped_policy_is_refused_on_an_env_without_the_passive_impedance_it_was_trained_for(env_id):
     import re

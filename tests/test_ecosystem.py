@@ -24,6 +24,7 @@ def test_every_registered_id_is_listed():
     assert set(IDS) == set(wrist_gym.ENV_IDS) and len(IDS) == 6
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 @pytest.mark.parametrize("env_id", IDS)
 def test_time_aware_observation_and_time_limit(env_id):
     env = gymnasium.make(env_id)
@@ -39,6 +40,7 @@ def test_time_aware_observation_and_time_limit(env_id):
     assert shorter.spec.max_episode_steps == 3
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 @pytest.mark.parametrize("env_id", IDS)
 def test_check_env_with_render(env_id):
     env = gymnasium.make(env_id, render_mode="rgb_array", width=64, height=48, episode_seconds=0.1)
@@ -79,6 +81,7 @@ def test_v1_defaults_are_well_posed(env_id):
     assert env.unwrapped.wrist.params.stiffness == pytest.approx(wrist_gym.PASSIVE_IMPEDANCE["stiffness"])
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 def test_v0_is_unchanged_and_leaves_the_rom():
     env = gymnasium.make("WristGym/Wrist-v0", tremor="none")
     env.reset(seed=0)

@@ -112,6 +112,7 @@ GOLDEN_KEYS = [("WristGym/Wrist-v0", "hold", "parkinsonian"), ("WristGym/Wrist-v
                ("WristGym/Wrist-v0", "eq33", "jbme"), ("WristGym/TAWE-v0", "hold", "parkinsonian")]
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 @pytest.mark.parametrize("key", GOLDEN_KEYS)
 def test_assist_task_is_identical_to_before(key):
     env_id, reference, tremor = key

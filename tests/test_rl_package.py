@@ -87,6 +87,7 @@ def test_every_shipped_card_records_what_its_training_config_trains_for_and_the_
     assert devices == {("wrist", "assist"), ("tawe", "assist"), ("wrist", "suppress"), ("tawe", "suppress")}
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 def test_what_an_id_is_without_building_it_is_what_the_built_env_is():
     from wrist_gym.parameters import PASSIVE_IMPEDANCE
     for env_id in wrist_gym.ENV_IDS:
@@ -99,6 +100,7 @@ def test_what_an_id_is_without_building_it_is_what_the_built_env_is():
         "passive_impedance": {"stiffness": [0.992, 2.92], "damping": [0.028, 0.082]}}
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 def test_the_lookup_follows_the_plant_not_the_id():
     """No passive impedance is refused whatever the id, another impedance (a population's patient) is a patient
     with one; a model view (model="nominal") does not change which policy the patient's env gets."""

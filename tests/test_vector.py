@@ -30,6 +30,7 @@ def _single_runs(env_id, n, seed, actions, **kwargs):
     return log
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("threads", [1, 2])
 def test_vector_env_equals_single_envs_bitwise(env_id, threads):
