@@ -106,8 +106,12 @@ def test_sdist_holds_tests_docs_examples_and_the_readme_images(tmp_path):
                for p in ROOT.glob(pattern) if p.is_file() and "__pycache__" not in p.parts}
     assert any(n.endswith(".toml") for n in needed if n.startswith("examples/"))      # the training configs
     images = set(re.findall(r"\]\(([^)#\s]+\.(?:png|svg|jpg|gif))\)", (ROOT / "README.md").read_text()))
-    assert len(images) >= 10
+    assert images, "the README shows its picture and its headline figure"
     needed |= images
+    # the figures the docs pages name (benchmarks/figures/*.png, *.json) ship too
+    figures = {str(p.relative_to(ROOT)) for p in (ROOT / "benchmarks" / "figures").glob("*") if p.is_file()}
+    assert len(figures) >= 10
+    needed |= figures
     missing = sorted(needed - members)
     assert not missing, f"not in the sdist (fix MANIFEST.in): {missing}"
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
