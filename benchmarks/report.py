@@ -26,6 +26,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS
+
 from .suites import INTENT, NO_DEVICE
 
 if TYPE_CHECKING:
@@ -33,8 +35,8 @@ if TYPE_CHECKING:
     from typing import Any
 
 # --- controllers: order and colours ----------------------------------------------------------------------
-CANONICAL = ("no-device", "intent", "none", "damping", "bmflc", "pd-lowpass", "pd", "computed-torque", "mpc",
-             "mpc-bmflc", "pd-bmflc", "smc", "sac", "ppo", "ars")
+#: the reference runs, then the controller registry's names in its order
+CANONICAL = (NO_DEVICE, INTENT) + CONTROLLERS + POLICY_ALGOS
 COLOURS = {
     "no-device": "#000000", "intent": "#000000", "none": "#7F7F7F",
     "pd": "#0072B2", "computed-torque": "#E69F00", "mpc": "#009E73", "mpc-bmflc": "#D55E00",

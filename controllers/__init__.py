@@ -211,7 +211,9 @@ def _suppress_defaults(env, name) -> dict:
 #: the suppress task's tuned settings where they differ from a controller's class defaults
 SUPPRESS_TUNED: dict = {"mpc-bmflc": {"q_scale": 0.0197}}
 
-CONTROLLERS = ("none", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc", "damping", "bmflc", "pd-lowpass",
+#: the built-in controller names, in the order every listing, table and figure uses (the learned ones,
+#: POLICY_ALGOS, follow them)
+CONTROLLERS = ("none", "damping", "bmflc", "pd-lowpass", "pd", "computed-torque", "mpc", "mpc-bmflc", "pd-bmflc",
                "smc")
 
 

@@ -123,3 +123,15 @@ def test_nothing_imports_the_source_folders_by_their_source_names():
                           for m in SOURCE_NAME.finditer(path.read_text())]
     offenders += [f"README.md: {m.group(0).strip()}" for m in SOURCE_NAME.finditer((ROOT / "README.md").read_text())]
     assert not offenders, offenders
+
+
+def test_every_registered_controller_has_its_own_colour_and_place():
+    """The report reads the controller registry: a controller added there gets a place in every table and a
+    colour of its own (no two alike), and no colour is kept for a name that no longer exists."""
+    from wrist_gym.benchmarks import report
+    from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS
+    names = ("no-device", "intent") + CONTROLLERS + POLICY_ALGOS
+    assert report.CANONICAL == names
+    assert set(report.COLOURS) == set(names)
+    own = {n: c for n, c in report.COLOURS.items() if n not in ("no-device", "intent")}
+    assert len(set(own.values())) == len(own)
