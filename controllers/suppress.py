@@ -16,7 +16,7 @@ On TAWE-v1 each adds a feed-forward for the exoskeleton's own weight (the holdin
 model with the exo minus that of the bare wrist: the device knows its own links, not the person's hand) and
 maps wrist torques to the motors through J_u⁻ᵀ of the nominal model, refreshed at ``relinearize_hz``.
 
-Tuning (the same procedure and budget for all, ``python -m wrist_gym.benchmarks.tune_suppress``): one main
+Tuning (the same procedure and budget for all, ``python -m studies.tune_suppress``): one main
 gain per controller over 6 values on a log grid, on tuning seeds that the benchmark does not use; the chosen
 value maximises the tremor-power reduction on hold + Parkinsonian subject to a voluntary distortion of at most
 2° on quasiperiodic + Parkinsonian (both Wrist-v1); the defaults below are its result.

@@ -112,10 +112,10 @@ SOURCE_NAME = re.compile(r"^\s*(?:from|import)\s+(controllers|benchmarks)\b", re
 
 def test_nothing_imports_the_source_folders_by_their_source_names():
     """``controllers/`` and ``benchmarks/`` exist as ``wrist_gym.controllers`` and ``wrist_gym.benchmarks``
-    only: a test, example or doc importing ``controllers.plant`` would load a second copy of the module."""
+    only: a test, example, study or doc importing ``controllers.plant`` would load a second copy of the module."""
     offenders = []
     for folder, pattern in (("tests", "*.py"), ("examples", "*.py"), ("docs", "*.md"), ("wrist_gym", "*.py"),
-                            ("controllers", "*.py"), ("benchmarks", "*.py")):
+                            ("controllers", "*.py"), ("benchmarks", "*.py"), ("studies", "*.py")):
         for path in (ROOT / folder).rglob(pattern):
             if path.resolve() == pathlib.Path(__file__).resolve():
                 continue

@@ -15,6 +15,7 @@ import importlib.util, importlib.resources
 import wrist_gym, wrist_gym.controllers, wrist_gym.benchmarks
 assert importlib.util.find_spec("controllers") is None, "generic top-level 'controllers' installed"
 assert importlib.util.find_spec("benchmarks") is None, "generic top-level 'benchmarks' installed"
+assert importlib.util.find_spec("studies") is None, "the repository's studies/ installed"
 assert importlib.resources.files("wrist_gym.assets").joinpath("wrist_ellipsoidal.xml").is_file()
 w = wrist_gym.Wrist(); w.set_angles(0.2, -0.1); w.step(5)
 print("ok")
@@ -108,10 +109,11 @@ def test_sdist_holds_tests_docs_examples_and_the_readme_images(tmp_path):
     images = set(re.findall(r"\]\(([^)#\s]+\.(?:png|svg|jpg|gif))\)", (ROOT / "README.md").read_text()))
     assert images, "the README shows its picture and its headline figure"
     needed |= images
-    # the figures the docs pages name (benchmarks/figures/*.png, *.json) ship too
-    figures = {str(p.relative_to(ROOT)) for p in (ROOT / "benchmarks" / "figures").glob("*") if p.is_file()}
+    # the figures the docs pages name (studies/figures/*.png, *.json) and the studies that make them ship too
+    figures = {str(p.relative_to(ROOT)) for p in (ROOT / "studies" / "figures").glob("*") if p.is_file()}
     assert len(figures) >= 10
     needed |= figures
+    needed |= {str(p.relative_to(ROOT)) for p in (ROOT / "studies").glob("*") if p.suffix in (".py", ".md")}
     missing = sorted(needed - members)
     assert not missing, f"not in the sdist (fix MANIFEST.in): {missing}"
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
@@ -135,3 +137,23 @@ def test_wheel_holds_the_package_data(tmp_path):
     assert not missing, f"not in the wheel (fix [tool.setuptools.package-data]): {missing}"
     top = {name.split("/", 1)[0] for name in members if not name.split("/", 1)[0].endswith(".dist-info")}
     assert top == {"wrist_gym"}, f"the wheel installs other top-level names: {sorted(top - {'wrist_gym'})}"
+    # the studies and their figures stay in the repository (studies/), outside the package
+    studies = {p.stem for p in ROOT.glob("studies/*.py") if p.stem != "__init__"}
+    assert len(studies) >= 7
+    shipped = {n for n in members if any(n.endswith(f"/{s}.py") for s in studies) or "figures/" in n
+               or n.endswith(".png")}
+    assert not shipped, f"studies or figures in the wheel: {sorted(shipped)}"
+
+
+STUDIES = sorted(p.stem for p in ROOT.glob("studies/*.py") if p.stem != "__init__")
+
+
+@pytest.mark.parametrize("study", STUDIES)
+def test_every_study_runs_from_the_repository_root(study):
+    """``python -m studies.NAME --help`` from the repository root, the way studies/README.md runs them."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["MPLBACKEND"] = "Agg"
+    result = subprocess.run([sys.executable, "-m", f"studies.{study}", "--help"], cwd=ROOT, env=env,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.startswith("usage:"), result.stdout[:500]

@@ -1,13 +1,13 @@
 """Per-step compute time and basic performance of every controller on Wrist-v1 and TAWE-v1 (one core).
 
-    python -m wrist_gym.benchmarks.controller_timing [--seconds 10] [--seed 1] [--controllers pd mpc ...]
+    python -m studies.controller_timing [--seconds 10] [--seed 1] [--controllers pd mpc ...]
 
 For each environment and controller: compute time per act() (median, p99, p99.9, max; the relinearisation
 included), the tremor-band power of the wrist angles while holding (0, 0) under Parkinsonian tremor and its
 reduction in dB against the baseline, and the max tracking error of Eq. 33 after the first second (no tremor).
-The tremor-band power is ``benchmarks.metrics.band_power`` over ``metrics.tremor_band`` after the first
-second: the definition of ``wrist-gym bench`` (high-passed above 2 Hz, Welch with 2 s segments, 3-6 Hz), so
-both README tables agree. The wrist has the Charles-lab passive impedance in every run.
+The tremor-band power is ``wrist_gym.benchmarks.metrics.band_power`` over ``metrics.tremor_band`` after the
+first second: the definition of ``wrist-gym bench`` (high-passed above 2 Hz, Welch with 2 s segments, 3-6 Hz),
+so both README tables agree. The wrist has the Charles-lab passive impedance in every run.
 Baseline ("none+gravity"): the exoskeleton only carries the hand's weight (constant gravity feed-forward, no
 feedback); zero torque is no baseline here, because the hand then falls out of the ROM.
 Target (issue 13): p99 < 1 ms and p99.9 < 2 ms per 500 Hz step for every controller, OSQP and DAQP.
@@ -27,7 +27,7 @@ import wrist_gym  # noqa: F401
 from wrist_gym import controllers
 from wrist_gym.controllers.rollout import rollout
 
-from .metrics import FS_DEFAULT, band_power, tremor_band
+from wrist_gym.benchmarks.metrics import FS_DEFAULT, band_power, tremor_band
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence

@@ -1,6 +1,6 @@
 """Map the TAWE input Jacobian over the wrist ROM and write it as a PNG.
 
-    python -m wrist_gym.benchmarks.tawe_conditioning [--out out/tawe] [--n 31]
+    python -m studies.tawe_conditioning [--out out/tawe] [--n 31]
 
 J_u = ∂(θ_J1, θ_J2)/∂(q1, q2) maps motor torques to wrist generalized torques (τ = J_uᵀ u). The authors
 refuse configurations whose eigenvalue ratio |λ_min|/|λ_max| is below 0.05; we map that ratio and the

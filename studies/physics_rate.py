@@ -1,6 +1,6 @@
 """mj_step rate of every wrist variant (default options), one core.
 
-    python -m wrist_gym.benchmarks.physics_rate [--steps 20000]
+    python -m studies.physics_rate [--steps 20000]
 
 The wrist is held by a PD torque (updated every 2 ms, as the environments do) so that the run stays in the
 ROM; the rate counts physics steps only, with the controller's Python in a separate column.

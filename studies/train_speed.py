@@ -1,7 +1,7 @@
 """Training throughput of ``wrist-gym train`` with its two ways of stepping the envs (``--vec``).
 
-    python -m wrist_gym.benchmarks.train_speed [--configs assist-residual-sac suppress-residual-sac smoke]
-                                               [--steps 1000] [--repeats 2] [--n-envs N]
+    python -m studies.train_speed [--configs assist-residual-sac suppress-residual-sac smoke]
+                                  [--steps 1000] [--repeats 2] [--n-envs N]
 
 For each named config: SAC as ``wrist_gym.rl.train`` builds it (its hyperparameters, ``learning_starts`` capped at a
 third of ``--steps``, one torch thread), trained for ``--steps`` policy steps on

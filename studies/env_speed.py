@@ -1,7 +1,7 @@
 """Env steps/s of WristGym/Wrist-v0 and TAWE-v0 as ratios measured in one run.
 
-    python -m wrist_gym.benchmarks.env_speed [--steps 5000] [--repeats 3] [--vector-envs 1 2 8 64] [--threads 2]
-                                             [--vector-ids ...] [--skip-single]
+    python -m studies.env_speed [--steps 5000] [--repeats 3] [--vector-envs 1 2 8 64] [--threads 2]
+                                [--vector-ids ...] [--skip-single]
 
 1. against raw mj_step of the same model and substeps (same MjModel/MjData): env/raw is the share of time
    left to physics (target >= 0.5: Python adds at most the physics' own cost), for the unwrapped env and

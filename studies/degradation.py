@@ -1,9 +1,9 @@
 """From ideal to realistic, one factor at a time: what each controller loses to each imperfection.
 
-    python -m wrist_gym.benchmarks.degradation [--seconds 4] [--seeds 0 1] [--jobs 2] [--out benchmarks/figures]
+    python -m studies.degradation [--seconds 4] [--seeds 0 1] [--jobs 2] [--out studies/figures]
 
 For both envs and both tasks, hold at (0, 0), each controller's tremor-power reduction (dB, against no control
-/ no device with the same tremor and seed; ``benchmarks.metrics``) under:
+/ no device with the same tremor and seed; ``wrist_gym.benchmarks.metrics``) under:
 
 * ``ideal``: the papers' idealisation — the multisine Parkinsonian tremor on BMFLC's grid (``spacing="grid"``),
   ideal sensors, actuator and cuff, the controllers built on the patient's true model;
@@ -52,7 +52,7 @@ def episode(task: tuple[Any, ...]) -> tuple[tuple[Any, ...], float, bool]:
     from wrist_gym import controllers
     from wrist_gym.controllers.rollout import rollout
 
-    from .metrics import band_power, tremor_band
+    from wrist_gym.benchmarks.metrics import band_power, tremor_band
     env_id, controller, condition, seed, seconds = task
     env_kwargs, ctrl_kwargs = condition_kwargs(condition)
     if controller == "none":                    # the reference: no device at all
@@ -72,7 +72,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--seconds", type=float, default=4.0, help="episode length (s)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
-    parser.add_argument("--out", default="benchmarks/figures", help="folder for degradation.png")
+    parser.add_argument("--out", default="studies/figures", help="folder for degradation.png")
     args = parser.parse_args(argv)
     tasks = []
     for (task_name, env_name), env_id in ENVS.items():

@@ -1,6 +1,6 @@
 """Tune every suppress-task controller with the same procedure and the same budget.
 
-    python -m wrist_gym.benchmarks.tune_suppress [--seeds 100 101]
+    python -m studies.tune_suppress [--seeds 100 101]
 
 Procedure (identical for all): one main gain per controller, 6 values on a log grid spanning 30×; each value
 is run on WristSuppress-v0 under the suppress suite's conditions (the realism rule: realistic sensors,
@@ -48,7 +48,7 @@ def episode(reference: str, tremor: str, name: str, seed: int | None, seconds: f
 
 
 def evaluate(name: str, seeds: Sequence[int], **kwargs: Any) -> tuple[float, float, int]:
-    from .metrics import suppress_metrics
+    from wrist_gym.benchmarks.metrics import suppress_metrics
     reductions, distortions, early = [], [], False
     for seed in seeds:
         for reference, target in (("hold", reductions), ("quasiperiodic", distortions)):
