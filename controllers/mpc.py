@@ -20,7 +20,7 @@ Backends (``backend=``):
 * ``"osqp"`` (default): sparse formulation z = (u_0..u_{N−1}, x_1..x_N, s_1..s_N) with slack s ≥ 0 on the
   state limits (exact penalty ρ₁ = 1e4, ρ₂ = 1e3: every QP is feasible). Set up once; afterwards only the
   A/B values in the constraint matrix (at relinearisation), the bounds and the linear cost change, written
-  into preallocated arrays. eps 1e-3 without polishing (the real-time default, issue 13): polishing is one
+  into preallocated arrays. eps 1e-3 without polishing (the real-time default): polishing is one
   more factorisation per solve (median solve 0.13 → 0.10 ms without it, OSQP's own solve_time); closed loop
   (``controller_timing``'s episodes, seed 1) it moved the tremor reduction by 0.1-0.17 dB and the Eq. 33 max
   error by < 1e-4 rad. ``polishing=True`` gives the first move of a 1e-10 solve to 6e-8 N·m (eps 1e-4

@@ -325,7 +325,7 @@ class Refresh:
     runs the next phase (``extra(state)``, e.g. the bare wrist's holding torque, runs in one of them), then
     everything is installed at once (``plant.commit()`` and ``on_commit(extra_result)``). So the new model acts
     a few steps (4-8 ms) after its state was measured, and no step pays more than one phase:
-    this keeps the 100 Hz relinearisation out of the 500 Hz loop's tail (issue 13). The first refresh of an
+    this keeps the 100 Hz relinearisation out of the 500 Hz loop's tail. The first refresh of an
     episode (no model yet), or ``spread=False``, runs all phases at once, as before."""
 
     def __init__(self, plant: NominalPlant, every: int, level: str = "linear",

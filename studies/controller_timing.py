@@ -10,7 +10,7 @@ first second: the definition of ``wrist-gym bench`` (high-passed above 2 Hz, Wel
 so both README tables agree. The wrist has the Charles-lab passive impedance in every run.
 Baseline ("none+gravity"): the exoskeleton only carries the hand's weight (constant gravity feed-forward, no
 feedback); zero torque is no baseline here, because the hand then falls out of the ROM.
-Target (issue 13): p99 < 1 ms and p99.9 < 2 ms per 500 Hz step for every controller, OSQP and DAQP.
+Target: p99 < 1 ms and p99.9 < 2 ms per 500 Hz step for every controller, OSQP and DAQP.
 Run it pinned to one core (``taskset -c 0``) on an otherwise idle machine.
 """
 from __future__ import annotations

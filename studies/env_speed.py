@@ -153,7 +153,7 @@ def single_env_rates(args: argparse.Namespace) -> None:
 def physics_scaling(threads: int, num_envs: int = 64, steps: int = 100, repeats: int = 3) -> tuple[float, float]:
     """Control steps/s of raw ``mj_step`` cycling over ``num_envs`` Wrist-v0 envs on one thread and on ``threads``
     threads (each looping over its share). Their ratio is ~``threads`` when that many cores are free, ~1 when
-    other jobs hold them: the ceiling of the vector env's gain from threads on this machine now; the one-thread
+    other jobs hold them: the ceiling of the vector env's gain from threads on the machine it runs on; the one-thread
     rate is the physics' own one-core ceiling for that many envs (colder caches than one env's)."""
     from concurrent.futures import ThreadPoolExecutor
     from wrist_gym.envs.wrist import WristEnv

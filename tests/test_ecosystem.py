@@ -1,4 +1,4 @@
-"""Issue 17: Gymnasium v5 conventions on every registered id, the light install, export-mjcf, the CLI, examples."""
+"""Gymnasium v5 conventions on every registered id, the light install, export-mjcf, the CLI, examples."""
 import argparse
 import os
 import pathlib

@@ -175,7 +175,7 @@ def test_rgb_array_frame():
     env.reset(seed=0)
     try:
         frame = env.render()
-    except Exception as error:                     # no EGL/OSMesa on this machine
+    except Exception as error:                     # no EGL/OSMesa here
         pytest.skip(f"offscreen OpenGL unavailable (set MUJOCO_GL=egl or osmesa with Mesa installed): {error}")
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 5                          # not a blank image

@@ -1,4 +1,4 @@
-"""Wrist kinematics identification (issue 12, item 5): c0, kc, l0 and the joint type from a device's sensors."""
+"""Wrist kinematics identification: c0, kc, l0 and the joint type from a device's sensors."""
 import math
 
 import gymnasium

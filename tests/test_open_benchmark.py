@@ -1,4 +1,4 @@
-"""Issue 15: your controller and scenarios in, tables and figures out, sweeps on Ray."""
+"""Your controller and scenarios in, tables and figures out, sweeps on Ray."""
 import json
 import os
 import pathlib

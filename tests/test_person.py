@@ -104,9 +104,8 @@ def test_bad_person_parameters_name_the_parameter():
 # --- assist stays what it was ------------------------------------------------------------------------
 # The assist trajectories as they were: 300 steps (or until the episode ends) with seeded random actions, per
 # row (obs, reward, true tremor torque, angles). They replace sha256 digests of the same rows, which were
-# computed on the code before tasks existed and matched it bit for bit on the machine of that round; on
-# another CPU MuJoCo's last bits differ (the digests failed at the landed commit a299725, unchanged code),
-# so the file was written at a299725 on this round's machine and is compared to 1e-9.
+# computed on the code before tasks existed and matched it bit for bit; on another CPU MuJoCo's last bits
+# differ, so the trajectories are stored as arrays (written at a299725) and compared to 1e-9.
 GOLDEN_FILE = pathlib.Path(__file__).parent / "data" / "assist_golden.npz"
 GOLDEN_KEYS = [("WristGym/Wrist-v0", "hold", "parkinsonian"), ("WristGym/Wrist-v0", "quasiperiodic", "essential"),
                ("WristGym/Wrist-v0", "eq33", "jbme"), ("WristGym/TAWE-v0", "hold", "parkinsonian")]
@@ -117,7 +116,7 @@ GOLDEN_KEYS = [("WristGym/Wrist-v0", "hold", "parkinsonian"), ("WristGym/Wrist-v
 def test_assist_task_is_identical_to_before(key):
     env_id, reference, tremor = key
     golden = np.load(GOLDEN_FILE)["|".join(key)]
-    # the multisine presets as they were: frequencies on the papers' grid (issue 12 made "random" the default)
+    # the multisine presets as they were: frequencies on the papers' grid ("random" is the default)
     env = gymnasium.make(env_id, reference=reference, tremor=tremor, tremor_kwargs={"spacing": "grid"}, obs_noise=0.01,
                          stiffness=(0.992, 2.92), damping=(0.028, 0.082))
     obs, info = env.reset(seed=3)

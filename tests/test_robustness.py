@@ -1,4 +1,4 @@
-"""Issue 11: nothing lost, nothing counted twice; copy-safe envs; clocks that cannot drift; settings checked."""
+"""Nothing lost, nothing counted twice; copy-safe envs; clocks that cannot drift; settings checked."""
 import copy
 import json
 import os

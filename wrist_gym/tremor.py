@@ -56,7 +56,7 @@ if TYPE_CHECKING:
 PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded", "oscillator", "narrowband-parkinsonian",
            "narrowband-essential")
 #: component frequencies of the multisine presets: "random" in the band every episode (default: no estimator's
-#: grid matches them), or "grid" = linspace(band, n) as in the papers (the generator before issue 12)
+#: grid matches them), or "grid" = linspace(band, n) as in the papers
 SPACINGS = ("random", "grid")
 #: the most sine components of a multisine tremor (a block evaluates blocks × components × 2 sines)
 MAX_COMPONENTS = 200
