@@ -220,9 +220,12 @@ class MPCController(Controller):
         self.relinearize_every = _every(relinearize_hz, self.dt)
         bmflc_options = dict(bmflc_kwargs or {})
         if self.suppress:
-            from .suppress import VOLUNTARY_FREQUENCIES, LowPass
+            from wrist_gym.filters import Butterworth2
+
+            from .suppress import VOLUNTARY_FREQUENCIES
             bmflc_options.setdefault("voluntary_frequencies", VOLUNTARY_FREQUENCIES)
-            self.filter = LowPass(cutoff_hz, self.dt)
+            self.filter = Butterworth2(cutoff_hz, 1.0 / self.dt, "lowpass", channels=4, start="steady",
+                                       name="cutoff_hz")
             kwargs = dict(self.env.plant_kwargs, **(model_params or {}))
             from wrist_gym.wrist import Wrist
             self._bare = Wrist(exo=None, timestep=self.dt, integrator="implicitfast", **kwargs) if env.unwrapped.exo else None
@@ -293,7 +296,7 @@ class MPCController(Controller):
         plant = self.plant
         now = self._now(info)
         self.refresh(self._steps, state, self._last_action)
-        voluntary = self.filter(state)
+        voluntary = self.filter.step(state)
         self.estimator.observe(now, state)
         self._w[:] = plant.c
         self._w += self.estimator.predict(now + self._future, "all") @ plant.B_d.T

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wrist_gym.filters import Butterworth2, HighPass1
 from wrist_gym.wrist import Wrist
 
 from .base import Controller
@@ -39,7 +40,6 @@ if TYPE_CHECKING:
     from typing import Any
 
     import gymnasium
-    import numpy.typing as npt
 
 #: slow BMFLC components (Hz) that absorb the person's own voluntary torque in the one-step residual
 VOLUNTARY_FREQUENCIES = (0.0, 0.5, 1.0, 1.5)
@@ -50,38 +50,6 @@ def _positive(value, name):
     if np.any(gain < 0) or not np.all(np.isfinite(gain)):
         raise ValueError(f"{name} must be non-negative and finite (a number or an (FE, RUD) pair), got {value!r}")
     return gain
-
-
-class LowPass:
-    """Causal 2nd-order Butterworth low-pass per channel (bilinear transform), at sampling period dt."""
-
-    def __init__(self, cutoff_hz: float, dt: float, channels: int = 4) -> None:
-        from scipy.signal import butter
-        if not (math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.5 / dt):
-            raise ValueError(f"cutoff_hz must be in (0, {0.5 / dt}) Hz, got {cutoff_hz!r}")
-        b, a = butter(2, cutoff_hz / (0.5 / dt))
-        self.b, self.a = b, a
-        self.channels = channels
-        self.reset()
-
-    def reset(self, initial: npt.ArrayLike | None = None) -> None:
-        self.z = None if initial is None else self._steady(np.asarray(initial, float))
-
-    def _steady(self, x):
-        b, a = self.b, self.a                       # state of a filter that has seen x forever
-        z1 = x * (b[2] - a[2])
-        z0 = x * (b[1] - a[1]) + z1
-        return np.stack([z0, z1])
-
-    def __call__(self, x):
-        x = np.asarray(x, float)
-        if self.z is None:
-            self.z = self._steady(x)
-        b, a, z = self.b, self.a, self.z
-        y = b[0] * x + z[0]
-        z[0] = b[1] * x - a[1] * y + z[1]
-        z[1] = b[2] * x - a[2] * y
-        return y
 
 
 class SuppressController(Controller):
@@ -180,7 +148,8 @@ class BMFLCCanceller(SuppressController):
             raise ValueError(f"highpass_hz must be a non-negative frequency in Hz (0: off), got {highpass_hz!r}")
         # first-order causal high-pass of the velocity before the BMFLC (0 = off): keeps the voluntary
         # velocity (0.2-2 Hz) out of the tremor weights; its phase lead is 18° at 3 Hz, 11° at 5 Hz
-        self._hp_alpha = 1.0 / (1.0 + 2 * math.pi * highpass_hz * self.dt) if highpass_hz > 0 else None
+        self._highpass = HighPass1(highpass_hz, self.dt, start="steady", alpha="omega", name="highpass_hz") \
+            if highpass_hz > 0 else None
         if estimate not in self.ESTIMATES:
             raise ValueError(f"unknown estimate {estimate!r}; valid: {', '.join(self.ESTIMATES)}")
         self.estimate = estimate
@@ -202,16 +171,11 @@ class BMFLCCanceller(SuppressController):
     def _reset(self):
         super()._reset()
         self.estimator.reset()
-        self._hp_in = self._hp_out = None
+        if self._highpass is not None:
+            self._highpass.reset()
 
     def _high_pass(self, x):
-        if self._hp_alpha is None:
-            return x
-        if self._hp_in is None:
-            self._hp_in, self._hp_out = x.copy(), np.zeros_like(x)
-        self._hp_out = self._hp_alpha * (self._hp_out + x - self._hp_in)
-        self._hp_in = x.copy()
-        return self._hp_out
+        return x if self._highpass is None else self._highpass.step(x)
 
     def tremor_estimate(self) -> np.ndarray | None:
         """The torque estimate with ``estimate="torque"``; None with ``estimate="motion"`` (whose BMFLC estimates
@@ -246,7 +210,7 @@ class LowpassPD(SuppressController):
         super().__init__(env, **kwargs)
         self.kp = _positive(kp, "kp")
         self.kd = _positive(0.05 * self.kp if kd is None else kd, "kd")
-        self.filter = LowPass(cutoff_hz, self.dt)
+        self.filter = Butterworth2(cutoff_hz, 1.0 / self.dt, "lowpass", channels=4, start="steady", name="cutoff_hz")
 
     def _reset(self):
         super()._reset()
@@ -255,5 +219,5 @@ class LowpassPD(SuppressController):
     def _act(self, obs, info):
         state = obs[:4]
         self._refresh(state)
-        voluntary = self.filter(state)
+        voluntary = self.filter.step(state)
         return self._to_action(-self.kp * (state[:2] - voluntary[:2]) - self.kd * (state[2:] - voluntary[2:]))

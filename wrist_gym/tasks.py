@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from gymnasium import spaces
 
+from .filters import Butterworth2
 from .person import Person, make_person_parameters
 from .physics import ROM_HIGH, ROM_LOW
 
@@ -277,26 +278,6 @@ class AssistTaskBatch(TaskBatch):
         return {}
 
 
-class _Biquad:
-    """Causal second-order Butterworth section per axis (bilinear transform), for the per-step reward."""
-
-    def __init__(self, cutoff, fs, kind):
-        from scipy.signal import butter
-        b, a = butter(2, cutoff / (fs / 2), btype=kind)
-        self.b, self.a = b.tolist(), a.tolist()
-        self.reset()
-
-    def reset(self):
-        self.z = [[0.0, 0.0], [0.0, 0.0]]
-
-    def __call__(self, i, x):
-        b, a, z = self.b, self.a, self.z[i]
-        y = b[0] * x + z[0]
-        z[0] = b[1] * x - a[1] * y + z[1]
-        z[1] = b[2] * x - a[2] * y
-        return y
-
-
 class SuppressTask(_Task):
     """Tremor suppression with the person in the loop; see the module docstring and the env tables.
 
@@ -336,8 +317,8 @@ class SuppressTask(_Task):
         if not self.band_split_hz < fs / 2:
             raise ValueError(f"band_split_hz must be below the control rate's Nyquist frequency {fs / 2:g} Hz, got "
                              f"{self.band_split_hz!r}")
-        self._high = _Biquad(self.band_split_hz, fs, "high")
-        self._low = _Biquad(self.band_split_hz, fs, "low")
+        self._high = Butterworth2(self.band_split_hz, fs, "highpass", channels=2, name="band_split_hz")
+        self._low = Butterworth2(self.band_split_hz, fs, "lowpass", channels=2, name="band_split_hz")
         self._muscle = np.zeros(2)
 
     def reset(self, physics: WristPhysics) -> None:
@@ -358,9 +339,9 @@ class SuppressTask(_Task):
     def reward(self, physics: WristPhysics) -> tuple[float, dict[str, float]]:
         state = physics.state
         q1, q2 = float(state[0]), float(state[1])
-        h1, h2 = self._high(0, q1), self._high(1, q2)
+        h1, h2 = self._high.step_channel(0, q1), self._high.step_channel(1, q2)
         tau = physics.wrist_torque()
-        l1, l2 = self._low(0, float(tau[0])), self._low(1, float(tau[1]))
+        l1, l2 = self._low.step_channel(0, float(tau[0])), self._low.step_channel(1, float(tau[1]))
         u1, u2 = physics.applied_torque.tolist()
         wt, wr, r = self._tremor_w, self._resistance_w, self._effort_w
         tremor = -(wt[0] * h1 * h1 + wt[1] * h2 * h2)

@@ -13,13 +13,13 @@ policy's card) and the :class:`PolicyFrontEnd` that runs it, the same in trainin
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import TYPE_CHECKING
 
 import gymnasium
 import numpy as np
 
 from wrist_gym import controllers
+from wrist_gym.filters import HighPass1
 
 from .errors import PolicyFileError, is_int, is_number, json_data
 
@@ -171,13 +171,12 @@ class PolicyFrontEnd:
             self.base = controllers.make(spec.residual, env, **dict(spec.residual_kwargs, **(controller_kwargs or {})))
         self._obs_scale = _obs_scale(self.obs_size)
         self._base_action = np.zeros(2)
-        self._hp_alpha = None
+        self._highpass = None
         if spec.residual_highpass_hz is not None:
             if not spec.residual_highpass_hz > 0:
                 raise ValueError(f"residual_highpass_hz must be > 0 Hz or None, got {spec.residual_highpass_hz!r}")
-            rc = 1.0 / (2 * math.pi * float(spec.residual_highpass_hz))
-            self._hp_alpha = rc / (rc + float(base.control_dt))
-        self._hp_in, self._hp_out = np.zeros(2), np.zeros(2)
+            self._highpass = HighPass1(float(spec.residual_highpass_hz), float(base.control_dt), alpha="rc",
+                                       name="residual_highpass_hz")
         self.size = self.obs_size + (4 * spec.history if spec.history else 0) + (2 if self.base else 0)
 
     def reset(self, seed: int | None = None) -> None:
@@ -186,8 +185,8 @@ class PolicyFrontEnd:
         if self.base is not None:
             self.base.reset(seed=seed)
         self._base_action[:] = 0.0
-        self._hp_in[:] = 0.0
-        self._hp_out[:] = 0.0
+        if self._highpass is not None:
+            self._highpass.reset()
 
     def sense(self, obs: npt.ArrayLike, info: Mapping[str, Any] | None) -> None:
         """Call once per control step with the env's observation and (device) info: updates the window and
@@ -210,10 +209,8 @@ class PolicyFrontEnd:
         action = np.clip(np.asarray(action, float), -1.0, 1.0)
         if self.base is not None:
             residual = self.spec.residual_limit * action
-            if self._hp_alpha is not None:      # one call per control step: y_k = α (y_{k-1} + x_k − x_{k-1})
-                self._hp_out = self._hp_alpha * (self._hp_out + residual - self._hp_in)
-                self._hp_in = residual
-                residual = self._hp_out
+            if self._highpass is not None:      # one call per control step: y_k = α (y_{k-1} + x_k − x_{k-1})
+                residual = self._highpass.step(residual)
             torque = self._base_action + residual
         else:
             torque = action * self.scale

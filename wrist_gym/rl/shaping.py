@@ -21,16 +21,17 @@ class TremorBandShaping:
     policy trained on it learns to track the voluntary motion (measured: docs/rl.md) and not to suppress."""
 
     def __init__(self, weights: Sequence[float], band_hz: float, control_dt: float) -> None:
-        from wrist_gym.tasks import _Biquad, _weights
+        from wrist_gym.filters import Butterworth2
+        from wrist_gym.tasks import _weights
         self.weights = _weights(weights, "shaping tremor_weights", 2).tolist()
-        self.filter = _Biquad(float(band_hz), 1.0 / control_dt, "high")
+        self.filter = Butterworth2(float(band_hz), 1.0 / control_dt, "highpass", channels=2, name="shaping band_hz")
 
     def reset(self) -> None:
         self.filter.reset()
 
     def __call__(self, angles: npt.ArrayLike, reference: npt.ArrayLike) -> float:
-        h1 = self.filter(0, float(angles[0]) - float(reference[0]))
-        h2 = self.filter(1, float(angles[1]) - float(reference[1]))
+        h1 = self.filter.step_channel(0, float(angles[0]) - float(reference[0]))
+        h2 = self.filter.step_channel(1, float(angles[1]) - float(reference[1]))
         return -(self.weights[0] * h1 * h1 + self.weights[1] * h2 * h2)
 
 
