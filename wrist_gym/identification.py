@@ -81,7 +81,6 @@ import math
 import numbers
 from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 from scipy.optimize import minimize_scalar
 from scipy.signal import savgol_filter
@@ -146,35 +145,6 @@ def sensor_model(sensor_noise: str | Mapping[str, Any] | None) -> dict:
 
 
 # --- vectorised kinematics ---------------------------------------------------------------------------
-def _rot(axis: int, angle) -> np.ndarray:
-    """(N, 3, 3) elementary rotations about x (0), y (1), z (2)."""
-    angle = np.asarray(angle, float)
-    c, s = np.cos(angle), np.sin(angle)
-    out = np.zeros(angle.shape + (3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    out[..., axis, axis] = 1.0
-    out[..., i, i] = c
-    out[..., j, j] = c
-    out[..., i, j] = -s
-    out[..., j, i] = s
-    return out
-
-
-def rotations(joint: str, q1: npt.ArrayLike, q2: npt.ArrayLike) -> np.ndarray:
-    """Hand rotations R_j(q) (N, 3, 3) of a joint variant (Eqs. 1-4), vectorised over samples."""
-    if joint == "ellipsoidal":
-        return _rot(2, kinematics.twist_eq5(q1, q2)) @ _rot(1, q1) @ _rot(0, q2)
-    if joint == "fe-rud":
-        return _rot(1, q1) @ _rot(0, q2)
-    if joint == "rud-fe":
-        return _rot(0, q2) @ _rot(1, q1)
-    if joint == "double-universal":
-        half = _rot(1, q1 / 2) @ _rot(0, q2 / 2)
-        return half @ half
-    kinematics.check_joint(joint)
-    raise AssertionError("unreachable")
-
-
 def centre_shape(rotation: np.ndarray, kc: float) -> np.ndarray:
     """h(q; kc) = q_d/c0 − ẑ (N, 3): the ellipsoid centre's path (Eqs. 9-11) per unit c0, zero at neutral."""
     d = np.array([1.0, kc * kc, 1.0])
@@ -184,41 +154,33 @@ def centre_shape(rotation: np.ndarray, kc: float) -> np.ndarray:
     return qd - np.array([0.0, 0.0, 1.0])
 
 
-def _vee_skew(a: np.ndarray) -> np.ndarray:
-    """The rotation vector of small rotations A (N, 3, 3), from their skew part."""
-    return 0.5 * np.stack([a[:, 2, 1] - a[:, 1, 2], a[:, 0, 2] - a[:, 2, 0], a[:, 1, 0] - a[:, 0, 1]], axis=1)
-
-
-def zyx(rotation: np.ndarray) -> np.ndarray:
-    """(θx, θy, θz) (N, 3) with R = Rz(θz) Ry(θy) Rx(θx)."""
-    return np.stack([np.arctan2(rotation[:, 2, 1], rotation[:, 2, 2]),
-                     -np.arcsin(np.clip(rotation[:, 2, 0], -1.0, 1.0)),
-                     np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])], axis=1)
-
-
 def project(joint: str, measured: np.ndarray, iterations: int = 8) -> tuple[np.ndarray, np.ndarray]:
     """Per sample, q minimising the rotation between R_j(q) and the measured R (Gauss-Newton from the zyx
     angles). Returns (q (N, 2), residual rotation vectors (N, 3))."""
-    angles = zyx(measured)
+    def rotation_error(q):                             # the rotation vector of R_j(q)ᵀ R, small near the fit
+        rotation = kinematics.hand_rotations(joint, q[:, 0], q[:, 1])
+        return kinematics.small_rotation_vectors(np.swapaxes(rotation, 1, 2) @ measured)
+
+    angles = kinematics.zyx_angles(measured)
     q = np.stack([angles[:, 1], angles[:, 0]], axis=1)
     eps = 1e-7
     for _ in range(iterations):
-        r0 = _vee_skew(np.swapaxes(rotations(joint, q[:, 0], q[:, 1]), 1, 2) @ measured)
+        r0 = rotation_error(q)
         jac = np.empty(r0.shape + (2,))
         for k in range(2):
             dq = q.copy()
             dq[:, k] += eps
-            jac[..., k] = (_vee_skew(np.swapaxes(rotations(joint, dq[:, 0], dq[:, 1]), 1, 2) @ measured) - r0) / eps
+            jac[..., k] = (rotation_error(dq) - r0) / eps
         jtj = np.einsum("nik,nil->nkl", jac, jac)
         jtr = np.einsum("nik,ni->nk", jac, r0)
         q = q - np.linalg.solve(jtj, jtr[..., None])[..., 0]
-    residual = _vee_skew(np.swapaxes(rotations(joint, q[:, 0], q[:, 1]), 1, 2) @ measured)
+    residual = rotation_error(q)
     return q, residual
 
 
 def twist_coefficient(measured: np.ndarray) -> tuple[float, float]:
     """β and its standard error in r_zθ = β sin(θy/2) sin(θx/2) (Eqs. 5-8) on the measured zyx angles."""
-    tx, ty, tz = zyx(measured).T
+    tx, ty, tz = kinematics.zyx_angles(measured).T
     r = kinematics.twist_constraint_eq5(tx, ty, tz)
     basis = np.sin(ty / 2) * np.sin(tx / 2)
     beta = float(basis @ r / (basis @ basis))
@@ -359,12 +321,7 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
         rc_t = exo.neutral[0].T
     else:
         def random_rotation(sd):
-            vector = rng.normal(0.0, sd, 3) if sd else np.zeros(3)
-            out = np.empty(9)
-            quat = np.empty(4)
-            mujoco.mju_axisAngle2Quat(quat, vector / (np.linalg.norm(vector) or 1.0), np.linalg.norm(vector))
-            mujoco.mju_quat2Mat(out, quat)
-            return out.reshape(3, 3)
+            return kinematics.rotation_from_vector(rng.normal(0.0, sd, 3) if sd else np.zeros(3))
         imu_bias = (random_rotation(sensors["imu_bias"]), random_rotation(sensors["imu_bias"]))
         hold = max(1, int(round(1.0 / (sensors["imu_rate"] * dt)))) if sensors["imu_rate"] else 1
     torque_gain = 1.0 + (rng.normal(0.0, sensors["torque_scale"]) if sensors["torque_scale"] else 0.0)
@@ -398,7 +355,7 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
                 imu = forearm.T @ hand_imu
             rotation = imu
         hand[k] = rotation
-        angles_zyx = zyx(rotation[None])[0]
+        angles_zyx = kinematics.zyx_angles(rotation[None])[0]
         q_hat = np.array([angles_zyx[1], angles_zyx[0]])
         if k % sample_steps == 0:                              # a new sensor sample: update q̇'s estimate
             if q_previous is not None:
@@ -427,13 +384,6 @@ def _record(env, seconds, seed, sensors, amplitude, centre, frequencies, gains, 
 def _smooth(x, dt, deriv=0):
     window = max(5, int(round(_SMOOTH_SECONDS / dt)) | 1)
     return savgol_filter(x, window, 3, deriv=deriv, delta=dt, axis=0, mode="interp")
-
-
-def _orthonormalise(rotation):
-    u, _, vt = np.linalg.svd(rotation)
-    fix = np.sign(np.linalg.det(u @ vt))
-    u[:, :, 2] *= fix[:, None]
-    return u @ vt
 
 
 def _fit_centre(q, rotation, displacement, kc=None):
@@ -542,7 +492,7 @@ def fit(record: dict[str, Any], hand_mass: float = 1.0, torque_scale: float = 0.
     else:
         smooth = _smooth(record["hand"].reshape(len(record["hand"]), 9), dt).reshape(-1, 3, 3)
         idx = np.arange(start, len(smooth), stride)
-        hand = _orthonormalise(smooth[idx])
+        hand = kinematics.nearest_rotations(smooth[idx])
     torque = _smooth(record["torque"], dt)[idx]
     n = len(idx)
     loglik, fits = {}, {}
@@ -552,7 +502,7 @@ def fit(record: dict[str, Any], hand_mass: float = 1.0, torque_scale: float = 0.
         rot_rss[joint] = float(np.sum(residual**2))
         fits[joint] = {"q": q, "rot_residual": residual}
         if tawe:
-            fits[joint]["centre"] = _fit_centre(q, rotations(joint, q[:, 0], q[:, 1]), cuff)
+            fits[joint]["centre"] = _fit_centre(q, kinematics.hand_rotations(joint, q[:, 0], q[:, 1]), cuff)
     best_rot = min(rot_rss.values())
     sigma_rot = max(best_rot / (3 * n), 1e-18)
     for joint in JOINT_TYPES:

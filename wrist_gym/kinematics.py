@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
 from .parameters import JOINT_TYPES
@@ -100,11 +101,13 @@ def hand_rotation(joint: str, q: npt.ArrayLike) -> np.ndarray:
 
 
 def zyx_angles(rotation: npt.ArrayLike) -> np.ndarray:
-    """(θx, θy, θz) with R = Rz(θz) Ry(θy) Rx(θx) (Eq. 1), real rotation matrices only."""
-    theta_y = -np.arcsin(np.clip(rotation[2, 0], -1.0, 1.0))
-    theta_x = np.arctan2(rotation[2, 1], rotation[2, 2])
-    theta_z = np.arctan2(rotation[1, 0], rotation[0, 0])
-    return np.array([theta_x, theta_y, theta_z])
+    """(θx, θy, θz) with R = Rz(θz) Ry(θy) Rx(θx) (Eq. 1), real rotation matrices only: (3,) for one R
+    (3, 3), (..., 3) for a stack (..., 3, 3)."""
+    rotation = np.asarray(rotation)
+    theta_y = -np.arcsin(np.clip(rotation[..., 2, 0], -1.0, 1.0))
+    theta_x = np.arctan2(rotation[..., 2, 1], rotation[..., 2, 2])
+    theta_z = np.arctan2(rotation[..., 1, 0], rotation[..., 0, 0])
+    return np.stack([theta_x, theta_y, theta_z], axis=-1)
 
 
 def twist_constraint_eq5(theta_x: npt.ArrayLike, theta_y: npt.ArrayLike, theta_z: npt.ArrayLike) -> np.ndarray:
@@ -162,3 +165,71 @@ def centre_eq28(q1: npt.ArrayLike, q2: npt.ArrayLike, c0: float, kc: float) -> n
     cdy = c0 * c1 * (k2 - 1) * (np.cos(tz) * s2 * c2 - s1 * np.sin(tz) * c2**2 + np.sin(tz) * s1)
     cdz = c0 * np.sqrt(k2 * s2**2 - k2 * s2**2 * s1**2 + s2**2 * s1**2 - s2**2 + 1)
     return np.array([cdx / cd0, cdy / cd0, cdz])
+
+
+# --- stacks of rotations and MuJoCo's conversions (real input only) -------------------------------------
+def elementary_rotations(axis: int, angle: npt.ArrayLike) -> np.ndarray:
+    """(..., 3, 3) elementary rotations about x (0), y (1), z (2) by each of ``angle`` (rad)."""
+    angle = np.asarray(angle, float)
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros(angle.shape + (3, 3))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out[..., axis, axis] = 1.0
+    out[..., i, i] = c
+    out[..., j, j] = c
+    out[..., i, j] = -s
+    out[..., j, i] = s
+    return out
+
+
+def hand_rotations(joint: str, q1: npt.ArrayLike, q2: npt.ArrayLike) -> np.ndarray:
+    """Hand rotations R_j(q) (N, 3, 3) of a joint variant (Eqs. 1-4), vectorised over samples."""
+    rot = elementary_rotations
+    if joint == "ellipsoidal":
+        return rot(2, twist_eq5(q1, q2)) @ rot(1, q1) @ rot(0, q2)
+    if joint == "fe-rud":
+        return rot(1, q1) @ rot(0, q2)
+    if joint == "rud-fe":
+        return rot(0, q2) @ rot(1, q1)
+    if joint == "double-universal":
+        half = rot(1, q1 / 2) @ rot(0, q2 / 2)
+        return half @ half
+    check_joint(joint)
+    raise AssertionError("unreachable")
+
+
+def small_rotation_vectors(rotation: np.ndarray) -> np.ndarray:
+    """The rotation vectors (N, 3) of small rotations (N, 3, 3), from their skew part (vee of (A − Aᵀ)/2)."""
+    a = rotation
+    return 0.5 * np.stack([a[:, 2, 1] - a[:, 1, 2], a[:, 0, 2] - a[:, 2, 0], a[:, 1, 0] - a[:, 0, 1]], axis=1)
+
+
+def nearest_rotations(matrix: np.ndarray) -> np.ndarray:
+    """The rotations (N, 3, 3) nearest (Frobenius) to each matrix of a stack (N, 3, 3), by SVD."""
+    u, _, vt = np.linalg.svd(matrix)
+    fix = np.sign(np.linalg.det(u @ vt))
+    u[:, :, 2] *= fix[:, None]
+    return u @ vt
+
+
+def rotation_from_vector(vector: npt.ArrayLike) -> np.ndarray:
+    """The rotation (3, 3) about ``vector``'s direction by its norm (rad), through MuJoCo's quaternion."""
+    vector = np.asarray(vector, float)
+    angle = np.linalg.norm(vector)
+    quat = np.empty(4)
+    mujoco.mju_axisAngle2Quat(quat, vector / (angle or 1.0), angle)
+    return quat_to_matrix(quat)
+
+
+def quat_to_matrix(quat: npt.ArrayLike) -> np.ndarray:
+    """The rotation (3, 3) of a unit quaternion (w, x, y, z), MuJoCo's convention."""
+    out = np.zeros(9)
+    mujoco.mju_quat2Mat(out, np.asarray(quat, float))
+    return out.reshape(3, 3)
+
+
+def matrix_to_quat(matrix: npt.ArrayLike) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) of a rotation (3, 3), MuJoCo's convention."""
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(matrix, float).ravel())
+    return quat

@@ -31,6 +31,8 @@ import gymnasium
 import mujoco
 import numpy as np
 
+from . import kinematics
+
 if TYPE_CHECKING:
     from typing import Any
 
@@ -54,18 +56,6 @@ DEFAULT_RANGES = {
 }
 
 
-def _quat_to_matrix(quat):
-    out = np.zeros(9)
-    mujoco.mju_quat2Mat(out, np.asarray(quat, float))
-    return out.reshape(3, 3)
-
-
-def _matrix_to_quat(matrix):
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(matrix, float).ravel())
-    return quat
-
-
 class ModelEditor:
     """The nominal values of one compiled wrist model, and writes of scaled values into it."""
 
@@ -83,7 +73,7 @@ class ModelEditor:
                 body = model.body(name).id
             except KeyError:
                 continue
-            rotation = _quat_to_matrix(model.body_iquat[body])
+            rotation = kinematics.quat_to_matrix(model.body_iquat[body])
             full = rotation @ np.diag(model.body_inertia[body]) @ rotation.T
             self.bodies.append((body, float(model.body_mass[body]), full,
                                 armature if name == carrier else np.zeros((3, 3))))
@@ -119,7 +109,7 @@ class ModelEditor:
             if np.linalg.det(vectors) < 0:
                 vectors[:, 0] = -vectors[:, 0]
             model.body_inertia[body] = values
-            model.body_iquat[body] = _matrix_to_quat(vectors)
+            model.body_iquat[body] = kinematics.matrix_to_quat(vectors)
         model.tendon_stiffness[self.tendons] = stiffness
         model.tendon_damping[self.tendons] = damping
         mujoco.mj_setConst(model, wrist.data)
