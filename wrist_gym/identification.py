@@ -76,7 +76,6 @@ Method
 from __future__ import annotations
 
 import dataclasses
-import importlib.resources
 import math
 import numbers
 from typing import TYPE_CHECKING
@@ -86,7 +85,7 @@ from scipy.optimize import minimize_scalar
 from scipy.signal import savgol_filter
 
 from . import kinematics, validation
-from .exoskeleton import NEUTRAL_ANGLES, tawe_model
+from .exoskeleton import tawe_model
 from .parameters import GRAVITY, JOINT_TYPES, make_parameters
 from .reduced_model import ReducedWristModel
 
@@ -95,7 +94,6 @@ if TYPE_CHECKING:
     from typing import Any
 
     import gymnasium
-    import numpy.typing as npt
 
 #: the ``realistic`` sensor preset (see the module docstring for the reasoning)
 REALISTIC = {
