@@ -198,8 +198,10 @@ def _lookup(name):
 def all_names() -> tuple:
     """Every controller name known without importing anything: built-in, registered, entry points (the learned
     policies ``sac``, ``ppo``, ``ars`` among them)."""
+    points = _entry_points()
     names = CONTROLLERS + tuple(n for n in _registry() if n not in CONTROLLERS)
-    return names + tuple(n for n in _entry_points() if n not in names)
+    names += tuple(n for n in POLICY_ALGOS if n in points and n not in names)
+    return names + tuple(n for n in points if n not in names)
 
 
 def _suppress_defaults(env, name) -> dict:

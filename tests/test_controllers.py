@@ -44,7 +44,9 @@ def band_power(error, band=(3.0, 6.0)):
 
 def test_unknown_controller_lists_the_valid_ones():
     env = gymnasium.make(ENVS[0])
-    with pytest.raises(ValueError, match="valid controllers: none, pd, computed-torque, mpc, mpc-bmflc, pd-bmflc"):
+    listed = ", ".join(controllers.CONTROLLERS + controllers.POLICY_ALGOS)
+    assert listed.startswith("none, damping, bmflc, pd-lowpass, pd, computed-torque, mpc")
+    with pytest.raises(ValueError, match=f"valid controllers: {listed} "):
         controllers.make("lqr", env)
 
 
