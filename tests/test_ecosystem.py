@@ -142,6 +142,15 @@ def test_view_without_a_display_says_what_to_do(monkeypatch, capsys):
     assert "needs a display" in capsys.readouterr().err
 
 
+def test_the_version_is_written_once():
+    """pyproject.toml takes the version from wrist_gym.__version__ (dynamic), so the two cannot differ."""
+    import importlib.metadata
+    text = (ROOT / "pyproject.toml").read_text()
+    assert 'dynamic = ["version"]' in text and 'version = {attr = "wrist_gym.__version__"}' in text
+    assert not any(line.startswith("version =") for line in text.split("[project]")[1].split("[")[0].splitlines())
+    assert importlib.metadata.version("wrist-gym") == wrist_gym.__version__
+
+
 def test_cli_version_and_help_on_every_option(capsys):
     from wrist_gym.cli import build_parser
     parser = build_parser()
