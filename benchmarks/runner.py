@@ -240,9 +240,7 @@ def _run_suite(store, suite, controllers, seeds, jobs, out, record, progress, ex
     names = tuple(controllers or (suite.controllers + policies))
     unknown = [n for n in names if not registry.known(n) and n not in suite.baselines]
     if unknown:
-        raise ValueError(f"unknown controller(s) {unknown}; valid controllers: {', '.join(registry.all_names())} "
-                         f"(or package.module:Class, an entry point in group {registry.ENTRY_POINT_GROUP!r}, "
-                         f"--policy PATH)")
+        raise registry.unknown_controllers(unknown)
     wrong = [n for n in names if n not in suite.baselines and suite.task not in controller_tasks(n)]
     if wrong:
         fitting = [n for n in registry.all_names() if suite.task in controller_tasks(n)]

@@ -219,12 +219,17 @@ CONTROLLERS = ("none", "damping", "bmflc", "pd-lowpass", "pd", "computed-torque"
                "smc")
 
 
+def unknown_controllers(names: Sequence[str]) -> ValueError:
+    """The error for controller names that resolve to nothing: the valid names and how to add your own."""
+    what = f"controller {names[0]!r}" if len(names) == 1 else f"controller(s) {list(names)}"
+    return ValueError(f"unknown {what}; valid controllers: {', '.join(all_names())} {_UNKNOWN_HINT}")
+
+
 def controller_tasks(name: str) -> tuple:
     """The tasks a controller supports ("assist", "suppress"); learned policies: those of their shipped policies."""
     entry = _lookup(name)
     if entry is None:
-        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
-                         f"{_UNKNOWN_HINT}")
+        raise unknown_controllers([name])
     return entry[1]
 
 
@@ -244,8 +249,7 @@ def make(name: str, env: gymnasium.Env, **kwargs: Any) -> Controller:
     task = task_of(env)
     entry = _lookup(name)
     if entry is None:
-        raise ValueError(f"unknown controller {name!r}; valid controllers: {', '.join(all_names())} "
-                         f"{_UNKNOWN_HINT}")
+        raise unknown_controllers([name])
     factory, tasks = entry
     if task not in tasks:
         raise ValueError(f"controller {name!r} supports task(s) {', '.join(tasks)}, not {task!r}; controllers for "

@@ -74,7 +74,6 @@ def rollout(env: gymnasium.Env, controller: Any, seed: int | None = None,
     fields = dict(fields or {})
     rows = {k: [] for k in fields}
     who = f"controller {name or getattr(controller, 'name', type(controller).__name__)!r}"
-    suppress = task_of(env) == "suppress"
     obs, info = env.reset(seed=seed)
     controller.reset(seed=seed)
     compute = []
@@ -82,7 +81,7 @@ def rollout(env: gymnasium.Env, controller: Any, seed: int | None = None,
     terminated = truncated = False
     start = time.perf_counter()
     while not (terminated or truncated):
-        seen = device_info(info) if suppress else info
+        seen = controller_info(env, info)
         before = clock()
         action = controller.act(obs, seen)
         compute.append(clock() - before)

@@ -15,6 +15,11 @@ class PolicyFileError(ValueError):
         tail = f", got {short(got)}" if has_got else ""
         super().__init__(f"{where}{what}expected {expected}{tail}")
         self.file, self.field, self.expected = file, field, expected
+        self._got, self._has_got = got, has_got
+
+    def in_file(self, file: Any) -> PolicyFileError:
+        """The same error, naming ``file``."""
+        return PolicyFileError(file, self.field, self.expected, self._got, has_got=self._has_got)
 
 
 def short(value: Any, limit: int = 80) -> str:

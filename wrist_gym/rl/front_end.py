@@ -134,12 +134,10 @@ class FrontEndSpec:
         if unknown:
             raise PolicyFileError(file, "front_end", f"only the fields {', '.join(sorted(fields))}",
                                   f"unknown {unknown}")
-        spec = cls.__new__(cls)
-        for field in dataclasses.fields(cls):
-            default = field.default_factory() if field.default_factory is not dataclasses.MISSING else field.default
-            setattr(spec, field.name, data.get(field.name, default))
-        spec.validate(file)
-        return spec
+        try:
+            return cls(**data)                       # validated by __post_init__
+        except PolicyFileError as error:
+            raise error.in_file(file) from None
 
 
 def action_scale(env: gymnasium.Env) -> np.ndarray:
@@ -173,8 +171,6 @@ class PolicyFrontEnd:
         self._base_action = np.zeros(2)
         self._highpass = None
         if spec.residual_highpass_hz is not None:
-            if not spec.residual_highpass_hz > 0:
-                raise ValueError(f"residual_highpass_hz must be > 0 Hz or None, got {spec.residual_highpass_hz!r}")
             self._highpass = HighPass1(float(spec.residual_highpass_hz), float(base.control_dt), alpha="rc",
                                        name="residual_highpass_hz")
         self.size = self.obs_size + (4 * spec.history if spec.history else 0) + (2 if self.base else 0)
