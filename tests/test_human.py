@@ -10,6 +10,7 @@ from wrist_gym import controllers
 from wrist_gym.parameters import (COUPLED_PASSIVE_IMPEDANCE, HUMAN_BODY_MASS, HUMAN_HAND_LENGTH, NOMINAL_PATIENT,
                                   make_parameters, nominal_patient_parameters)
 from wrist_gym.tasks import device_info
+from wrist_gym.tremor import make_tremor
 
 FS = 500
 NEW_IDS = ("WristGym/Wrist-v2", "WristGym/TAWE-v2", "WristGym/WristSuppress-v1", "WristGym/TAWESuppress-v1")
@@ -180,22 +181,27 @@ def test_a_torque_pulse_rings_at_most_two_cycles(axis):
 
 
 def test_holding_stiffness_and_load_correction():
-    """A 0.3 N·m step load: stiffness at the largest deflection 1–10 N·m/rad (posture: several times the
-    passive), rising with co-contraction at an effort cost; the deflection corrected (1/e) within 0.7 s."""
+    """A 0.5 N·m step load: the stiffness before the voluntary reaction (mean deflection 0.10–0.15 s) 1–10 N·m/rad,
+    rising several-fold with co-contraction at an effort cost; the deflection corrected to 1/e and to within 1°
+    within 0.5 s (a person corrects a sustained load in 0.3–0.5 s)."""
     def load(t):
-        return np.array([0.3, 0.0]) if t >= 0.5 else np.zeros(2)
+        return np.array([0.5, 0.0]) if t >= 0.5 else np.zeros(2)
     results = {}
-    for level in (None, 0.3):
+    for level in (None, 0.5):
         kwargs = {"motor_noise": 0.0, **({"cocontraction": level} if level else {})}
         angles, effort = hold(BARE, 3.0, load, person_kwargs=kwargs)
-        x = angles[int(0.5 * FS):, 0] - angles[int(0.45 * FS), 0]
+        base, _ = hold(BARE, 3.0, person_kwargs=kwargs)
+        x = (angles - base)[int(0.5 * FS):, 0]
         peak = int(np.argmax(np.abs(x)))
         back = np.flatnonzero(np.abs(x[peak:]) < np.exp(-1) * abs(x[peak]))
-        results[level] = (0.3 / abs(x[peak]), (peak + back[0]) / FS, effort[: int(0.5 * FS)].mean())
-    stiffness, correction, effort = results[None]
+        outside = np.flatnonzero(np.abs(x) > np.radians(1.0))
+        within = outside[-1] + 1 if outside.size else 0
+        stiffness = 0.5 / abs(x[int(0.10 * FS):int(0.15 * FS) + 1].mean())
+        results[level] = (stiffness, (peak + back[0]) / FS, within / FS, effort[: int(0.5 * FS)].mean())
+    stiffness, correction, within, effort = results[None]
     assert 1.0 < stiffness < 10.0, stiffness
-    assert correction < 0.7, correction
-    assert results[0.3][0] > 2 * stiffness and results[0.3][2] > 3 * effort
+    assert correction < 0.5 and within < 0.5, (correction, within)
+    assert results[0.5][0] > 2 * stiffness and results[0.5][3] > 3 * effort
 
 
 def test_person_holds_inside_tawe_within_a_degree():
@@ -212,14 +218,20 @@ def test_tremor_does_not_manufacture_slow_drift():
 
 
 def test_motor_noise_gives_physiological_tremor():
-    """With no pathological tremor, signal-dependent motor noise (Harris & Wolpert 1998) moves the hand by
-    hundredths of a degree at 8–12 Hz, below Elble's rating 1; seeded; none without the noise."""
-    angles, _ = hold(BARE, 4.0, seed=2)
+    """With no pathological tremor, signal-dependent motor noise (Harris & Wolpert 1998) and the central 8–12 Hz
+    modulation move the hand by hundredths of a degree, below Elble's rating 1, with the spectrum's peak above
+    2 Hz inside 8–12 Hz; seeded; none without either."""
+    from scipy.signal import welch
+    angles, _ = hold(BARE, 6.0, seed=2)
     physiological = np.degrees(band(angles[FS:], 8, 12).std(axis=0))
     assert np.all((physiological > 0.003) & (physiological < 0.05)), physiological
-    again, _ = hold(BARE, 4.0, seed=2)
+    f, p = welch(angles[FS:, 0] - angles[FS:, 0].mean(), fs=FS,
+                 nperseg=2 * FS)
+    above = f > 2.0
+    assert 8.0 <= f[above][np.argmax(p[above])] <= 12.0
+    again, _ = hold(BARE, 6.0, seed=2)
     np.testing.assert_array_equal(angles, again)
-    quiet, _ = hold(BARE, 4.0, seed=2, person_kwargs={"motor_noise": 0.0})
+    quiet, _ = hold(BARE, 4.0, seed=2, person_kwargs={"motor_noise": 0.0, "physiological_tremor": 0.0})
     assert np.degrees(band(quiet[FS:], 8, 12).std(axis=0)).max() < 1e-3
 
 
@@ -242,6 +254,39 @@ def test_tremor_ladder_follows_elble(kind):
         rms = np.degrees(band(angles[FS:], 3, 12).std(axis=0))
         assert target / 1.6 < rms[0] < target * 1.6, (level, rms)
         assert rms[0] >= rms[1], rms
+
+
+def test_the_human_hand_resizes_the_papers_tremor_torques_and_keeps_fe_above_rud():
+    """On the human hand the papers' essential torques are resized to the published kinematics (FE acceleration
+    ≈ 13 rad/s², within × 2; 0.5–5° peak-to-peak) with FE ≥ RUD; the paper's hand keeps the papers' torques."""
+    assert make_tremor("essential").scale == 0.1 and make_tremor("essential", hand="human").scale == 0.035
+    assert make_tremor("essential", hand="human", scale=0.2).scale == 0.2
+    with pytest.raises(ValueError, match="valid: paper, tawe, human"):
+        make_tremor("essential", hand="robot")
+    for preset in ("essential", "narrowband-essential"):
+        angles, _ = hold(BARE, 5.0, tremor=preset, seed=3)
+        x = band(angles[FS:], 3, 12)
+        rms = np.degrees(x.std(axis=0))
+        acceleration = np.sqrt(2) * np.gradient(np.gradient(x[:, 0])) .std() * FS ** 2
+        assert 6.5 < acceleration < 26.0, (preset, acceleration)
+        assert rms[0] >= rms[1], (preset, rms)
+        assert 0.5 < np.degrees(np.ptp(x[:, 0])) < 5.0
+
+
+def test_the_oscillator_varies_across_seeds_around_its_nominal_values_on_the_human_hand():
+    """The human hand's oscillator draws its frequency (sd 8 %) and amplitudes (sd 20 %) per episode; the
+    paper's hand keeps the nominal oscillator every episode."""
+    drawn = []
+    for seed in range(40):
+        tremor = make_tremor("oscillator", hand="human")
+        tremor.start(np.random.default_rng(seed), 10, 0.002)
+        drawn.append((tremor.frequencies[0], *tremor.oscillator.amplitude))
+    frequency, fe, rud = np.asarray(drawn).T
+    assert 0.03 < frequency.std() / 5.0 < 0.13 and abs(frequency.mean() - 5.0) < 0.25
+    assert 0.1 < fe.std() / 0.2 < 0.3 and abs(fe.mean() / 0.2 - 1) < 0.15 and abs(rud.mean() / 0.2 - 1) < 0.15
+    paper = make_tremor("oscillator")
+    paper.start(np.random.default_rng(0), 10, 0.002)
+    assert paper.frequencies == (5.0,) and tuple(paper.oscillator.amplitude) == (0.2, 0.1)
 
 
 # --- shipped policies name their plant ---------------------------------------------------------------------

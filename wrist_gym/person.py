@@ -70,13 +70,16 @@ MAX_TIME = 10.0
 MAX_GAIN = 100.0
 #: the person presets: ``paper`` (the person of the paper's-hand ids, the dataclass defaults) and ``human``
 #: (tuned for the anthropometric hand of the human-hand ids; the reasons in docs/model.md)
+#: the central physiological-tremor line: its centre is drawn per episode in this range (Hz), its width (Hz)
+PHYSIOLOGICAL_CENTRE = (8.5, 11.5)
+PHYSIOLOGICAL_WIDTH = 1.0
 PERSON_PRESETS = {
     "paper": {},
     "human": {
         "short_latency_stiffness": (0.5, 0.5), "short_latency_damping": (0.03, 0.01),
-        "long_latency_stiffness": (1.0, 1.0), "voluntary_integral_gain": (12.0, 18.0),
+        "long_latency_stiffness": (1.0, 1.0), "voluntary_integral_gain": (20.0, 25.0),
         "voluntary_stiffness": (1.0, 1.0), "cocontraction": (0.1, 0.07), "intrinsic_stiffness": 4.0,
-        "intrinsic_damping": 0.02, "motor_noise": 0.02,
+        "intrinsic_damping": 0.02, "motor_noise": 0.02, "physiological_tremor": 0.012,
     },
 }
 
@@ -119,6 +122,9 @@ class PersonParameters:
     :ivar voluntary_stiffness: stiffness on the error seen after ``voluntary_delay``, N·m/rad, (FE, RUD).
     :ivar motor_noise: coefficient of variation of each muscle's excitation (signal-dependent noise,
         [Harris1998], [Jones2002]).
+    :ivar physiological_tremor: the relative sd of each muscle's excitation modulation by a narrow-band central
+        drive (1 Hz wide, centred on a frequency drawn per episode in 8.5–11.5 Hz): the central component of
+        physiological tremor; signal-dependent as the motor noise.
     """
 
     activation_time: float = 0.015
@@ -138,6 +144,7 @@ class PersonParameters:
     intrinsic_damping: float = 0.0                   # s: muscle damping / muscle stiffness
     voluntary_stiffness: tuple = (0.0, 0.0)          # N·m/rad on the error seen after voluntary_delay
     motor_noise: float = 0.0                         # coefficient of variation of each muscle's excitation
+    physiological_tremor: float = 0.0                # relative sd of each excitation's 8–12 Hz central modulation
 
     def __post_init__(self):
         def real(value):
@@ -160,7 +167,7 @@ class PersonParameters:
             raise ValueError(f"person parameter 'cocontraction' must be in [0, 1] (a fraction of the weaker muscle's "
                              f"strength, a number or an (FE, RUD) pair), got {self.cocontraction!r}")
         for name, high in (("intrinsic_stiffness", MAX_GAIN), ("intrinsic_damping", MAX_TIME),
-                           ("motor_noise", 1.0)):
+                           ("motor_noise", 1.0), ("physiological_tremor", 1.0)):
             value = getattr(self, name)
             if not (real(value) and 0 <= value <= high):
                 raise ValueError(f"person parameter {name!r} must be a number in [0, {high:g}], got {value!r}")
@@ -246,6 +253,10 @@ class Person:
         #: per control step, the excitation noise sd per unit excitation (the coefficient of variation referred
         #: to 2 ms samples, so that its spectral density does not depend on the control period)
         self._noise = p.motor_noise * math.sqrt(0.002 / self.dt)
+        #: the central 8–12 Hz modulation: one AR(2) resonator per muscle (its coefficients drawn at reset)
+        self._central = p.physiological_tremor
+        self._resonators = [[0.0, 0.0] for _ in range(4)]
+        self._ar = (0.0, 0.0, 0.0)
         self.rng = None
         #: the muscles' effort of the last step: Σ a² over the four muscles (dimensionless)
         self.effort = 0.0
@@ -289,7 +300,8 @@ class Person:
         """Whether any of the human preset's mechanisms is on (co-contraction, intrinsic impedance, voluntary
         stiffness, motor noise): the person then steps :meth:`_step_extended`."""
         p = self.params
-        return bool(self._push_pull or self._kappa > 0 or any(self._kv) or p.motor_noise > 0)
+        return bool(self._push_pull or self._kappa > 0 or any(self._kv) or p.motor_noise > 0
+                    or p.physiological_tremor > 0)
 
     def _split(self, i, command):
         """Excitations (e_pos, e_neg) of axis i's pair for a net command (N·m): reciprocal, around the tonic
@@ -314,9 +326,20 @@ class Person:
         :param rng: the person's own random stream (the motor noise; needed when ``motor_noise`` > 0).
         :raises ValueError: if ``motor_noise`` > 0 and ``rng`` is None.
         """
-        if self.params.motor_noise > 0 and rng is None:
-            raise ValueError("a person with motor_noise > 0 needs an rng at reset (their own random stream)")
+        if (self.params.motor_noise > 0 or self._central > 0) and rng is None:
+            raise ValueError("a person with motor_noise or physiological_tremor > 0 needs an rng at reset (their own "
+                             "random stream)")
         self.rng = rng
+        if self._central > 0:
+            # y_k = a1 y_{k-1} + a2 y_{k-2} + w_k, poles at r e^{±iω}: a 1 Hz wide line at f in 8.5–11.5 Hz, scaled to
+            # unit stationary variance (γ0 = (1 − a2) / ((1 + a2)((1 − a2)² − a1²)))
+            f = float(rng.uniform(*PHYSIOLOGICAL_CENTRE))
+            r = math.exp(-math.pi * PHYSIOLOGICAL_WIDTH * self.dt)
+            a1, a2 = 2 * r * math.cos(2 * math.pi * f * self.dt), -r * r
+            gain = 1.0 / math.sqrt((1 - a2) / ((1 + a2) * ((1 - a2) ** 2 - a1 * a1)))
+            self._ar = (a1, a2, gain)
+            self._resonators = [[0.0, 0.0] for _ in range(4)]
+            self.physiological_hz = f
         self._reference = reference
         self._knot_index = -2
         error = [float(state[i]) - float(intended_state[i]) for i in range(4)]
@@ -390,6 +413,15 @@ class Person:
         out = self.torque
         noise = self._noise
         draws = self.rng.standard_normal(4).tolist() if noise > 0 else None
+        central = None
+        if self._central > 0:
+            a1, a2, gain = self._ar
+            central = []
+            for j, w in enumerate(self.rng.standard_normal(4).tolist()):
+                y1, y2 = self._resonators[j]
+                y = a1 * y1 + a2 * y2 + w
+                self._resonators[j] = [y, y1]
+                central.append(self._central * gain * y)
         effort = 0.0
         for i in range(2):
             limit = self._positive[i] if self._integral[i] < 0 else self._negative[i]
@@ -401,6 +433,9 @@ class Person:
             if draws is not None:                   # sd ∝ the excitation (Harris & Wolpert 1998)
                 e_pos = min(max(e_pos * (1.0 + noise * draws[2 * i]), 0.0), 1.0)
                 e_neg = min(max(e_neg * (1.0 + noise * draws[2 * i + 1]), 0.0), 1.0)
+            if central is not None:                 # the 8–12 Hz central modulation, ∝ the excitation too
+                e_pos = min(max(e_pos * (1.0 + central[2 * i]), 0.0), 1.0)
+                e_neg = min(max(e_neg * (1.0 + central[2 * i + 1]), 0.0), 1.0)
             a = self._act_pos[i]
             a += (e_pos - a) * (self._rise if e_pos > a else self._fall)
             self._act_pos[i] = a

@@ -176,7 +176,7 @@ def apply_settings(env: gymnasium.Env, editor: ModelEditor, settings: dict) -> N
     base = env.unwrapped
     if "tremor" in settings or "tremor_kwargs" in settings:
         name = settings.get("tremor", getattr(base.tremor, "name", "parkinsonian"))
-        base.tremor = make_tremor(name, **(settings.get("tremor_kwargs") or {}))
+        base.tremor = make_tremor(name, hand=base.plant_kwargs["hand"], **(settings.get("tremor_kwargs") or {}))
     if "reference" in settings or "reference_kwargs" in settings:
         current = base.reference
         onset = current.onset if isinstance(current, Onset) else None

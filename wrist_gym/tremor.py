@@ -34,6 +34,17 @@ frequency wanders sinusoidally by ± drift_hz, about ±1.5 Hz in patients), ``sp
 default: the component frequencies are drawn in the band every episode, so no estimator's grid matches them;
 ``"grid"``: linspace(band, n) as in the papers and as before). ``n_components`` is at most
 ``MAX_COMPONENTS`` (200).
+
+Sizing per hand (:data:`HAND_SIZING`, applied by :func:`make_tremor`'s ``hand``): the papers' torques above were
+sized for the papers' hand (1 kg, 0.013 kg·m² about FE). On the human hand (0.45 kg, 0.003 kg·m²) the same torque
+moves the wrist several times more: the essential multisine gave 7° peak-to-peak and 65 rad/s² FE acceleration,
+against 0.5–5° and ≈ 13 rad/s² in patients (Rocon et al. 2004 as cited by [Kulkarni2024]). On the human hand the
+generators whose torques the papers gave are therefore resized to the published kinematics (a preset is defined
+by what a patient shows, not by a torque): ``essential`` and ``jbme`` coefficients a = 0.035 and 0.05 N·m,
+``narrowband-essential`` RMS (0.09, 0.07) N·m (FE ≥ RUD, [Pigg2020]); the ``oscillator`` is normalised by the
+human inertia, its RUD amplitude doubled (RUD is stiffer) and its frequency and amplitude drawn per episode
+(sd 8 % and 20 %; a patient's tremor varies between recordings). ``parkinsonian`` and the severity ladder are
+unchanged (the ladder is sized for the human hand). The paper's and TAWE hands keep the papers' values.
 """
 from __future__ import annotations
 
@@ -46,6 +57,7 @@ import numpy as np
 
 from . import checks
 from .oscillator import PRESETS as OSCILLATOR_PRESETS, VanDerPolTremor
+from .parameters import HAND_PRESETS
 
 if TYPE_CHECKING:
     import os
@@ -66,6 +78,15 @@ PRESETS = ("parkinsonian", "essential", "jbme", "none", "recorded", "oscillator"
 SPACINGS = ("random", "grid")
 #: the tremor classes a clinician diagnoses, and the band (Hz) each is declared in: what a device may be
 #: configured with (never the frequencies a generator drew)
+#: per hand, the options a preset gets by default on it (module docstring, "Sizing per hand"); hands not named
+#: keep the papers' values
+HAND_SIZING = {"human": {
+    "essential": {"scale": 0.035},
+    "jbme": {"scale": 0.05},
+    "narrowband-essential": {"rms": (0.09, 0.07)},
+    "oscillator": {"inertia": (0.0029, 0.0021), "amplitude_gain": (1.0, 2.0), "frequency_spread": 0.08,
+                   "amplitude_spread": 0.2},
+}}
 DIAGNOSED_BANDS = {"parkinsonian": (3.0, 6.0), "essential": (4.0, 12.0)}
 #: the most sine components of a multisine tremor (a block evaluates blocks × components × 2 sines)
 MAX_COMPONENTS = 200
@@ -227,13 +248,14 @@ class MultisineTremor(Tremor):
     :param drift_hz: amplitude of the sinusoidal drift of every frequency, Hz, below the band's f_low.
     :param drift_period: period of that drift, s.
     :param spacing: ``"random"`` (frequencies drawn in the band every episode) or ``"grid"`` (linspace).
+    :param scale: the coefficients' scale a, N·m, replacing the preset's (None: the preset's).
     :raises ValueError: for an invalid band, spacing or option value.
     """
 
     def __init__(self, preset: str, band: Sequence[float] | None = None, n_components: int | None = None,
                  rms: float | Sequence[float] | None = None, rud_ratio: float | None = None, am_depth: float = 0.0,
                  am_hz: float = 0.2, drift_hz: float = 0.0, drift_period: float = 10.0,
-                 spacing: str = "random") -> None:
+                 spacing: str = "random", scale: float | None = None) -> None:
         super().__init__()
         spec = _MULTISINE_PRESETS[preset]
         if spacing not in SPACINGS:
@@ -245,7 +267,9 @@ class MultisineTremor(Tremor):
         self.n_components = checks.integer(
             "tremor option n_components", n_components if n_components is not None else spec.n_components, low=1,
             high=MAX_COMPONENTS)
-        self.style, self.scale = spec.style, spec.scale
+        self.style = spec.style
+        self.scale = spec.scale if scale is None else checks.number("scale", scale, low=0.0, low_open=True,
+                                                                        unit="N·m")
         self.rms = None if rms is None else _pair(rms, "rms")
         self.rud_ratio = None if rud_ratio is None else checks.number("rud_ratio", rud_ratio, low=0.0)
         self.am_depth = checks.number("am_depth", am_depth, 0.0, 1.0, high_open=True)
@@ -513,10 +537,16 @@ class OscillatorTremor(Tremor):
     it (it can be quenched, unlike an additive torque). Stateful: the env calls ``step(dt, q, q̇)`` every
     control step with the true limb state (the person's own proprioception), instead of reading blocks.
 
-    ``tremor_kwargs``: ``preset`` (``parkinsonian`` 5 Hz, default; ``essential`` 8 Hz) and the oscillator's
-    options (``frequency``, ``amplitude``, ``mu``, ``feedback``, ``inertia``).
+    ``tremor_kwargs``: ``preset`` (``parkinsonian`` 5 Hz, default; ``essential`` 8 Hz), the oscillator's
+    options (``frequency``, ``amplitude``, ``mu``, ``feedback``, ``inertia``) and three of its own:
+    ``amplitude_gain`` (a factor on the amplitude, a number or an (FE, RUD) pair), ``frequency_spread`` and
+    ``amplitude_spread`` (the relative sd of a per-episode draw of the frequency, and of each axis' amplitude,
+    from the episode's generator, around the nominal values; 0: the nominal oscillator every episode).
 
     :param preset: ``"parkinsonian"`` or ``"essential"`` (:data:`wrist_gym.oscillator.PRESETS`).
+    :param amplitude_gain: a factor on the preset's (or given) amplitude, a number or an (FE, RUD) pair.
+    :param frequency_spread: relative sd of the episode's frequency, in [0, 0.3].
+    :param amplitude_spread: relative sd of the episode's amplitude per axis, in [0, 0.5].
     :param options: the oscillator's options, replacing the preset's.
     :raises ValueError: for an unknown preset or option, or an invalid option value.
     """
@@ -524,7 +554,9 @@ class OscillatorTremor(Tremor):
     name = "oscillator"
     stateful = True
 
-    def __init__(self, preset: str = "parkinsonian", **options: dict[str, Any] | None) -> None:
+    def __init__(self, preset: str = "parkinsonian", amplitude_gain: float | Sequence[float] = 1.0,
+                 frequency_spread: float = 0.0, amplitude_spread: float = 0.0,
+                 **options: dict[str, Any] | None) -> None:
         super().__init__()
         if preset not in OSCILLATOR_PRESETS:
             raise ValueError(f"unknown oscillator preset {preset!r}; valid: {', '.join(OSCILLATOR_PRESETS)}")
@@ -532,15 +564,25 @@ class OscillatorTremor(Tremor):
         valid = set(inspect.signature(VanDerPolTremor).parameters) - {"band"}
         unknown = sorted(set(options) - valid)
         if unknown:
-            raise ValueError(f"unknown oscillator option(s) {unknown}; valid: preset, {', '.join(sorted(valid))}")
+            raise ValueError(f"unknown oscillator option(s) {unknown}; valid: preset, amplitude_gain, "
+                             f"amplitude_spread, frequency_spread, {', '.join(sorted(valid))}")
         self.preset = preset
-        self.oscillator = VanDerPolTremor.preset(preset, **options)
+        self.frequency_spread = checks.number("frequency_spread", frequency_spread, 0.0, 0.3)
+        self.amplitude_spread = checks.number("amplitude_spread", amplitude_spread, 0.0, 0.5)
+        gain = _pair(amplitude_gain, "amplitude_gain")
+        if np.any(gain <= 0):
+            raise ValueError(f"amplitude_gain must be positive, a number or an (FE, RUD) pair, got {amplitude_gain!r}")
+        nominal = dict(OSCILLATOR_PRESETS[preset], **options)
+        nominal["amplitude"] = np.broadcast_to(np.asarray(nominal["amplitude"], float), (2,)) * gain
+        self._nominal = nominal
+        self.oscillator = VanDerPolTremor(**nominal)
         self.band = tuple(self.oscillator.band)
         self.diagnosis = preset
         self.frequencies = (self.oscillator.frequency,)     # its own frequency (the limit cycle's, near it)
 
     def start(self, rng: np.random.Generator, n_steps: int, dt: float) -> None:
-        """Begin an episode: the oscillator's initial state from ``rng``.
+        """Begin an episode: with a spread, the episode's frequency and amplitudes drawn from ``rng``; then the
+        oscillator's initial state from ``rng``.
 
         :param rng: the episode's random generator.
         :param n_steps: the episode's length in control steps.
@@ -548,6 +590,15 @@ class OscillatorTremor(Tremor):
         """
         self.n_steps, self.dt = int(n_steps), float(dt)
         self._whole = None
+        if self.frequency_spread > 0 or self.amplitude_spread > 0:
+            lo, hi = self.band
+            f = float(np.clip(self._nominal["frequency"] * (1 + self.frequency_spread * rng.standard_normal()),
+                              lo * 1.05, hi * 0.95))
+            amplitude = self._nominal["amplitude"] * np.exp(self.amplitude_spread * rng.standard_normal(2)
+                                                            - 0.5 * self.amplitude_spread ** 2)
+            self.oscillator = VanDerPolTremor(**{**self._nominal, "frequency": f, "amplitude": amplitude,
+                                                 "band": self.band})
+            self.frequencies = (f,)
         self.oscillator.reset(rng)
 
     def step(self, dt: float, q: npt.ArrayLike, dq: npt.ArrayLike) -> np.ndarray:
@@ -562,16 +613,21 @@ class OscillatorTremor(Tremor):
         return self.oscillator.step(dt, q, dq)
 
 
-def make_tremor(name: str = "parkinsonian", **kwargs: Any) -> Tremor:
+def make_tremor(name: str = "parkinsonian", hand: str = "paper", **kwargs: Any) -> Tremor:
     """A tremor generator by preset name; kwargs as in the module docstring.
 
     :param name: a preset of :data:`PRESETS`.
+    :param hand: the hand the tremor acts on, one of :data:`wrist_gym.parameters.HAND_PRESETS`: its sizing
+        (:data:`HAND_SIZING`) gives the preset's defaults, which ``kwargs`` override.
     :param kwargs: the generator's options (``band``, ``rms``, ...; ``path`` for ``recorded``).
     :returns: a new generator; call its ``start`` (or ``reset``) for each episode.
-    :raises ValueError: for an unknown preset or option (naming the valid ones), or an invalid value.
+    :raises ValueError: for an unknown preset, hand or option (naming the valid ones), or an invalid value.
     """
     if name not in PRESETS:
         raise ValueError(f"unknown tremor {name!r}; valid tremors: {', '.join(PRESETS)}")
+    if hand not in HAND_PRESETS:
+        raise ValueError(f"unknown hand {hand!r} for the tremor's sizing; valid: {', '.join(HAND_PRESETS)}")
+    kwargs = {**HAND_SIZING.get(hand, {}).get(name, {}), **kwargs}
     if name == "none":
         return NoTremor(**kwargs)
     if name == "oscillator":

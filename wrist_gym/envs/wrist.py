@@ -222,7 +222,7 @@ class WristEnv(gymnasium.Env, EzPickle):
         #: what a controller needs to build its nominal copy of the plant (same MJCF, no tremor)
         self.plant_kwargs = dict(joint=joint, hand=hand, **model_params)
         wrist = Wrist(joint=joint, hand=hand, timestep=sim_dt, exo=self.exo, **model_params)
-        tremor = make_tremor(tremor, **(tremor_kwargs or {}))
+        tremor = make_tremor(tremor, hand=hand, **(tremor_kwargs or {}))
         reference = make_reference(reference, **(reference_kwargs or {}))
         if task == "suppress":            # the person's intent starts from rest (see voluntary.Onset)
             reference = Onset(reference, config.reference.intent_onset)

@@ -7,6 +7,9 @@ device's action: on the bare wrist the action is the wrist torque itself, inside
 u = J_u⁻ᵀ τ with the physics' own J_u (``physics.input_jacobian``, ``neutral_input_jacobian`` before the first
 step). "No device" is the zero action; a pure damper applies τ = −B q̇_sensed.
 
+Inside a device (TAWE) the rows whose published value is the bare person's (the free response's natural frequency
+and damping, a clinical rating, physiological tremor) are shown without a verdict: the bare-wrist id compares them.
+
 A perturbation's response is the perturbed run minus an unperturbed run of the same env and seed (the same
 bits until the perturbation), so a slow drift — inside TAWE the person still correcting the device's unknown
 weight — and any motor noise drawn from the seed cancel.
@@ -21,18 +24,21 @@ protocol                  what it measures
                           the peak, settling); the short-latency onset of the muscle torque's response (and the
                           long-latency onset with the short-latency loop's gains set to zero; both with the
                           muscles' intrinsic stiffness off, where the person has one); a sustained
-                          0.5 N·m load (holding stiffness = load / mean deflection 0.25–0.5 s after the onset;
-                          correction to 37 % of the peak error and to within 1°); the hold error 1 s after the
-                          start with no perturbation
+                          0.5 N·m load (holding stiffness = load / mean deflection 0.10–0.15 s after the
+                          onset, before the voluntary reaction; correction to 37 % of the peak error and to
+                          within 1°); the hold error 1 s after the start with no perturbation
 ``strength``              the person's maximal torques (the strength limits of the antagonist pairs)
 ``voluntary``             minimum-jerk reaches (peak speed against 1.875·A/T), tracking lag and RMS error of a
                           periodic (``eq33``, predictable) and a random multisine (``quasiperiodic``,
                           unpredictable) target
 ``tremor``                each tremor preset, no device, holding (0, 0): RMS and peak-to-peak angle and velocity
-                          above 2 Hz, FE acceleration amplitude in 3–12 Hz, FE/RUD ratio, dominant frequency
+                          above 2 Hz, FE acceleration amplitude in 3–12 Hz, FE/RUD ratio, dominant frequency;
+                          the severity ladder's FE RMS in 3–12 Hz against its rating; physiological tremor
+                          (motor noise alone): FE RMS and dominant frequency
 ``dampers``               pure viscous dampers τ = −B q̇_sensed on a ladder of B: tremor-band (> 2 Hz) power
                           reduction in dB against no device (same seed), and the voluntary cost: the < 2 Hz
-                          deviation from the undamped motion and the device's < 2 Hz torque
+                          deviation from the undamped motion and the device's < 2 Hz torque; a passive damper
+                          (``PASSIVE_DAMPER`` added to the wrist's damping in the model) against [Kulkarni2024]
 ========================  ===================================================================================
 """
 from __future__ import annotations
@@ -97,7 +103,7 @@ class Settings:
     reach_seconds: float = 4.6
     presets: tuple | None = None
     damper_preset: str = "parkinsonian"
-    dampers: tuple = (0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+    dampers: tuple = (0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
 
     def __post_init__(self):
         for name in ("tremor_seconds", "perturbation_seconds", "free_seconds", "tracking_seconds",
@@ -304,6 +310,28 @@ class Plant:
             merged["person_kwargs"] = person
         return gymnasium.make(self.env_id, **merged)
 
+    def passive_damping(self) -> Any:
+        """The wrist's own passive damping as the env builds it.
+
+        :returns: the ``damping`` of the env's plant kwargs (N·m·s/rad, a number or an (FE, RUD) pair; 0 where none)
+        """
+        env = self.make(tremor="none", reference="hold", episode_seconds=1.0)
+        try:
+            return env.unwrapped.plant_kwargs.get("damping", 0.0) or 0.0
+        finally:
+            env.close()
+
+    def has_device(self) -> bool:
+        """Whether the plant wears a device (the exoskeleton's links and joints around the wrist).
+
+        :returns: True inside TAWE
+        """
+        env = self.make(tremor="none", reference="hold", episode_seconds=1.0)
+        try:
+            return getattr(env.unwrapped.physics, "exo", None) is not None
+        finally:
+            env.close()
+
     def person_parameters(self) -> Any:
         """The person's parameters as the env builds them.
 
@@ -382,6 +410,14 @@ def _record(plant, seconds, seed=0, **kwargs):
         env.close()
 
 
+def _inertia_about_centre(params):
+    """The hand's inertia about the FE and RUD axes through the wrist centre (the ellipsoid's centre): I_cm about
+    the axis plus m times the squared distance of the centre of mass from it. FE turns the hand about its lateral
+    (y) axis, RUD about its dorsal (x) axis."""
+    inertia, com, m = np.asarray(params.inertia_matrix, float), np.asarray(params.com_vector, float), params.mass
+    return tuple(float(inertia[a, a] + m * (com @ com - com[a] ** 2)) for a in (1, 0))
+
+
 # --- protocols ---------------------------------------------------------------------------------------------------
 def passive(plant: Plant, settings: Settings) -> Outcome:
     """Natural frequency and damping ratio of each axis with the muscles off (see the module table).
@@ -396,8 +432,10 @@ def passive(plant: Plant, settings: Settings) -> Outcome:
     env = plant.make(tremor="none", reference="hold", gravity=False, person_kwargs=off,
                      episode_seconds=settings.free_seconds)
     try:
+        device = getattr(env.unwrapped.physics, "exo", None) is not None
         model = env.unwrapped.physics.wrist.reference_model()
         inertia = np.diag(model.mass_matrix(np.zeros(2)))
+        about_centre = _inertia_about_centre(model.params)
         stiffness = [-float(model.passive_torque(np.eye(2)[i] * 1e-3, np.zeros(2))[i]) / 1e-3 for i in range(2)]
         damping = [-float(model.passive_torque(np.zeros(2), np.eye(2)[i] * 1e-3)[i]) / 1e-3 for i in range(2)]
         curves = {}
@@ -410,16 +448,19 @@ def passive(plant: Plant, settings: Settings) -> Outcome:
             f_pub, z_pub = published.PASSIVE[axis]
             f_lin = math.sqrt(stiffness[i] / inertia[i]) / (2 * math.pi)
             z_lin = damping[i] / (2 * math.sqrt(stiffness[i] * inertia[i]))
+            where = " inside the unpowered device" if device else ""
             out.rows += [
-                Row(plant.env_id, "passive", f"natural frequency {axis} (free-response fit)", fit.natural_frequency,
-                    "Hz", f_pub),
-                Row(plant.env_id, "passive", f"damping ratio {axis} (free-response fit)", fit.damping_ratio, "",
-                    z_pub),
+                Row(plant.env_id, "passive", f"natural frequency {axis} (free-response fit{where})",
+                    fit.natural_frequency, "Hz", published.INSIDE_DEVICE if device else f_pub),
+                Row(plant.env_id, "passive", f"damping ratio {axis} (free-response fit{where})", fit.damping_ratio, "",
+                    published.INSIDE_DEVICE if device else z_pub),
                 Row(plant.env_id, "passive", f"natural frequency {axis} (linearised limb, √(K/I)/2π)", f_lin, "Hz",
                     f_pub),
                 Row(plant.env_id, "passive", f"damping ratio {axis} (linearised limb)", z_lin, "", z_pub),
-                Row(plant.env_id, "passive", f"inertia about the wrist {axis} (limb, I at neutral)", inertia[i],
-                    "kg·m²", Published("0.003 kg·m² (±20 %)", 0.0024, 0.0036, "Davidson2017")),
+                Row(plant.env_id, "passive", f"inertia of the hand about the wrist centre {axis} (m d² + I_cm)",
+                    about_centre[i], "kg·m²", published.INERTIA),
+                Row(plant.env_id, "passive", f"effective inertia {axis} of the joint (limb's M(q) at neutral)",
+                    inertia[i], "kg·m²", published.JOINT_INERTIA),
             ]
         out.figure["free"] = curves
     finally:
@@ -428,6 +469,16 @@ def passive(plant: Plant, settings: Settings) -> Outcome:
 
 
 PULSE_TORQUE, PULSE_SECONDS, LOAD_TORQUE = 0.5, 0.02, 0.5
+#: the holding stiffness is the load over the mean deflection in this window (s after the load's onset): after the
+#: closed loop's transient, before the voluntary reaction (150 ms) acts — the stiffness of muscles and reflexes
+#: that [deSerres1991] measure, not the slower voluntary correction (the load-correction rows)
+STIFFNESS_WINDOW = (0.10, 0.15)
+#: the passive damper compared with [Kulkarni2024]'s 20–30 dB, N·m·s/rad on each axis, added to the wrist's own
+#: damping in the MuJoCo model: about 30 times the free wrist's impedance at 5 Hz (|I ω − K/ω| ≈ 0.16 N·m·s/rad),
+#: a damper that dominates the wrist as a passive metamaterial damper does. The actuator's sampled damper of the
+#: ladder cannot go there: at 500 Hz with the sensors' delay it loses stability above B ≈ 2 on the human hand
+#: (B·dt/I approaches 2)
+PASSIVE_DAMPER = 5.0
 #: person parameters that switch the short-latency loop off (for the long-latency onset)
 SHORT_LATENCY_OFF = {"short_latency_stiffness": 0.0, "short_latency_damping": 0.0}
 #: person parameters of the muscles' intrinsic impedance, set to zero for the reflex latencies
@@ -515,11 +566,12 @@ def perturbation(plant: Plant, settings: Settings) -> Outcome:
         stepped = _record(plant, seconds, torque=load(i), **hold)
         t, e = _difference(stepped, base, "q", i)
         e = e - _difference(stepped, base, "rho", i)[1]
-        s = analysis.step_metrics(t, e, t0, bound=math.radians(1.0))
+        s = analysis.step_metrics(t, e, t0, window=STIFFNESS_WINDOW, bound=math.radians(1.0))
         record = settings.perturbation_seconds
         out.rows += [
             Row(env_id, "perturbation", f"holding stiffness {axis} ({LOAD_TORQUE:g} N·m load / deflection "
-                "0.25–0.5 s)", LOAD_TORQUE / abs(s.quasi_static), "N·m/rad", published.HOLDING_STIFFNESS),
+                f"{STIFFNESS_WINDOW[0]:g}–{STIFFNESS_WINDOW[1]:g} s)", LOAD_TORQUE / abs(s.quasi_static), "N·m/rad",
+                published.HOLDING_STIFFNESS),
             Row(env_id, "perturbation", f"load correction {axis}: error back within 37 % of its peak",
                 s.correction_time, "s", published.LOAD_CORRECTION,
                 text="" if s.correction_time is not None else f"> {record:g} s"),
@@ -533,8 +585,9 @@ def perturbation(plant: Plant, settings: Settings) -> Outcome:
             tense = _record(plant, seconds, torque=load(i), person_kwargs={COCONTRACTION_PARAMETER: COCONTRACTED},
                             **hold)
             tense_base = _record(plant, seconds, person_kwargs={COCONTRACTION_PARAMETER: COCONTRACTED}, **hold)
-            k_rest = analysis.step_metrics(*_difference(rest, base, "q", i), t0).quasi_static
-            k_tense = analysis.step_metrics(*_difference(tense, tense_base, "q", i), t0).quasi_static
+            k_rest = analysis.step_metrics(*_difference(rest, base, "q", i), t0, window=STIFFNESS_WINDOW).quasi_static
+            k_tense = analysis.step_metrics(*_difference(tense, tense_base, "q", i), t0,
+                                            window=STIFFNESS_WINDOW).quasi_static
             ratios.append(abs(k_rest / k_tense))
         out.rows.append(Row(env_id, "perturbation", f"holding stiffness at {COCONTRACTION_PARAMETER}={COCONTRACTED:g} / "
                             f"the person's own ({getattr(params, COCONTRACTION_PARAMETER)})",
@@ -616,6 +669,29 @@ def _rating(preset):
     return tremor_module.SEVERITY_RATINGS.get(level) if preset.count("-") else None
 
 
+def _physiological(plant, settings, device):
+    """Physiological tremor: the person holding still with no pathological tremor, moved by their motor noise
+    alone (FE, averaged over the seeds)."""
+    metrics = []
+    for seed in settings.seeds:
+        trace, keep = _tremor_run(plant, "none", settings, seed)
+        if keep.sum() >= trace.fs + settings.settle_seconds * trace.fs:
+            metrics.append(analysis.tremor_metrics(trace.q[:, 0] - trace.rho[:, 0], trace.dq[:, 0] - trace.drho[:, 0],
+                                                   trace.fs, margin=settings.settle_seconds))
+    env_id = plant.env_id
+    if not metrics:
+        return [Row(env_id, "tremor", "physiological tremor", None, "", published.NO_NUMBER,
+                    text="the episode ended before the analysis window")]
+    where = " (inside the unpowered device)" if device else ""
+    return [
+        Row(env_id, "tremor", f"physiological tremor (motor noise, no pathological tremor): RMS angle FE{where}",
+            math.degrees(float(np.mean([m.rms for m in metrics]))), "°", published.NO_NUMBER),
+        Row(env_id, "tremor", f"physiological tremor: dominant frequency FE{where}",
+            float(np.mean([m.frequency for m in metrics])), "Hz",
+            published.INSIDE_DEVICE if device else published.PHYSIOLOGICAL_BAND),
+    ]
+
+
 def tremor(plant: Plant, settings: Settings) -> Outcome:
     """Each tremor preset with no device (module table), averaged over the seeds.
 
@@ -625,6 +701,7 @@ def tremor(plant: Plant, settings: Settings) -> Outcome:
     """
     out = Outcome()
     env_id = plant.env_id
+    device = plant.has_device()
     spectra = {}
     for preset in settings.preset_names():
         kind = PRESET_CLASS.get(preset, "pathological")
@@ -663,16 +740,20 @@ def tremor(plant: Plant, settings: Settings) -> Outcome:
                 Row(env_id, "tremor", f"{tag}: dominant frequency {axis}", mean("frequency", i), "Hz",
                     published.BANDS[kind]),
             ]
+        rating = _rating(preset)
         out.rows += [
             Row(env_id, "tremor", f"{tag}: FE angular acceleration amplitude, 3–12 Hz",
-                mean("acceleration_amplitude", 0), "rad/s²", published.FE_ACCELERATION),
+                mean("acceleration_amplitude", 0), "rad/s²",
+                published.FE_ACCELERATION if rating is None else published.RATED_ACCELERATION),
             Row(env_id, "tremor", f"{tag}: FE/RUD ratio of the RMS angle", mean("rms", 0) / max(mean("rms", 1), 1e-300),
                 "", published.FE_OVER_RUD_ESSENTIAL if kind == "essential" else published.NO_NUMBER),
         ]
-        rating = _rating(preset)
         if rating is not None:
+            where = " (inside the unpowered device)" if device else ""
             out.rows.append(Row(env_id, "tremor", f"{tag}: FE RMS angle in 3–12 Hz against its clinical rating "
-                                f"{rating:g}", mean("band_rms", 0, deg), "°", published.elble(rating)))
+                                f"{rating:g}{where}", mean("band_rms", 0, deg), "°",
+                                published.RATED_INSIDE_DEVICE if device else published.elble(rating)))
+    out.rows += _physiological(plant, settings, device)
     if not any(_rating(p) is not None for p in settings.preset_names()):
         out.rows.append(Row(env_id, "tremor", "amplitude against the clinical rating (Elble 2006)", None, "",
                             published.ELBLE, text="no preset validated gives a severity"))
@@ -719,12 +800,30 @@ def dampers(plant: Plant, settings: Settings) -> Outcome:
         torques.append(torque_rms)
         out.rows += [
             Row(env_id, "dampers", f"B = {b:g} N·m·s/rad: tremor-band power reduction ({preset})", reduction, "dB",
-                published.VISCOUS_REDUCTION),
+                published.NO_NUMBER),
             Row(env_id, "dampers", f"B = {b:g}: voluntary cost, < 2 Hz deviation from the undamped motion", cost, "°",
                 published.NO_NUMBER),
             Row(env_id, "dampers", f"B = {b:g}: device torque < 2 Hz (resistance)", torque_rms, "N·m",
                 published.NO_NUMBER),
         ]
+    # a passive damper in the model itself (continuous, no sensor or sampling): the metamaterial damper's kind
+    passive_b = PASSIVE_DAMPER
+    base_damping = np.broadcast_to(np.asarray(plant.passive_damping(), float), (2,))
+    powers = []
+    for seed in settings.seeds:
+        env = plant.make(episode_seconds=settings.tremor_seconds, tremor=preset, reference="hold",
+                         damping=tuple(float(v) for v in base_damping + passive_b))
+        try:
+            trace = run_episode(env, settings.tremor_seconds, seed)
+        finally:
+            env.close()
+        keep = trace.t >= settings.settle_seconds
+        y = analysis.highpass(trace.q[keep] - trace.rho[keep], trace.fs)
+        powers.append(float(np.mean(np.sum(y ** 2, axis=1))))
+    out.rows.append(Row(env_id, "dampers", f"passive viscous damper B = {passive_b:g} N·m·s/rad in the model (no "
+                        f"sensor, no sampling): tremor-band power reduction ({preset})",
+                        10.0 * math.log10(free_power / max(float(np.mean(powers)), 1e-300)), "dB",
+                        published.VISCOUS_REDUCTION))
     monotone = bool(np.all(np.diff(reductions) >= -1e-9))
     out.rows.append(Row(env_id, "dampers", "the reduction rises with B", 1.0 if monotone else 0.0, "",
                         published.MONOTONE, text="yes" if monotone else "no"))

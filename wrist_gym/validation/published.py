@@ -74,11 +74,28 @@ TRACKING_LAG = Published("no published number in the sources (a visual reaction 
 BANDS = {"parkinsonian": Published("3–8 Hz", 3.0, 8.0, "Sensors2019"),
          "essential": Published("4–12 Hz", 4.0, 12.0, "Sensors2019"),
          "pathological": Published("3–12 Hz", 3.0, 12.0, "Kulkarni2024")}
+#: physiological tremor, the mechanical-reflex resonance of the hand (the band as in [Sensors2019]; the amplitude
+#: quoted from Lakie's work was not read)
+PHYSIOLOGICAL_BAND = Published("8–12 Hz", 8.0, 12.0, "Sensors2019")
 AMPLITUDE = {"parkinsonian": Published("1–10° (rest, peak-to-peak)", 1.0, 10.0, "", verified=False),
              "essential": Published("0.5–5° (postural, peak-to-peak)", 0.5, 5.0, "", verified=False)}
 #: wrist FE tremor acceleration ≈ 13 rad/s² in 3–12 Hz (Rocon et al. 2004 as cited by Kulkarni et al. 2024); a
 #: single population number: within a factor of 2
 FE_ACCELERATION = Published("≈ 13 rad/s² amplitude (within × 2)", 6.5, 26.0, "Kulkarni2024")
+#: the ladder's rungs are placed by Elble's rating rows; the population acceleration is one typical patient's
+RATED_ACCELERATION = Published("no published number for a rating (the rating row places it)")
+#: Davidson & Charles compile 0.003 kg·m² for FE and RUD about the wrist centre; de Leva's hand about the same
+#: centre is checked against it (±20 %)
+INERTIA = Published("0.003 kg·m² (±20 %)", 0.0024, 0.0036, "Davidson2017")
+#: the ellipsoidal joint turns RUD about a centre (c_b² − c_0²)/c_0 distal to FE's (25 mm for the paper's
+#: spheroid), so its effective RUD inertia is below the inertia about the wrist centre
+JOINT_INERTIA = Published("no published number (the joint's kinematics: see the wrist-centre row)")
+#: inside a device the measured response is the wrist's and the device's: the published numbers are the bare
+#: wrist's (compared on the bare-wrist id) and no source gives the worn device's
+INSIDE_DEVICE = Published("no published number for the wrist inside the unpowered device (the bare wrist's id "
+                          "is compared)")
+RATED_INSIDE_DEVICE = Published("no published number: a clinical rating is taken without a device (compared on "
+                                "the bare wrist's id)")
 FE_OVER_RUD_ESSENTIAL = Published("FE ≥ RUD (ratio ≥ 1)", 1.0, None, "Pigg2020")
 ELBLE = Published("log₁₀ T ≈ 0.5 R − 2 (T in cm): the preset gives no rating R", source="Elble2006")
 #: the lever that turns Elble's displacement T into a wrist angle (the peak displacement 0.1 m from the wrist, the
@@ -96,5 +113,9 @@ def elble(rating: float) -> Published:
     angle = math.degrees(10 ** (0.5 * rating - 2) / 100 / (math.sqrt(2) * ELBLE_LEVER))
     return Published(f"{angle:.2g}° RMS (rating {rating:g} ± 0.5)", angle * 10 ** -0.25, angle * 10 ** 0.25,
                      "Elble2006")
-VISCOUS_REDUCTION = Published("20–30 dB (viscous damping, B not matched)", 20.0, 30.0, "Kulkarni2024")
+#: compared on the ladder's strongest damper only (B = 5 N·m·s/rad: about 30 times the free wrist's impedance at
+#: 5 Hz, a damper that dominates the wrist as the metamaterial damper of [Kulkarni2024] does; the source gives no
+#: B, so the weaker rungs have no published number)
+VISCOUS_REDUCTION = Published("20–30 dB (a damper dominating the wrist's impedance; B not given)", 20.0, 30.0,
+                              "Kulkarni2024")
 MONOTONE = Published("reduction rises with B (physics)", 1.0, 1.0, "")
