@@ -11,18 +11,26 @@
 * violations: steps where the controller's action fell outside the input box (the env clipped it), and the
   fraction of steps with the state outside the ROM or the velocity limit.
 * compute: controller time per step, mean and p99 (s); real-time factor = simulated time / wall time.
+
+The statistics every table reports live here too, one function each: :func:`sample_sd` (ddof = 1),
+:func:`t_interval` (Student's t), :func:`paired_difference` (two methods on the same scenario and seed) and
+:func:`capped_reduction_db` (an episode's part of the suite score, within the caps :data:`SUITE_CAPS`).
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.signal import butter, filtfilt, welch
+from scipy.stats import t as student_t
+from scipy.stats import wilcoxon
 
 from wrist_gym.tremor import Tremor, make_tremor
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import Hashable, Iterable, Mapping, Sequence
 
 FS_DEFAULT = 500.0
 VOLUNTARY_HZ = 2.0
@@ -215,3 +223,161 @@ def suppress_metrics(log: dict, fs: float, tremor: str | Tremor, no_device: dict
         rate = low_pass(log["velocities"][skip:n], fs) - low_pass(intent["velocities"][skip:n], fs)
         metrics["velocity_error_dps"] = float(np.degrees(np.sqrt((rate ** 2).mean())))
     return metrics
+
+
+# --- the caps on the cost to the person: the tuning objective's and the suite score's ----------------------
+@dataclasses.dataclass(frozen=True)
+class Caps:
+    """The caps on the cost to the person: the tuning objective loses ``penalty_db`` per cap exceeded by 100 %
+    (linear in the excess; the mean over the tuning episodes counts), and the suite score counts an episode's
+    reduction only within both caps (:func:`capped_reduction_db`).
+
+    :ivar distortion_deg: the voluntary distortion allowed, deg (RMS of the low-passed angle against the same
+        person's motion without tremor and device).
+    :ivar resistance_nm: the resistance allowed, N·m (RMS of the device's torque on the wrist below 2 Hz).
+    :ivar penalty_db: the penalty per cap-multiple of excess, dB.
+    """
+
+    distortion_deg: float = 3.0
+    resistance_nm: float = 0.4
+    penalty_db: float = 20.0
+
+    def __post_init__(self) -> None:
+        for key, value in dataclasses.asdict(self).items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"caps: {key} must be a finite number > 0, got {value!r}")
+
+    def penalty(self, distortion_deg: float, resistance_nm: float) -> float:
+        """The penalty of a trial, dB.
+
+        :param distortion_deg: the mean distortion over the tuning episodes, deg.
+        :param resistance_nm: the mean resistance over the tuning episodes, N·m.
+        :returns: ``penalty_db × (max(0, d / cap_d − 1) + max(0, r / cap_r − 1))`` (0 within the caps).
+        """
+        excess = max(0.0, distortion_deg / self.distortion_deg - 1.0) + max(0.0, resistance_nm / self.resistance_nm - 1.0)
+        return self.penalty_db * excess
+
+    def within(self, distortion_deg: float | None, resistance_nm: float | None) -> bool:
+        """Whether an episode's cost to the person is within both caps (a cost not measured counts as within).
+
+        :param distortion_deg: its voluntary distortion, deg (None: not measured).
+        :param resistance_nm: its resistance, N·m (None: not measured).
+        :returns: True where neither exceeds its cap.
+        """
+        return ((distortion_deg is None or distortion_deg <= self.distortion_deg)
+                and (resistance_nm is None or resistance_nm <= self.resistance_nm))
+
+
+#: the caps of ``wrist-gym tune``'s objective and of the reports' suite score: 3° distortion, 0.4 N·m resistance
+SUITE_CAPS = Caps()
+
+
+def capped_reduction_db(reduction_db: float | None, distortion_deg: float | None, resistance_nm: float | None,
+                        ended_early: bool, caps: Caps = SUITE_CAPS) -> float:
+    """An episode's part of the suite score: its tremor-power reduction where its cost to the person is within the
+    caps; an episode over a cap keeps only a loss (min(reduction, 0): no credit for a reduction bought with
+    distortion or resistance), and an episode that ended early (no reduction) counts 0 dB.
+
+    :param reduction_db: the episode's reduction, dB (None: undefined).
+    :param distortion_deg: its voluntary distortion, deg (None: not measured; the assist task's tracking error
+        stands in for it there).
+    :param resistance_nm: its resistance, N·m (None: not measured).
+    :param ended_early: whether it ended early.
+    :param caps: the caps.
+    :returns: the dB it adds to the suite score.
+    """
+    if ended_early or reduction_db is None or not math.isfinite(reduction_db):
+        return 0.0
+    return float(reduction_db) if caps.within(distortion_deg, resistance_nm) else min(float(reduction_db), 0.0)
+
+
+# --- statistics ---------------------------------------------------------------------------------------------
+def _finite(values: Iterable[float | None]) -> np.ndarray:
+    return np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
+
+
+def sample_sd(values: Iterable[float | None]) -> float:
+    """The sample standard deviation (ddof = 1) of the finite values; None is skipped.
+
+    :param values: the samples.
+    :returns: the sd; nan for fewer than 2 values.
+    """
+    values = _finite(values)
+    return float(values.std(ddof=1)) if values.size >= 2 else math.nan
+
+
+def t_interval(values: Iterable[float | None], confidence: float = 0.95) -> tuple[float, float]:
+    """Mean and confidence half-width (Student's t, sample sd) of the finite values; None is skipped.
+
+    :param values: the samples.
+    :param confidence: the interval's coverage.
+    :returns: (mean, half-width): the half-width 0 for one value, (nan, 0) for none.
+    """
+    values = _finite(values)
+    if values.size == 0:
+        return math.nan, 0.0
+    if values.size == 1:
+        return float(values[0]), 0.0
+    half = student_t.ppf(0.5 + confidence / 2, values.size - 1) * values.std(ddof=1) / math.sqrt(values.size)
+    return float(values.mean()), float(half)
+
+
+@dataclasses.dataclass(frozen=True)
+class PairedDifference:
+    """Method A minus method B over the episodes both ran (the same scenario and seed).
+
+    :ivar n: the number of pairs.
+    :ivar mean: the mean difference (nan without pairs).
+    :ivar low: the 95 % confidence interval's lower end (Student's t on the differences; None under 2 pairs).
+    :ivar high: its upper end (None under 2 pairs).
+    :ivar p_value: the two-sided Wilcoxon signed-rank test's p-value (None under 2 pairs; 1 where every
+        difference is 0).
+    """
+
+    n: int
+    mean: float
+    low: float | None
+    high: float | None
+    p_value: float | None
+
+    @property
+    def excludes_zero(self) -> bool:
+        """Whether the interval lies wholly above or below 0 (False under 2 pairs)."""
+        return self.low is not None and self.high is not None and (self.low > 0 or self.high < 0)
+
+    def interval(self, digits: int = 1) -> str:
+        """The difference and its interval in words.
+
+        :param digits: decimals shown.
+        :returns: e.g. ``"+1.2 [0.3, 2.1]"``; ``"n/a"`` under 2 pairs.
+        """
+        if self.low is None or self.high is None:
+            return "n/a"
+        return f"{self.mean:+.{digits}f} [{self.low:.{digits}f}, {self.high:.{digits}f}]"
+
+
+def paired_difference(a: Mapping[Hashable, float | None], b: Mapping[Hashable, float | None],
+                      confidence: float = 0.95) -> PairedDifference:
+    """The paired difference a − b over the keys both hold with a finite value (a key: one episode's scenario
+    and seed), its Student's t confidence interval (sample sd of the differences, n − 1 degrees of freedom) and
+    the Wilcoxon signed-rank test's p-value.
+
+    :param a: key -> value of the first method.
+    :param b: key -> value of the second.
+    :param confidence: the interval's coverage.
+    :returns: the :class:`PairedDifference`; under 2 pairs no interval and no p-value.
+    """
+    keys = [k for k in a if k in b and a[k] is not None and b[k] is not None
+            and math.isfinite(a[k]) and math.isfinite(b[k])]
+    d = np.asarray([float(a[k]) - float(b[k]) for k in keys], float)
+    if d.size < 2:
+        return PairedDifference(int(d.size), float(d[0]) if d.size else math.nan, None, None, None)
+    mean, half = t_interval(d, confidence)
+    if not np.any(d != 0):
+        p = 1.0
+    else:
+        try:
+            p = float(wilcoxon(d).pvalue)
+        except ValueError:
+            p = None
+    return PairedDifference(int(d.size), mean, mean - half, mean + half, p)

@@ -26,10 +26,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wrist_gym import controllers as registry
 from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS
+from wrist_gym.controllers.tuned import TuningCardError, read_card
+from wrist_gym.rl.shipped import find_for
 
 from .suites import INTENT, NO_DEVICE
-from .metrics import psd, tremor_signal
+from .metrics import SUITE_CAPS, capped_reduction_db, paired_difference, psd, sample_sd, t_interval, tremor_signal
 from .metrics import tremor_band
 from . import store
 from wrist_gym import __version__
@@ -216,7 +219,7 @@ def _fmt(values, digits=2):
         return "n/a"
     if values.size == 1:
         return f"{values.mean():.{digits}f}"
-    return f"{values.mean():.{digits}f} ± {values.std(ddof=1):.{digits}f}"
+    return f"{values.mean():.{digits}f} ± {sample_sd(values):.{digits}f}"
 
 
 SUPPRESS_COLUMNS = ("tremor power reduction (dB)", "reduction (%)", "voluntary distortion (deg)", "lag (ms)",
@@ -394,15 +397,9 @@ def ci95(values: np.ndarray) -> tuple[float, float]:
     """Mean and 95 % confidence half-width (Student's t, sample sd) of the finite values; None is skipped.
 
     :param values: the samples
-    :returns: (mean, half-width): the half-width 0 for one value, (nan, 0) for none
+    :returns: (mean, half-width): the half-width 0 for one value, (nan, 0) for none (:func:`.metrics.t_interval`)
     """
-    from scipy.stats import t
-    values = np.asarray([v for v in values if v is not None and np.isfinite(v)], float)
-    if values.size == 0:
-        return np.nan, 0.0
-    if values.size == 1:
-        return float(values[0]), 0.0
-    return float(values.mean()), float(t.ppf(0.975, values.size - 1) * values.std(ddof=1) / np.sqrt(values.size))
+    return t_interval(values)
 
 
 def _safe_name(key):
@@ -893,6 +890,152 @@ def _seeds_words(settings):
     return f"{len(seeds)} seed{'s' * (len(seeds) > 1)} ({', '.join(map(str, seeds))})"
 
 
+# --- fair comparisons: the suite score, paired differences, each method's budget -----------------------------
+def _cost(r, task):
+    """(distortion, resistance) the caps apply to: the suppress task's own; the assist task's tracking error."""
+    if task == "suppress":
+        return r.get("distortion_rmse_deg"), r.get("resistance_nm")
+    return r.get("tracking_rmse_deg"), None
+
+
+def suite_score(records: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Each controller's suite score: the mean over every episode with tremor (every scenario, hold and moving,
+    and seed) of :func:`.metrics.capped_reduction_db`: the tremor-power reduction where the episode's distortion
+    and resistance are within :data:`.metrics.SUITE_CAPS` (the tuning caps; in assist the tracking error stands
+    for the distortion), a loss only where over a cap, 0 dB where it ended early.
+
+    :param records: the episodes' records of one suite (the reference runs are left out)
+    :returns: controller -> {``score_db``, ``episodes``: {(scenario, seed): dB}, ``scenarios``: how many it ran}
+    """
+    group = with_reduction(records)
+    task = _task(group)
+    out = {}
+    for name in controller_order(r["controller"] for r in group):
+        if name in (INTENT, _baseline_name(task)):
+            continue
+        episodes = {(r["scenario"], r["seed"]): capped_reduction_db(r["reduction_db"], *_cost(r, task),
+                                                                    _ended_early(r))
+                    for r in group if r["controller"] == name and r.get("tremor") != "none"}
+        if episodes:
+            out[name] = {"score_db": float(np.mean(list(episodes.values()))), "episodes": episodes,
+                         "scenarios": len({k[0] for k in episodes})}
+    return out
+
+
+def rank(values: dict[str, dict[Any, float | None]]) -> list[dict[str, Any]]:
+    """Methods ranked by their mean, each with its paired difference (:func:`.metrics.paired_difference`, over the
+    keys both hold: the same scenario and seed) against the best, the best's against the runner-up.
+
+    :param values: method -> {(scenario, seed): value}; higher is better
+    :returns: one dict per method, best first: ``name``, ``mean``, ``against`` (the method it is compared with,
+        None where it is alone), ``difference`` (its :class:`.metrics.PairedDifference` against ``against``),
+        ``best`` (whether it is first and its interval against the runner-up excludes 0)
+    """
+    means = {n: float(np.mean([v for v in vs.values() if v is not None and np.isfinite(v)]))
+             if any(v is not None and np.isfinite(v) for v in vs.values()) else -np.inf for n, vs in values.items()}
+    order = sorted(values, key=lambda n: -means[n])
+    rows = []
+    for i, name in enumerate(order):
+        against = (order[1] if len(order) > 1 else None) if i == 0 else order[0]
+        diff = paired_difference(values[name], values[against]) if against is not None else None
+        rows.append({"name": name, "mean": means[name], "against": against, "difference": diff,
+                     "best": i == 0 and diff is not None and diff.excludes_zero})
+    return rows
+
+
+def _p(p):
+    return "" if p is None else ", p < 0.001" if p < 0.001 else f", p = {p:.3f}"
+
+
+def versus(row: dict[str, Any], digits: int = 1) -> str:
+    """A ranked method's comparison in words: the best's against the runner-up (``**best**`` only where the
+    interval excludes 0, else ``tied with X``), the others' against the best (``tied with X`` where it holds 0).
+
+    :param row: a row of :func:`rank`
+    :param digits: decimals shown
+    :returns: e.g. ``"**best**: +1.2 [0.3, 2.1] over `wflc`, p = 0.012"`` or
+        ``"tied with `damping` (−0.4 [−1.2, 0.4], p = 0.31)"``; ``n/a`` with fewer than 2 pairs
+    """
+    diff, against = row["difference"], row["against"]
+    if diff is None:
+        return "the only one"
+    if diff.low is None:
+        return f"n/a ({diff.n} pair{'s' * (diff.n != 1)} with `{against}`)"
+    words = f"{diff.interval(digits)}{_p(diff.p_value)}"
+    if not diff.excludes_zero:
+        return f"tied with `{against}` ({words})"
+    return f"**best**: {words} over `{against}`" if row["best"] else words
+
+
+def budget(controller: str, env_id: str) -> tuple[int | None, str]:
+    """A method's budget in env steps on one env: a tuned controller's tuning card's ``budget_steps``, a learned
+    policy's training steps (``training.control_steps`` of the shipped policy's card: env steps, its action
+    repeat counted).
+
+    :param controller: the controller's name
+    :param env_id: the env id it ran on
+    :returns: (env steps, ``"tuned"``); (env steps, ``"trained"``); (None, ``"untuned"``) where no card ships;
+        (None, ``"no card"``) for a policy without a shipped card
+    """
+    if controller in POLICY_ALGOS:
+        found = find_for(controller, env_id, {})
+        if found is None:
+            return None, "no card"
+        training = found[1].get("training", {})
+        steps = training.get("control_steps", training.get("steps"))
+        return (int(steps), "trained") if isinstance(steps, (int, float)) else (None, "no card")
+    if controller.startswith("policy:"):
+        return None, "no card"
+    try:
+        card = read_card(controller, env_id, registry.tunable(controller))
+    except (TuningCardError, ValueError):
+        return None, "no card"
+    return (None, "untuned") if card is None else (int(card["budget_steps"]), "tuned")
+
+
+def _budget_cell(name, group):
+    """The budget of ``name`` over the envs it ran on, per device where they differ."""
+    per = {}
+    for r in group:
+        if r["controller"] == name:
+            per.setdefault(hardware(r["env_id"]), r["env_id"])
+    words = {}
+    for device, env_id in per.items():
+        steps, kind = budget(name, env_id)
+        words[device] = kind if steps is None else f"{steps:,} ({kind})"
+    if len(set(words.values())) <= 1:
+        return next(iter(words.values()), "n/a")
+    return "; ".join(f"{device}: {text}" for device, text in words.items())
+
+
+def _seed_values(group, name, scenarios, key="reduction_db"):
+    return {(r["scenario"], r["seed"]): r.get(key) for r in group if r["scenario"] in scenarios and r["controller"] == name}
+
+
+def _paired_table(group, names):
+    """Rows: scenario; the best (the highest mean reduction) against the runner-up, each other controller
+    against the best: the paired difference over seeds (dB), its 95 % CI and signed-rank p-value."""
+    lines = ["| device | motion | tremor | best | " + " | ".join(f"`{n}`" for n in names) + " |",
+             "|---|---|---|---|" + "---|" * len(names)]
+    for label, population, scenarios in _scenario_rows(group):
+        first = next(r for r in group if r["scenario"] == scenarios[0])
+        if first.get("tremor") == "none":
+            continue
+        ranked = rank({n: _seed_values(group, n, scenarios) for n in names
+                       if any(r["controller"] == n and r["scenario"] in scenarios for r in group)})
+        if not ranked:
+            continue
+        top = ranked[0]
+        head = f"**`{top['name']}`**: " + versus(top).removeprefix("**best**: ") if top["best"] else (
+            f"`{top['name']}`, " + versus(top))
+        cells = {row["name"]: "best" if row is top else versus(row) for row in ranked}
+        env = first.get("scenario_group", first["scenario"]).split(":")[0]
+        lines.append(f"| {hardware(env)} | {REFERENCE_WORDS.get(first['reference'], first['reference'])} | "
+                     f"{TREMOR_WORDS.get(first['tremor'], first['tremor'])} | {head} | "
+                     + " | ".join(cells.get(n, "not run") for n in names) + " |")
+    return "\n".join(lines)
+
+
 def _reduction_table(group, names):
     """Rows: scenario; columns: the controllers; cells: reduction (dB), mean ± sample sd over seeds."""
     lines = ["| device | motion | tremor | " + " | ".join(f"`{n}`" for n in names) + " |",
@@ -910,6 +1053,9 @@ def _reduction_table(group, names):
         env = first.get("scenario_group", first["scenario"]).split(":")[0]
         lines.append(f"| {hardware(env)} | {REFERENCE_WORDS.get(first['reference'], first['reference'])} | "
                      f"{TREMOR_WORDS.get(first['tremor'], first['tremor'])} | " + " | ".join(cells) + " |")
+    scores = suite_score(group)
+    lines.append("| every device | every motion | suite score, within the caps | "
+                 + " | ".join(f"{scores[n]['score_db']:.1f}" if n in scores else "not run" for n in names) + " |")
     return "\n".join(lines)
 
 
@@ -927,9 +1073,11 @@ def _per_hardware(group, name, key):
 
 
 def headline_markdown(settings: dict[str, Any], records: list[dict[str, Any]]) -> str:
-    """The short headline table of one results folder: per controller and device, the tremor-power reduction
-    averaged over the suite's motions with tremor (each motion's mean over seeds first), the worst and best
-    motion, the voluntary error and how many episodes ended early.
+    """The headline table of one results folder, the controllers ranked by their suite score
+    (:func:`suite_score`): each one's budget (env steps, :func:`budget`), its suite score, its paired difference
+    against the best (the best's against the runner-up; :func:`rank`, :func:`versus`), the tremor-power
+    reduction per device averaged over the suite's motions with tremor (each motion's mean over seeds first) with
+    the worst and best motion, the voluntary error and how many episodes ended early.
 
     :param settings: the folder's settings (:func:`load_results`)
     :param records: its records
@@ -937,15 +1085,23 @@ def headline_markdown(settings: dict[str, Any], records: list[dict[str, Any]]) -
     """
     group = with_reduction(records)
     task = _task(group)
-    names = [n for n in controller_order(r["controller"] for r in group) if n not in (INTENT, _baseline_name(task))]
+    scores = suite_score(group)
+    ranked = rank({n: s["episodes"] for n, s in scores.items()})
     devices = list(dict.fromkeys(hardware(s["env_id"]) for s in settings["scenarios"]))
     error = "distortion_rmse_deg" if task == "suppress" else "tracking_rmse_deg"
-    lines = ["| controller | " + " | ".join(f"{d}: reduction (dB)" for d in devices)
+    total = len({r["scenario"] for r in group if r.get("tremor") != "none"})
+    lines = ["| controller | budget (env steps) | suite score (dB) | paired difference (dB) [95 % CI] | "
+             + " | ".join(f"{d}: reduction (dB)" for d in devices)
              + f" | voluntary {'distortion' if task == 'suppress' else 'tracking error'} (deg) | ended early |",
-             "|---|" + "---|" * (len(devices) + 2)]
-    for name in names:
+             "|---|---|---|---|" + "---|" * (len(devices) + 2)]
+    for row in ranked:
+        name = row["name"]
         per = _per_hardware(group, name, "reduction_db")
-        cells = []
+        score = scores[name]
+        cells = [_budget_cell(name, group),
+                 f"{score['score_db']:.1f}" + (f" ({score['scenarios']}/{total} scenarios)"
+                                               if score["scenarios"] < total else ""),
+                 versus(row)]
         for device in devices:
             values = [v for v in per.get(device, []) if v is not None]
             missing = len(per.get(device, [])) - len(values)
@@ -955,14 +1111,25 @@ def headline_markdown(settings: dict[str, Any], records: list[dict[str, Any]]) -
         errors = [r[error] for r in mine if r.get(error) is not None]
         cells.append(f"{np.mean(errors):.2f}" if errors else "n/a")
         cells.append(f"{sum(_ended_early(r) for r in mine)}/{len(mine)}")
-        lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
+        shown = f"**`{name}`**" if row["best"] else f"`{name}`"
+        lines.append(f"| {shown} | " + " | ".join(cells) + " |")
     motions = len({(s["reference"], s["tremor"]) for s in settings["scenarios"] if s["tremor"] != "none"})
+    cost = ("distortion is at most {d:g}° and its resistance at most {r:g} N·m (the tuning caps)" if task == "suppress"
+            else "tracking error is at most {d:g}° (the tuning caps' distortion cap)").format(
+        d=SUITE_CAPS.distortion_deg, r=SUITE_CAPS.resistance_nm)
     caption = (f"*`{settings['suite']}` suite v{settings['version']} (content hash `{settings['hash']}`), "
-               f"wrist-gym {settings['package_version']}, {_seeds_words(settings)}: tremor-power reduction against "
-               f"{'the same person without a device' if task == 'suppress' else 'no control'}, the mean over the "
-               f"{motions} motions with tremor of each motion's mean over seeds, [worst, best motion]; an episode "
-               f"that ended early has no reduction (n/a: every seed of a motion ended early). Voluntary error: "
-               f"mean over every episode. Conditions: {conditions(settings)}.*")
+               f"wrist-gym {settings['package_version']}, {_seeds_words(settings)}; ranked by the suite score: the "
+               f"mean over every episode with tremor ({total} scenarios, hold and moving, × seeds) of its "
+               f"tremor-power reduction against "
+               f"{'the same person without a device' if task == 'suppress' else 'no control'}, counted where its "
+               f"{cost}, a loss only where over a cap, 0 dB where it ended early. Paired "
+               f"difference: against the best on the same scenario and seed (the best against the runner-up), "
+               f"mean, 95 % t-interval and Wilcoxon signed-rank p; bold and **best** only where the interval "
+               f"excludes 0, else tied. Budget: the tuning card's env steps (`wrist-gym tune`), a learned "
+               f"policy's training env steps from its card, untuned where no card ships. Per device: the mean "
+               f"over the {motions} motions with tremor of each motion's mean over seeds, [worst, best motion] "
+               f"(n/a: every seed of a motion ended early). Voluntary error: mean over every episode. "
+               f"Conditions: {conditions(settings)}.*")
     return "\n".join(lines) + "\n\n" + caption + "\n"
 
 
@@ -1076,11 +1243,20 @@ def suite_page(settings: dict[str, Any], records: list[dict[str, Any]], figures:
              f"{len(_motions(settings))} motions, each with its tremor (the rows below) |",
              f"| episodes | {settings['episodes']} ({settings['episode_wall_s'] / 60:.1f} min of episode wall time, "
              f"summed over the episodes) |", "",
+             "## Ranking", "",
+             headline_markdown(settings, records).rstrip(), "",
              "## Tremor-power reduction", "",
              _reduction_table(group, shown), "",
              f"*Tremor-power reduction (dB) against {where}, mean ± sample sd (ddof = 1) over "
              f"{_seeds_words(settings)}; n/a where an episode ended early (its spectrum is not comparable). "
-             f"Conditions: {conds}.*", "",
+             f"The last row: the suite score (the ranking's). Conditions: {conds}.*", "",
+             "## Paired differences per motion", "",
+             _paired_table(group, shown), "",
+             f"*Per motion, the best (the highest mean reduction) against the runner-up, every other controller "
+             f"against the best: the paired difference of the tremor-power reduction (dB) on the same seeds, mean, "
+             f"95 % t-interval on the differences (n/a with fewer than 2 pairs: a seed that ended early has none) "
+             f"and Wilcoxon signed-rank p; bold only where the interval excludes 0, else tied. "
+             f"{_seeds_words(settings)}. Conditions: {conds}.*", "",
              "## Every metric", "",
              f"Mean ± sample sd (ddof = 1) over seeds. `{INTENT}` (the person's motion without tremor and without "
              f"a device, the reference of the voluntary metrics) is in no table." if task == "suppress"

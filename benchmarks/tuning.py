@@ -11,8 +11,10 @@ controller's own defaults, where they lie inside the ranges.
 
 **The objective** (dB, maximised): the mean tremor-power reduction over the tuning episodes (every scenario
 and seed of the tuning suite; 10·log10(P_no-device / P), the benchmark's own metric), minus a penalty beyond
-the caps (:class:`Caps`): for the voluntary distortion *d* (deg) and the resistance *r* (N·m, the device's
-torque on the wrist below 2 Hz), each the mean over the tuning episodes,
+the caps (:class:`~wrist_gym.benchmarks.metrics.Caps`; the defaults,
+:data:`~wrist_gym.benchmarks.metrics.SUITE_CAPS`, are also the reports' suite score's): for the voluntary
+distortion *d* (deg) and the resistance *r* (N·m, the device's torque on the wrist below 2 Hz), each the mean over
+the tuning episodes,
 ``penalty_db × (max(0, d / cap_d − 1) + max(0, r / cap_r − 1))``. The default caps, 3° and 0.4 N·m, are what the
 hand-tuned ``damping`` (B = 0.50 N·m·s/rad) costs on the default tuning suite (2.96°, 0.39 N·m): a tuned
 controller may buy more reduction only by costing the person no more than that. A
@@ -51,7 +53,7 @@ import wrist_gym
 from wrist_gym import controllers
 from wrist_gym.controllers.tuned import CARD_FORMAT, SAMPLERS, card_name, check_card
 
-from .metrics import suppress_metrics
+from .metrics import SUITE_CAPS, Caps, suppress_metrics
 from .runner import play_episode
 from .suites import INTENT, NO_DEVICE, get_suite
 
@@ -68,37 +70,6 @@ DEFAULT_SUITE = "tune-suppress"
 FAILED_DB = -60.0
 #: a range spanning more than this ratio (low > 0) is searched log-uniformly
 LOG_RATIO = 10.0
-
-
-@dataclasses.dataclass(frozen=True)
-class Caps:
-    """The caps of the tuning objective: beyond them the objective loses ``penalty_db`` per cap exceeded by
-    100 % (linear in the excess; the mean over the tuning episodes counts).
-
-    :ivar distortion_deg: the voluntary distortion allowed, deg (RMS of the low-passed angle against the same
-        person's motion without tremor and device).
-    :ivar resistance_nm: the resistance allowed, N·m (RMS of the device's torque on the wrist below 2 Hz).
-    :ivar penalty_db: the penalty per cap-multiple of excess, dB.
-    """
-
-    distortion_deg: float = 3.0
-    resistance_nm: float = 0.4
-    penalty_db: float = 20.0
-
-    def __post_init__(self) -> None:
-        for key, value in dataclasses.asdict(self).items():
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"caps: {key} must be a finite number > 0, got {value!r}")
-
-    def penalty(self, distortion_deg: float, resistance_nm: float) -> float:
-        """The penalty of a trial, dB.
-
-        :param distortion_deg: the mean distortion over the tuning episodes, deg.
-        :param resistance_nm: the mean resistance over the tuning episodes, N·m.
-        :returns: ``penalty_db × (max(0, d / cap_d − 1) + max(0, r / cap_r − 1))`` (0 within the caps).
-        """
-        excess = max(0.0, distortion_deg / self.distortion_deg - 1.0) + max(0.0, resistance_nm / self.resistance_nm - 1.0)
-        return self.penalty_db * excess
 
 
 @dataclasses.dataclass
@@ -327,7 +298,7 @@ def tune(controller: str, suite: str | Suite = DEFAULT_SUITE, budget: int = 120_
         raise ValueError(f"seed must be an integer, got {seed!r}")
     if sampler not in SAMPLERS:
         raise ValueError(f"unknown sampler {sampler!r}; valid: {', '.join(SAMPLERS)}")
-    caps = caps or Caps()
+    caps = caps or SUITE_CAPS
     space = search_space(controller, params)
     the_suite = get_suite(suite)
     if the_suite.task != "suppress":
