@@ -1008,21 +1008,19 @@ def _budget_cell(name, group):
     return "; ".join(f"{device}: {text}" for device, text in words.items())
 
 
-def _seed_values(group, name, scenarios, key="reduction_db"):
-    return {(r["scenario"], r["seed"]): r.get(key) for r in group if r["scenario"] in scenarios and r["controller"] == name}
-
-
 def _paired_table(group, names):
-    """Rows: scenario; the best (the highest mean reduction) against the runner-up, each other controller
-    against the best: the paired difference over seeds (dB), its 95 % CI and signed-rank p-value."""
+    """Rows: scenario; the best (the highest mean of the suite score's part, :func:`.metrics.capped_reduction_db`)
+    against the runner-up, each other controller against the best: the paired difference over seeds (dB), its
+    95 % CI and signed-rank p-value."""
+    scores = suite_score(group)
     lines = ["| device | motion | tremor | best | " + " | ".join(f"`{n}`" for n in names) + " |",
              "|---|---|---|---|" + "---|" * len(names)]
     for label, population, scenarios in _scenario_rows(group):
         first = next(r for r in group if r["scenario"] == scenarios[0])
         if first.get("tremor") == "none":
             continue
-        ranked = rank({n: _seed_values(group, n, scenarios) for n in names
-                       if any(r["controller"] == n and r["scenario"] in scenarios for r in group)})
+        ranked = rank({n: {k: v for k, v in scores[n]["episodes"].items() if k[0] in scenarios} for n in names
+                       if n in scores and any(k[0] in scenarios for k in scores[n]["episodes"])})
         if not ranked:
             continue
         top = ranked[0]
@@ -1252,10 +1250,11 @@ def suite_page(settings: dict[str, Any], records: list[dict[str, Any]], figures:
              f"The last row: the suite score (the ranking's). Conditions: {conds}.*", "",
              "## Paired differences per motion", "",
              _paired_table(group, shown), "",
-             f"*Per motion, the best (the highest mean reduction) against the runner-up, every other controller "
-             f"against the best: the paired difference of the tremor-power reduction (dB) on the same seeds, mean, "
-             f"95 % t-interval on the differences (n/a with fewer than 2 pairs: a seed that ended early has none) "
-             f"and Wilcoxon signed-rank p; bold only where the interval excludes 0, else tied. "
+             f"*Per motion, ranked by the suite score's part (the tremor-power reduction where the episode kept "
+             f"within the caps, a loss only where over one, 0 dB where it ended early): the best against the "
+             f"runner-up, every other controller against the best, the paired difference (dB) on the same seeds, "
+             f"mean, 95 % t-interval on the differences (n/a with fewer than 2 pairs) and Wilcoxon signed-rank p; "
+             f"bold only where the interval excludes 0, else tied. "
              f"{_seeds_words(settings)}. Conditions: {conds}.*", "",
              "## Every metric", "",
              f"Mean ± sample sd (ddof = 1) over seeds. `{INTENT}` (the person's motion without tremor and without "

@@ -24,10 +24,11 @@ On TAWE-v1 each adds a feed-forward for the exoskeleton's own weight (the holdin
 model with the exo minus that of the bare wrist: the device knows its own links, not the person's hand) and
 maps wrist torques to the motors through J_u⁻ᵀ of the nominal model, refreshed at ``relinearize_hz``.
 
-Tuning (the same procedure and budget for all, ``python -m studies.tune_suppress``): one main
-gain per controller over 6 values on a log grid, on tuning seeds that the benchmark does not use; the chosen
-value maximises the tremor-power reduction on hold + Parkinsonian subject to a voluntary distortion of at most
-2° on quasiperiodic + Parkinsonian (both Wrist-v1); the defaults below are its result.
+Tuning: ``wrist-gym tune`` (:mod:`wrist_gym.benchmarks.tuning`) searches each controller's declared ``tunable``
+ranges with one procedure and one budget in env steps, on tuning seeds that the benchmark does not use; the
+shipped tuning cards hold its results. The defaults below came from an earlier grid search (one main gain per
+controller over 6 values on a log grid; the value with the largest tremor-power reduction on hold +
+Parkinsonian whose voluntary distortion stays at most 2° on quasiperiodic + Parkinsonian, both Wrist-v1).
 """
 from __future__ import annotations
 
