@@ -216,9 +216,15 @@ def test_export_writes_a_results_folder_that_the_pages_read(tmp_path):
                                           "bmflc ")
     (tmp_path / "README.md").write_text(f"# x\n{report.README_BEGIN}\nold\n{report.README_END}\nafter\n")
     pages = report.result_pages(["results"], docs="site/results", readme="README.md", root=tmp_path)
-    assert "old" not in pages["README.md"].decode() and pages["README.md"].decode().endswith("after\n")
-    # bmflc: 10 dB (seed 0) and 10·log10(5) dB (seed 1): mean 8.5, sample sd 2.1 (the population sd would be 1.5)
-    assert "| `bmflc` | 8.5 [8.5, 8.5] |" in pages["README.md"].decode()
+    assert "\nold\n" not in pages["README.md"].decode() and pages["README.md"].decode().endswith("after\n")
+    # bmflc: 10 dB (seed 0) and 10·log10(5) dB (seed 1): mean 8.5, sample sd 2.1 (the population sd would be 1.5);
+    # none and damping reduce exactly as much on every seed: a three-way tie, no best mark
+    rows = {line.split(" | ")[0].strip("|* `"): [c.strip() for c in line.strip("|").split(" | ")]
+            for line in pages["README.md"].decode().splitlines() if line.startswith("| `") or line.startswith("| **")}
+    card = json.loads((ROOT / "controllers" / "tuned" / f"bmflc@{scenario.env_id.replace('/', '_')}.json").read_text())
+    assert rows["bmflc"][1:5] == [f"{card['budget_steps']:,} (tuned)", "8.5", "tied with `none` (+0.0 [0.0, 0.0], "
+                                  "p = 1.000)", "8.5 [8.5, 8.5]"], rows["bmflc"]
+    assert "**" not in pages["README.md"].decode().split(report.README_END)[0].split("\n\n*")[0]
     page = pages["site/results/suppress-smoke.md"].decode()
     assert "| bare wrist | holding still | narrow-band Parkinsonian tremor | " in page
     assert _cells(page, "Tremor-power reduction")[1][("bare wrist", "holding still",
