@@ -998,7 +998,8 @@ def _budget_cell(name, group):
     per = {}
     for r in group:
         if r["controller"] == name:
-            per.setdefault(hardware(r["env_id"]), r["env_id"])
+            env_id = r.get("env_id") or f"WristGym/{r['scenario'].split(':')[0]}"
+            per.setdefault(hardware(env_id), env_id)
     words = {}
     for device, env_id in per.items():
         steps, kind = budget(name, env_id)

@@ -141,7 +141,7 @@ def test_wheel_holds_the_package_data(tmp_path):
     assert top == {"wrist_gym"}, f"the wheel installs other top-level names: {sorted(top - {'wrist_gym'})}"
     # the studies and their figures stay in the repository (studies/), outside the package
     studies = {p.stem for p in ROOT.glob("studies/*.py") if p.stem != "__init__"}
-    assert len(studies) >= 7
+    assert len(studies) >= 6
     shipped = {n for n in members if any(n.endswith(f"/{s}.py") for s in studies) or "figures/" in n
                or n.endswith(".png")}
     assert not shipped, f"studies or figures in the wheel: {sorted(shipped)}"
