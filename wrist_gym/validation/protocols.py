@@ -28,9 +28,9 @@ protocol                  what it measures
                           onset, before the voluntary reaction; correction to 37 % of the peak error and to
                           within 1°); the hold error 1 s after the start with no perturbation
 ``strength``              the person's maximal torques (the strength limits of the antagonist pairs)
-``voluntary``             minimum-jerk reaches (peak speed against 1.875·A/T), tracking lag and RMS error of a
-                          periodic (``eq33``, predictable) and a random multisine (``quasiperiodic``,
-                          unpredictable) target
+``voluntary``             minimum-jerk reaches (the peak of the 6 Hz low-passed speed against 1.875·A/T),
+                          tracking lag and RMS error of a periodic (``eq33``, predictable) and a random
+                          multisine (``quasiperiodic``, unpredictable) target
 ``tremor``                each tremor preset, no device, holding (0, 0): RMS and peak-to-peak angle and velocity
                           above 2 Hz, FE acceleration amplitude in 3–12 Hz, FE/RUD ratio, dominant frequency;
                           the severity ladder's FE RMS in 3–12 Hz against its rating; physiological tremor
@@ -479,6 +479,9 @@ STIFFNESS_WINDOW = (0.10, 0.15)
 #: ladder cannot go there: at 500 Hz with the sensors' delay it loses stability above B ≈ 2 on the human hand
 #: (B·dt/I approaches 2)
 PASSIVE_DAMPER = 5.0
+#: the low-pass of a reach's velocity before its peak is read, Hz (a minimum-jerk reach of 0.5 s has its content
+#: below about 4 Hz)
+REACH_LOWPASS_HZ = 6.0
 #: person parameters that switch the short-latency loop off (for the long-latency onset)
 SHORT_LATENCY_OFF = {"short_latency_stiffness": 0.0, "short_latency_damping": 0.0}
 #: person parameters of the muscles' intrinsic impedance, set to zero for the reflex latencies
@@ -630,6 +633,9 @@ def voluntary(plant: Plant, settings: Settings) -> Outcome:
     env_id, start = plant.env_id, settings.settle_seconds
     reach = _record(plant, settings.reach_seconds, tremor="none", reference="reach")
     fs = reach.fs
+    # the reach's speed as motion analysis reads it: zero-phase low-passed (the person's physiological tremor and
+    # motor noise, 8–12 Hz and broad, would otherwise raise the peak of a small reach)
+    speed = np.abs(analysis.lowpass(reach.dq, fs, cutoff=REACH_LOWPASS_HZ))
     for i, axis in enumerate(AXES):
         ratios = []
         for a, b in _segments(np.abs(reach.drho[:, i]) > 1e-9):
@@ -640,7 +646,7 @@ def voluntary(plant: Plant, settings: Settings) -> Outcome:
             if predicted == 0:
                 continue
             window = slice(a, min(b + int(0.2 * fs), reach.t.size))
-            ratios.append(float(np.max(np.abs(reach.dq[window, i]))) / predicted)
+            ratios.append(float(np.max(speed[window, i])) / predicted)
         out.rows.append(Row(env_id, "voluntary", f"reach peak speed {axis} / minimum-jerk 1.875·A/T",
                             float(np.mean(ratios)) if ratios else None, "", published.MIN_JERK_PEAK,
                             text="" if ratios else "no complete reach after the onset"))
@@ -820,10 +826,11 @@ def dampers(plant: Plant, settings: Settings) -> Outcome:
         keep = trace.t >= settings.settle_seconds
         y = analysis.highpass(trace.q[keep] - trace.rho[keep], trace.fs)
         powers.append(float(np.mean(np.sum(y ** 2, axis=1))))
+    passive_reduction = 10.0 * math.log10(free_power / max(float(np.mean(powers)), 1e-300))
     out.rows.append(Row(env_id, "dampers", f"passive viscous damper B = {passive_b:g} N·m·s/rad in the model (no "
-                        f"sensor, no sampling): tremor-band power reduction ({preset})",
-                        10.0 * math.log10(free_power / max(float(np.mean(powers)), 1e-300)), "dB",
+                        f"sensor, no sampling): tremor-band power reduction ({preset})", passive_reduction, "dB",
                         published.VISCOUS_REDUCTION))
+    out.figure["passive_damper"] = ([passive_b], [passive_reduction])
     monotone = bool(np.all(np.diff(reductions) >= -1e-9))
     out.rows.append(Row(env_id, "dampers", "the reduction rises with B", 1.0 if monotone else 0.0, "",
                         published.MONOTONE, text="yes" if monotone else "no"))

@@ -80,9 +80,11 @@ def page(outcomes: Mapping[str, Outcome], command: str, version: str, figure: st
     ]
     if figure:
         lines += [f"![Pulse responses, tremor spectra per preset, damper ladder]({figure})", "",
-                  "*Top: the deflection after a torque pulse while the person holds still. Middle: the PSD of the FE",
-                  "tremor (> 2 Hz) of each preset, no device. Bottom: the tremor-band power reduction of pure viscous",
-                  "dampers and their voluntary cost.*", ""]
+                  "*One column per env, the person holding still at neutral. Top: the deflection after a 0.5 N·m,",
+                  "20 ms torque pulse (FE, RUD). Middle: the PSD of the FE tremor (> 2 Hz) of each preset, no device,",
+                  "first seed. Bottom: the tremor-band power reduction (dB, against no device, same seeds) of the",
+                  "actuator's sampled viscous dampers and of a passive damper in the model, and the sampled dampers'",
+                  "voluntary cost (°) on a quasi-periodic motion without tremor.*", ""]
     for env_id, outcome in outcomes.items():
         lines += [f"## `{env_id}`", "", summary(outcome.rows) + ".", "", table(outcome.rows), ""]
     return "\n".join(lines)
@@ -101,6 +103,9 @@ def figure(outcomes: Mapping[str, Outcome], path: str | os.PathLike) -> pathlib.
 
     path = pathlib.Path(path)
     n = max(1, len(outcomes))
+    presets = list(dict.fromkeys(p for o in outcomes.values() for p in o.figure.get("psd", {})))
+    palette = plt.get_cmap("tab20")
+    colour = {preset: palette(i % 20) for i, preset in enumerate(presets)}     # one colour per preset, every column
     fig, axes = plt.subplots(3, n, figsize=(5.5 * n, 10), squeeze=False)
     for column, (env_id, outcome) in enumerate(outcomes.items()):
         curves = outcome.figure
@@ -112,16 +117,22 @@ def figure(outcomes: Mapping[str, Outcome], path: str | os.PathLike) -> pathlib.
         if curves.get("pulse"):
             ax.legend()
         ax = axes[1][column]
+        peak = 0.0
         for preset, (f, p) in curves.get("psd", {}).items():
-            ax.semilogy(f, np.maximum(p, 1e-20), label=preset)
+            ax.semilogy(f, p, label=preset, color=colour[preset], lw=1.0)
+            peak = max(peak, float(np.max(p[(f >= 1) & (f <= 15)], initial=0.0)))
         ax.set(xlim=(0, 15), xlabel="frequency (Hz)", ylabel="FE tremor PSD (rad²/Hz)")
+        if peak > 0:
+            ax.set_ylim(peak * 1e-6, peak * 3)
         if curves.get("psd"):
             ax.legend(fontsize=7)
         ax = axes[2][column]
         if "dampers" in curves:
             b, reduction, cost, _ = curves["dampers"]
-            ax.semilogx(b, reduction, "o-", label="tremor-band reduction")
-            ax.axhspan(20, 30, color="0.9", label="published 20–30 dB")
+            ax.semilogx(b, reduction, "o-", label="sampled damper (actuator, 500 Hz)")
+            ax.axhspan(20, 30, color="0.9", label="published 20–30 dB (passive damper)")
+            if "passive_damper" in curves:
+                ax.semilogx(*curves["passive_damper"], "D", color="C2", label="passive damper in the model")
             ax.set(xlabel="damper B (N·m·s/rad)", ylabel="reduction (dB)")
             twin = ax.twinx()
             twin.semilogx(b, cost, "s--", color="C3", label="voluntary cost")
