@@ -129,7 +129,7 @@ def rollouts(vec: BatchedTrainingEnv, weights: np.ndarray, mean: np.ndarray, std
     alive = np.ones(n, bool)
     seen = []
     while alive.any():
-        seen.append(obs[alive].copy())
+        seen.append(obs[alive])                       # a boolean index is a copy already
         actions = np.clip(np.einsum("nij,nj->ni", weights, (obs - mean) / std), -1.0, 1.0)
         obs, rewards, dones, infos = vec.step(actions.astype(np.float32))
         obs = obs.astype(np.float64)
