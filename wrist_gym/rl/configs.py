@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from typing import Any
 
 #: every key a config may hold (``name`` is set from the file's name)
-KEYS = ("name", "description", "algo", "env_id", "env_kwargs", "controller_kwargs", "front_end", "ranges",
+KEYS = ("name", "description", "algo", "backend", "env_id", "env_kwargs", "controller_kwargs", "front_end", "ranges",
         "episode_seconds", "reward_scale", "steps", "wall_s", "n_envs", "vec", "eval_every",
         "eval_every_iterations", "hyperparameters", "shaping", "eval")
 #: the keys a config must have after the defaults

@@ -1,5 +1,8 @@
 """The stable-baselines3 trainer (``"algo"``: ``sac``, ``ppo``, or ``recurrent-ppo`` from sb3-contrib), run by
-:func:`wrist_gym.rl.train.train`, and the actor of an SB3 model as a safe policy file."""
+:func:`wrist_gym.rl.train.train`, and the actor of an SB3 model as a safe policy file.
+
+A ``sac`` config with ``backend = "sbx"`` trains with sbx's SAC (JAX, the ``sbx`` extra: ``sbx-rl``, imported on
+use), the same hyperparameters through the same SB3 interface; its actor is saved in the same safe format."""
 from __future__ import annotations
 
 import functools
@@ -18,18 +21,37 @@ from .vec_env import make_batched_training_env, make_training_env
 if TYPE_CHECKING:
     import os
     import pathlib
+    from typing import Any
 
     from stable_baselines3.common.base_class import BaseAlgorithm
 
 ALGOS = ("sac", "ppo", "recurrent-ppo")
+#: the libraries a config's ``"backend"`` may name: SB3 (torch, every algo) or sbx (JAX, ``sac`` only)
+BACKENDS = ("sb3", "sbx")
+
+
+def _sbx_actor_state(model: Any) -> dict:
+    """The actor of an sbx SAC model under SB3's names (flax ``Dense_i`` kernels are (in, out): transposed)."""
+    import torch
+    params = model.policy.actor_state.params["params"]
+    dense = sorted((k for k in params if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
+    *hidden, mean, _log_std = dense
+    names = [f"latent_pi.{2 * j}" for j in range(len(hidden))] + ["mu"]
+    state = {}
+    for name, key in zip(names, [*hidden, mean]):
+        state[f"{name}.weight"] = torch.tensor(np.asarray(params[key]["kernel"]).T.copy())
+        state[f"{name}.bias"] = torch.tensor(np.asarray(params[key]["bias"]).copy())
+    return state
 
 
 def actor_state(model: BaseAlgorithm) -> dict:
     """The actor's tensors of a stable-baselines3 SAC or PPO model.
 
-    :param model: the SB3 model.
+    :param model: the SB3 model (or sbx's SAC).
     :returns: name -> tensor (detached CPU copies), what :class:`wrist_gym.rl.policy_file.Actor` needs.
     """
+    if hasattr(model.policy, "actor_state"):            # sbx: a JAX model behind SB3's interface
+        return _sbx_actor_state(model)
     state = model.policy.state_dict()
     if type(model).__name__ == "SAC":
         keep = ("actor.latent_pi.", "actor.mu.")
@@ -71,8 +93,8 @@ def train_sb3(config: dict, folder: pathlib.Path, steps: int, wall_s: float, *, 
         ``DummyVecEnv`` for one env). Both give the same transitions.
     :param progress_bar: whether to show a progress bar.
     :returns: the saved policy's path.
-    :raises ValueError: for an unknown ``algo``.
-    :raises ImportError: for ``recurrent-ppo`` without sb3-contrib.
+    :raises ValueError: for an unknown ``algo`` or ``backend``, or ``backend = "sbx"`` with another algo than ``sac``.
+    :raises ImportError: for ``recurrent-ppo`` without sb3-contrib, ``backend = "sbx"`` without sbx-rl.
     """
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import BaseCallback
@@ -90,6 +112,18 @@ def train_sb3(config: dict, folder: pathlib.Path, steps: int, wall_s: float, *, 
         algos["recurrent-ppo"] = RecurrentPPO
     if config["algo"] not in algos:
         raise ValueError(f"unknown algo {config['algo']!r} in config {name!r}; valid: {', '.join(ALGOS)}")
+    backend = config.get("backend", "sb3")
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r} in config {name!r}; valid: {', '.join(BACKENDS)}")
+    if backend == "sbx":
+        if config["algo"] != "sac":
+            raise ValueError(f"config {name!r}: backend sbx trains algo sac only, not {config['algo']!r}")
+        try:
+            import sbx
+        except ImportError as error:
+            raise ImportError(f"config {name!r} (backend sbx) needs sbx-rl: pip install \"wrist-gym[sbx]\" "
+                              f"(or pip install sbx-rl)") from error
+        algos["sac"] = sbx.SAC
     algo = algos[config["algo"]]
     if vec_mode == "batched":
         vec = make_batched_training_env(config, n_envs)

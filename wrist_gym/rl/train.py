@@ -37,7 +37,8 @@ def train(config: str | os.PathLike[str] | Mapping[str, Any], out: str | os.Path
     :param vec: how they are stepped (else the config's ``"vec"``, else ``"batched"``): ``"batched"`` one
         :class:`wrist_gym.vector.WristVectorEnv` in this process, ``"subproc"`` one process per env.
     :returns: the policy's path.
-    :raises ValueError: for an unknown ``algo`` or ``vec``, or ARS with ``n_envs`` or ``vec="subproc"``.
+    :raises ValueError: for an unknown ``algo`` or ``vec``, or ARS with ``n_envs``, ``vec="subproc"`` or a
+        ``backend``.
     """
     import torch
     torch.set_num_threads(1)                 # small networks: more threads only contend on a shared machine
@@ -54,6 +55,8 @@ def train(config: str | os.PathLike[str] | Mapping[str, Any], out: str | os.Path
     if algo == "ars":
         if vec_mode != "batched":
             raise ValueError(f"config {name!r} (algo ars) runs its rollouts in one batched env; vec must be batched")
+        if config.get("backend", "sb3") != "sb3":
+            raise ValueError(f"config {name!r} (algo ars) is trained by wrist_gym.rl.ars; a backend does not apply")
         if n_envs is not None:
             raise ValueError(f"config {name!r} (algo ars) runs 2 x hyperparameters.directions rollouts at once; "
                              f"n_envs does not apply (set directions in the config)")
