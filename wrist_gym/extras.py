@@ -17,6 +17,7 @@ EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
     "ray": (("ray",), "the Ray executor of wrist-gym bench (--executor ray)"),
     "daqp": (("daqp",), "the DAQP solver of the MPC controllers"),
     "tune": (("optuna",), "wrist-gym tune (Optuna studies of the controllers' tunable parameters)"),
+    "sbx": (("sbx", "jax"), "SAC on JAX (backend = \"sbx\" in a sac training config)"),
 }
 
 #: distributions whose versions ``wrist-gym info`` prints (the core first, then the extras)
