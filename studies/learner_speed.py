@@ -75,7 +75,7 @@ def ars_rates(env_id: str, env_steps: int, repeats: int) -> tuple[int, dict[str,
     """ARS iterations against the batched env of the same envs.
 
     :param env_id: the env.
-    :param env_steps: vector steps of the env-alone measure.
+    :param env_steps: vector steps of the env-alone measure (at least an episode's, as many as an iteration).
     :param repeats: best of this many, alternating.
     :returns: (envs, {candidate: policy steps/s}).
     """
@@ -107,7 +107,8 @@ def ars_rates(env_id: str, env_steps: int, repeats: int) -> tuple[int, dict[str,
         measure.pool = pool
         return measure
 
-    candidates = {"env alone": lambda: env_rate(env, env_steps), "ars, 1 worker": iteration(1)}
+    # the env alone over as many steps as an iteration: a short measure would catch a quiet spell of a shared machine
+    candidates = {"env alone": lambda: env_rate(env, max(env_steps, episode)), "ars, 1 worker": iteration(1)}
     if int(hp["workers"]) > 1:
         candidates[f"ars, {int(hp['workers'])} workers"] = iteration(int(hp["workers"]))
     best = _best(candidates, repeats)
@@ -129,7 +130,7 @@ def ppo_rates(env_id: str, env_steps: int, rollouts: int, repeats: int) -> tuple
     """RecurrentPPO and PPO (``suppress-recurrent-ppo``'s settings) against the batched env of its envs.
 
     :param env_id: the env.
-    :param env_steps: vector steps of the env-alone measure.
+    :param env_steps: vector steps of the env-alone measure (at least as many as the training run's).
     :param rollouts: rollouts of ``n_steps`` (and their updates) timed per run.
     :param repeats: best of this many, alternating.
     :returns: (envs, {candidate: policy steps/s}).
@@ -154,7 +155,7 @@ def ppo_rates(env_id: str, env_steps: int, rollouts: int, repeats: int) -> tuple
     def mlp():
         return PPO("MlpPolicy", vec, seed=0, verbose=0, device="cpu", policy_kwargs={"net_arch": net}, **hp)
 
-    best = _best({"env alone": lambda: env_rate(vec, env_steps),
+    best = _best({"env alone": lambda: env_rate(vec, max(env_steps, steps // n)),
                   "recurrent-ppo": lambda: _learn_rate(recurrent, steps),
                   "ppo (mlp)": lambda: _learn_rate(mlp, steps)}, repeats)
     vec.close()
@@ -231,7 +232,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--parts", nargs="*", default=["ars", "ppo", "sac"], choices=["ars", "ppo", "sac"])
     parser.add_argument("--env-id", default="WristGym/WristSuppress-v1", help="replaces every config's env_id")
     parser.add_argument("--repeats", type=int, default=2, help="best of this many runs per candidate (alternating)")
-    parser.add_argument("--env-steps", type=int, default=300, help="vector steps of each env-alone measure")
+    parser.add_argument("--env-steps", type=int, default=300,
+                        help="vector steps of each env-alone measure (ars, ppo: at least as many as the learner's run)")
     parser.add_argument("--ppo-rollouts", type=int, default=2, help="PPO rollouts (n_steps each) per run")
     parser.add_argument("--sac-steps", type=int, default=1500, help="SAC policy steps per timed run (and 3x the learning_starts cap)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
