@@ -58,7 +58,10 @@ def elementary_rotation(axis: int, angle: complex) -> np.ndarray:
     :returns: the (3, 3) matrix.
     """
     c, s = np.cos(angle), np.sin(angle)
-    one, zero = np.ones_like(c), np.zeros_like(c)
+    if isinstance(c, np.generic):           # one angle: plain 1 and 0 (the same entries, no *_like arrays)
+        one, zero = 1.0, 0.0
+    else:
+        one, zero = np.ones_like(c), np.zeros_like(c)
     if axis == 0:
         rows = [[one, zero, zero], [zero, c, -s], [zero, s, c]]
     elif axis == 1:
@@ -90,6 +93,11 @@ def twist_eq5_gradient(q1: npt.ArrayLike, q2: npt.ArrayLike) -> np.ndarray:
     return np.array([(1.0 + t1 * t1) * t2 / denom, (1.0 + t2 * t2) * t1 / denom])
 
 
+#: ∂q1/∂q and ∂q2/∂q (read-only: :func:`rotation_factors` hands them out)
+_E1, _E2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+_E1.flags.writeable = _E2.flags.writeable = False
+
+
 def rotation_factors(joint: str, q: npt.ArrayLike) -> list[tuple[int, Any, np.ndarray]]:
     """The hand rotation as a product of elementary rotations.
 
@@ -98,7 +106,7 @@ def rotation_factors(joint: str, q: npt.ArrayLike) -> list[tuple[int, Any, np.nd
     :returns: [(axis, angle, ∂angle/∂q), ...], left to right.
     """
     q1, q2 = q[0], q[1]
-    e1, e2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    e1, e2 = _E1, _E2
     if joint == "ellipsoidal":
         return [(2, twist_eq5(q1, q2), twist_eq5_gradient(q1, q2)), (1, q1, e1), (0, q2, e2)]
     if joint == "fe-rud":
@@ -121,7 +129,7 @@ def rotation_and_angular_jacobian(joint: str, q: npt.ArrayLike) -> tuple[np.ndar
     rotation = np.eye(3, dtype=np.result_type(q[0], q[1], float))
     jacobian = np.zeros((3, 2), dtype=rotation.dtype)
     for axis, angle, gradient in rotation_factors(joint, q):
-        jacobian = jacobian + np.outer(rotation[:, axis], gradient)
+        jacobian = jacobian + rotation[:, axis, None] * gradient      # np.outer's product
         rotation = rotation @ elementary_rotation(axis, angle)
     return rotation, jacobian
 
@@ -207,7 +215,7 @@ def centre_velocity_jacobian(rotation: npt.ArrayLike, angular_jacobian: npt.Arra
     w_dot = -rotation.T @ omega_cross_z                       # (3, 2)
     r_dw = rotation @ dw
     return (cross_columns(omega, r_dw) / s + rotation @ (d[:, None] * w_dot) / s
-            - np.outer(r_dw, dw @ w_dot) / (s2 * s))
+            - r_dw[:, None] * (dw @ w_dot) / (s2 * s))                # np.outer's product
 
 
 def centre(joint: str, q: npt.ArrayLike, semi_axes: npt.ArrayLike) -> np.ndarray:

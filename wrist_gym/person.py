@@ -261,10 +261,7 @@ class Person:
         :param ddrho: intended accelerations ρ̈, rad/s².
         :returns: the feed-forward muscle torque (FE, RUD), N·m.
         """
-        m = self.model
-        rho, drho, ddrho = (np.asarray(v, float) for v in (rho, drho, ddrho))
-        return (m.mass_matrix(rho) @ ddrho + m.coriolis_matrix(rho, drho) @ drho - m.gravity_torque(rho)
-                - m.passive_torque(rho, drho))
+        return self.model.inverse_dynamics(np.asarray(rho, float), np.asarray(drho, float), np.asarray(ddrho, float))
 
     def _knot(self, j):
         rho, drho, ddrho = self._reference(j * self._knot_steps * self.dt + self._lead)

@@ -273,12 +273,15 @@ class WristPhysics:
 
     def after_step(self) -> None:
         """State, divergence and step index after :meth:`advance`; a diverged step keeps the last finite state."""
-        self.wrist.kinematics_changed()
+        wrist = self.wrist
+        wrist.kinematics_changed()
         self.step_index += 1
-        self.wrist.read_state(self.state)
-        unstable = self._diverged()
+        values = wrist.state_values()
+        unstable = self._diverged(values)
         if unstable:
             self.state[:] = self._previous             # report the last finite state, never the reset one
+        else:
+            self.state[:] = values
         self.unstable = unstable
 
     def truncated(self) -> bool:
@@ -289,17 +292,17 @@ class WristPhysics:
         return self.unstable or self.step_index >= self.episode_steps
 
     def _warning_count(self):
-        numbers = self._warning_numbers
-        return (int(numbers[_BAD_WARNINGS[0]]) + int(numbers[_BAD_WARNINGS[1]]) + int(numbers[_BAD_WARNINGS[2]])
-                + int(numbers[_BAD_WARNINGS[3]]))
+        numbers = self._warning_numbers.tolist()
+        return numbers[_BAD_WARNINGS[0]] + numbers[_BAD_WARNINGS[1]] + numbers[_BAD_WARNINGS[2]] + numbers[_BAD_WARNINGS[3]]
 
-    def _diverged(self):
-        """MuJoCo's bad-state warnings (it resets the data itself), a non-finite state, or broken constraints."""
+    def _diverged(self, values):
+        """MuJoCo's bad-state warnings (it resets the data itself), a non-finite state (``values``: the 4 state
+        entries just read), or broken constraints."""
         count = self._warning_count()
         bad = count != self._warnings
         self._warnings = count
-        if not bad:
-            bad = not math.isfinite(float(self.state.sum()))
+        if not bad:                 # numpy's sum of 4 entries: the first plus the rest from −0.0
+            bad = not math.isfinite(values[0] + (((-0.0 + values[1]) + values[2]) + values[3]))
         if not bad and self.equality_rows:
             bad = max(map(abs, self._efc_pos[: self.equality_rows].tolist())) > CONSTRAINT_DIVERGENCE
         return bad

@@ -125,6 +125,20 @@ class ReducedWristModel:
         _, j_com = self.jacobians(q)
         return self._mass * (j_com.T @ self._gravity)
 
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """τ = M(q) q̈ + C(q, q̇) q̇ − g(q) − (−K q − B q̇): the generalized torque that gives q̈ at (q, q̇). The
+        same operations as the four methods called apart, with the real Jacobians evaluated once.
+
+        :param q: (q1, q2), rad.
+        :param qd: (q̇1, q̇2), rad/s.
+        :param qdd: (q̈1, q̈2), rad/s².
+        :returns: (2,), N·m.
+        """
+        j_body, j_com = self.jacobians(q)
+        gravity = self._mass * (j_com.T @ self._gravity)
+        return (self._mass_matrix_from(j_body, j_com) @ qdd + self.coriolis_matrix(q, qd) @ qd - gravity
+                - self.passive_torque(q, qd))
+
     def input_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J_u of Eq. 22: maps input torques to generalized forces (identity for the bare wrist).
 

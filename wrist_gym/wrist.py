@@ -5,6 +5,7 @@ import math
 
 import mujoco
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 from . import kinematics
 from .exoskeleton import TaweLoop, attach_tawe, check_exo
@@ -21,6 +22,10 @@ _HAND_JOINTS = {
                          "rud_rc": (0.0, 0.5, 0.0), "rud_mc": (0.0, 0.5, 0.0)},
 }
 _CENTRE_SLIDES = ("centre_x", "centre_y", "centre_z")
+
+
+#: the gufunc behind np.linalg.solve (a matrix right-hand side)
+_lapack_solve = _umath_linalg.solve
 
 
 def _gimbal_angles(direction, rest_direction):
@@ -148,12 +153,16 @@ class Wrist:
         # the exoskeleton's closed chain (indices, loop closure, J_u) lives in its own module
         self.loop = TaweLoop(self) if self.exo is not None else None
 
-    _VIEWS = ("_ctrl", "_qpos", "_qvel")
+    _VIEWS = ("_ctrl", "_qpos", "_qvel", "_tangent_top")
 
     def _bind_views(self):
-        """Views into MjData, valid for its lifetime: re-bound after a copy or unpickling (a new MjData)."""
+        """Views into MjData (valid for its lifetime) and into the tangent system's buffer: re-bound after a copy
+        or unpickling (a new MjData, a new buffer)."""
         self._ctrl = self.data.ctrl
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        system = self.__dict__.get("_tangent_system")
+        if system is not None:
+            self._tangent_top = system[: len(self._independent_rows)].reshape(-1)
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -262,6 +271,11 @@ class Wrist:
         self._tangent_rhs = np.zeros((m.nv, 2))
         self._tangent_rhs[-2:] = np.eye(2)
         self._square_tangent = len(self._independent_rows) + 2 == m.nv
+        # the square system's buffer for the hot path (tangent_map): J_eq's independent rows taken straight from
+        # MuJoCo's flat efc_J, the angle map below them
+        self._tangent_system = np.concatenate([jacobian[self._independent_rows], self.angle_map])
+        self._bind_views()
+        self._tangent_take = (self._independent_rows[:, None] * m.nv + np.arange(m.nv)).reshape(-1)
 
     def tangent_map(self) -> np.ndarray:
         """G (nv, 2): MuJoCo velocities per unit (q̇1, q̇2) on the constraints, at the current positions.
@@ -271,6 +285,14 @@ class Wrist:
 
         :returns: G, (nv, 2).
         """
+        if self._square_tangent:
+            # np.linalg.solve's own LAPACK routine on the same system (the same bits) without its wrapper's
+            # copies; a singular or non-finite system takes the general path below (lstsq where singular)
+            np.take(self.data.efc_J, self._tangent_take, out=self._tangent_top)
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore", under="ignore"):
+                tangent = _lapack_solve(self._tangent_system, self._tangent_rhs, signature="dd->d")
+            if math.isfinite(tangent.sum()):
+                return tangent
         return self._tangent_of(self._equality_jacobian()[1])
 
     def tangent_maps(self, equality_jacobians: np.ndarray) -> np.ndarray:
@@ -398,11 +420,19 @@ class Wrist:
         :param out: the array (4,) to fill.
         :returns: ``out``.
         """
-        qpos, qvel = self._qpos, self._qvel
-        for row, terms in enumerate(self._angle_terms):
-            out[row] = sum(c * qpos[i] for i, c in terms)
-            out[row + 2] = sum(c * qvel[i] for i, c in terms)
+        out[:] = self.state_values()
         return out
+
+    def state_values(self) -> list[float]:
+        """(q1, q2, q̇1, q̇2) as Python floats: :meth:`read_state`'s values (each Σ c·qpos[i] from 0, in the
+        same order), without an array.
+
+        :returns: a new list of 4 floats, rad and rad/s.
+        """
+        qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
+        (a, b) = self._angle_terms
+        return [sum([c * qpos[i] for i, c in a]), sum([c * qpos[i] for i, c in b]),
+                sum([c * qvel[i] for i, c in a]), sum([c * qvel[i] for i, c in b])]
 
     def _update_kinematics(self):
         if not self._kinematics_current:
