@@ -345,3 +345,112 @@ def matrix_to_quat(matrix: npt.ArrayLike) -> np.ndarray:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(matrix, float).ravel())
     return quat
+
+
+# --- many postures at once ------------------------------------------------------------------------------
+# The functions below repeat the one-posture functions' IEEE operations row by row over a leading axis of n
+# postures (elementwise ufuncs, and matmul stacks whose items are the one-posture products), so each row has
+# the bits of the one-posture call; ``x ** 2`` of a scalar (libm pow) is taken element by element.
+def _scalar_square(values):
+    """``v ** 2`` of each element as of a numpy scalar (libm pow for real, numpy's scalar power for complex)."""
+    return np.array([v ** 2 for v in values], dtype=values.dtype) if len(values) else values.copy()
+
+
+def _scalar_mul(x, y):
+    """``x * y`` elementwise as numpy's scalars multiply: for complex values the schoolbook product (numpy's
+    complex arrays may fuse its multiply-adds, its complex scalars do not); real values as they are."""
+    if not (np.iscomplexobj(x) or np.iscomplexobj(y)):
+        return x * y
+    x, y = np.asarray(x), np.asarray(y)
+    xr, xi, yr, yi = x.real, x.imag if np.iscomplexobj(x) else np.zeros_like(x), y.real, \
+        y.imag if np.iscomplexobj(y) else np.zeros_like(y)
+    out = np.empty(np.broadcast_shapes(x.shape, y.shape), complex)
+    out.real = xr * yr - xi * yi
+    out.imag = xr * yi + xi * yr
+    return out
+
+
+def _mv(matrices, vectors):
+    """``matrices[i] @ vectors[i]`` for a stack: (n, a, b) @ (n, b) -> (n, a)."""
+    return np.matmul(matrices, vectors[..., None])[..., 0]
+
+
+def _elementary_rotations(axis, angles):
+    """:func:`elementary_rotation` of each angle of an (n,) array: (n, 3, 3)."""
+    c, s = np.cos(angles), np.sin(angles)
+    out = np.zeros((len(angles), 3, 3), dtype=c.dtype)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]          # the plane rotated; the axis itself keeps 1
+    out[:, axis, axis] = 1.0
+    out[:, i, i], out[:, j, j] = c, c
+    out[:, i, j], out[:, j, i] = -s, s
+    return out
+
+
+def rotations_and_angular_jacobians(joint: str, q: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`rotation_and_angular_jacobian` of n postures, row by row the same bits.
+
+    :param joint: the joint model, one of :data:`wrist_gym.parameters.JOINT_TYPES`.
+    :param q: (n, 2) postures (FE, RUD), rad (real or complex).
+    :returns: R (n, 3, 3) and J_ω (n, 3, 2).
+    """
+    q = np.asarray(q)
+    n = len(q)
+    dtype = np.result_type(q.dtype, float)
+    rotation = np.broadcast_to(np.eye(3, dtype=dtype), (n, 3, 3))
+    jacobian = np.zeros((n, 3, 2), dtype=dtype)
+    q1, q2 = q[:, 0], q[:, 1]
+    if joint == "ellipsoidal":             # twist_eq5 and its gradient: scalar products in the one-posture call
+        t1, t2 = np.tan(q1 / 2.0), np.tan(q2 / 2.0)
+        twist = _scalar_mul(2.0, np.arctan(_scalar_mul(t1, t2)))
+        denom = 1.0 + _scalar_square(_scalar_mul(t1, t2))
+        gradient = np.stack([_scalar_mul(1.0 + _scalar_mul(t1, t1), t2) / denom,
+                             _scalar_mul(1.0 + _scalar_mul(t2, t2), t1) / denom], axis=-1)
+        factors = [(2, twist, gradient[:, None, :]), (1, q1, _E1), (0, q2, _E2)]
+    elif joint == "fe-rud":
+        factors = [(1, q1, _E1), (0, q2, _E2)]
+    elif joint == "rud-fe":
+        factors = [(0, q2, _E2), (1, q1, _E1)]
+    elif joint == "double-universal":
+        factors = [(1, q1 / 2, _E1 / 2), (0, q2 / 2, _E2 / 2), (1, q1 / 2, _E1 / 2), (0, q2 / 2, _E2 / 2)]
+    else:
+        check_joint(joint)
+        raise AssertionError("unreachable")
+    for axis, angle, gradient in factors:
+        jacobian = jacobian + rotation[:, :, axis, None] * gradient
+        rotation = rotation @ _elementary_rotations(axis, angle)
+    return rotation, jacobian
+
+
+def cross_columns_many(columns: npt.ArrayLike, v: npt.ArrayLike) -> np.ndarray:
+    """:func:`cross_columns` of a stack: (n, 3, m) columns and (n, 3) vectors.
+
+    :param columns: the (n, 3, m) arrays.
+    :param v: the (n, 3) vectors.
+    :returns: the (n, 3, m) cross products.
+    """
+    v = v[:, :, None]
+    return np.stack([columns[:, 1] * v[:, 2] - columns[:, 2] * v[:, 1],
+                     columns[:, 2] * v[:, 0] - columns[:, 0] * v[:, 2],
+                     columns[:, 0] * v[:, 1] - columns[:, 1] * v[:, 0]], axis=1)
+
+
+def centre_velocity_jacobians(rotation: npt.ArrayLike, angular_jacobian: npt.ArrayLike,
+                              semi_axes: npt.ArrayLike) -> np.ndarray:
+    """:func:`centre_velocity_jacobian` of a stack, row by row the same bits.
+
+    :param rotation: R (n, 3, 3).
+    :param angular_jacobian: J_ω (n, 3, 2).
+    :param semi_axes: the ellipsoid's semi-axes (3,), m.
+    :returns: ∂q_d/∂q (n, 3, 2), m/rad.
+    """
+    d = np.asarray(semi_axes) ** 2
+    w = rotation[:, 2, :]
+    dw = d * w
+    s2 = np.matmul(w[:, None, :], dw[:, :, None])[:, 0, 0]
+    s = np.sqrt(s2)[:, None, None]
+    omega = angular_jacobian
+    omega_cross_z = np.stack([omega[:, 1], -omega[:, 0], np.zeros_like(omega[:, 0])], axis=1)
+    w_dot = -np.swapaxes(rotation, 1, 2) @ omega_cross_z
+    r_dw = _mv(rotation, dw)
+    return (cross_columns_many(omega, r_dw) / s + rotation @ (d[:, None] * w_dot) / s
+            - r_dw[:, :, None] * np.matmul(dw[:, None, :], w_dot) / _scalar_mul(s2[:, None, None], s))

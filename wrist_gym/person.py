@@ -54,11 +54,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .reduced_model import ReducedWristModel
+from .voluntary import Reference
 
 if TYPE_CHECKING:
     from typing import Any
 
-    from wrist_gym.voluntary import Reference
 
 DEFAULT_STRENGTH = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
 #: the longest reflex or voluntary delay, s (the person keeps a history of delay/dt control steps; a
@@ -68,6 +68,10 @@ MAX_DELAY = 2.0
 MAX_TIME = 10.0
 #: the largest intrinsic muscle stiffness per N·m of muscle torque, 1/rad
 MAX_GAIN = 100.0
+#: feed-forward knots evaluated at a time: the first chunk of an episode, and the largest (each chunk after the
+#: first is twice the last)
+FIRST_KNOT_CHUNK = 16
+KNOT_CHUNK = 128
 #: the person presets: ``paper`` (the person of the paper's-hand ids, the dataclass defaults) and ``human``
 #: (tuned for the anthropometric hand of the human-hand ids; the reasons in docs/model.md)
 PERSON_PRESETS = {
@@ -264,8 +268,22 @@ class Person:
         return self.model.inverse_dynamics(np.asarray(rho, float), np.asarray(drho, float), np.asarray(ddrho, float))
 
     def _knot(self, j):
-        rho, drho, ddrho = self._reference(j * self._knot_steps * self.dt + self._lead)
-        return self.feedforward(rho, drho, ddrho).tolist()
+        """τ_ff at knot j as a list, from the chunk of knots evaluated at once (then the next chunk)."""
+        i = j - self._chunk_start
+        if 0 <= i < len(self._chunk):
+            return self._chunk[i]
+        reference = self._reference
+        if not (isinstance(reference, Reference) and type(reference).__call__ is Reference.__call__):
+            rho, drho, ddrho = reference(j * self._knot_steps * self.dt + self._lead)     # any callable
+            return self.feedforward(rho, drho, ddrho).tolist()
+        # the chunk's knots in one evaluation of the reference and of the internal model (row by row the bits
+        # of one knot at a time); the first chunk of an episode is short, then each is twice the last
+        size = FIRST_KNOT_CHUNK if not self._chunk else min(KNOT_CHUNK, 2 * len(self._chunk))
+        times = [i * self._knot_steps * self.dt + self._lead for i in range(j, j + size)]
+        rho, drho, ddrho = reference.evaluate(np.array(times))
+        self._chunk = self.model.inverse_dynamics_many(rho, drho, ddrho).tolist()
+        self._chunk_start = j
+        return self._chunk[0]
 
     def _feedforward_at(self, k):
         j = k // self._knot_steps
@@ -316,6 +334,7 @@ class Person:
         self.rng = rng
         self._reference = reference
         self._knot_index = -2
+        self._chunk, self._chunk_start = [], 0
         error = [float(state[i]) - float(intended_state[i]) for i in range(4)]
         self._errors = [list(error) for _ in range(self._history)]       # ring buffer of x − ρ
         self._integral = [0.0, 0.0]

@@ -28,6 +28,11 @@ if TYPE_CHECKING:
 _COMPLEX_STEP = 1e-30
 
 
+def _mv(matrices, vectors):
+    """``matrices[i] @ vectors[i]`` for a stack: (n, a, b) @ (n, b) -> (n, a)."""
+    return np.matmul(matrices, vectors[..., None])[..., 0]
+
+
 class ReducedWristModel:
     """Reduced dynamics of one joint model with given parameters. All methods take q, q̇ of shape (2,).
 
@@ -138,6 +143,46 @@ class ReducedWristModel:
         gravity = self._mass * (j_com.T @ self._gravity)
         return (self._mass_matrix_from(j_body, j_com) @ qdd + self.coriolis_matrix(q, qd) @ qd - gravity
                 - self.passive_torque(q, qd))
+
+    def inverse_dynamics_many(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """:meth:`inverse_dynamics` of n states at once, row by row the same bits (the kinematics of
+        :func:`wrist_gym.kinematics.rotations_and_angular_jacobians`, the products as matmul stacks).
+
+        :param q: (n, 2) angles, rad.
+        :param qd: (n, 2) velocities, rad/s.
+        :param qdd: (n, 2) accelerations, rad/s².
+        :returns: (n, 2), N·m.
+        """
+        q, qd, qdd = (np.asarray(v, float).reshape(-1, 2) for v in (q, qd, qdd))
+        j_body, j_com = self._jacobians_many(q)
+        gravity = self._mass * _mv(np.swapaxes(j_com, 1, 2), np.broadcast_to(self._gravity, (len(q), 3)))
+        derivatives = np.empty((len(q), 2, 2, 2))
+        for k in range(2):                              # mass_matrix_derivatives, each row's complex step
+            qc = q.astype(complex)
+            qc[:, k] += 1j * _COMPLEX_STEP
+            derivatives[:, :, :, k] = self._mass_matrices_from(*self._jacobians_many(qc)).imag / _COMPLEX_STEP
+        # coriolis_matrix: Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk), then Γ q̇ (a stack of (2, 2) @ (2,))
+        gamma = 0.5 * (derivatives + np.swapaxes(derivatives, 2, 3) - derivatives.transpose(0, 3, 1, 2))
+        coriolis = np.matmul(gamma, qd[:, None, :, None])[..., 0]
+        if self._coupled is not None:
+            stiffness, damping = self._coupled
+            passive = (-_mv(np.broadcast_to(stiffness, (len(q), 2, 2)), q)
+                       - _mv(np.broadcast_to(damping, (len(q), 2, 2)), qd))
+        else:
+            passive = -self._stiffness * q - self._damping * qd
+        return (_mv(self._mass_matrices_from(j_body, j_com), qdd) + _mv(coriolis, qd) - gravity - passive)
+
+    def _jacobians_many(self, q):
+        """:meth:`jacobians` of (n, 2) postures: (n, 3, 2) each."""
+        rotation, j_omega = kinematics.rotations_and_angular_jacobians(self.joint, q)
+        j_centre = kinematics.centre_velocity_jacobians(rotation, j_omega, self._semi_axes)
+        com = np.broadcast_to(self._com, (len(q), 3))
+        j_com = j_centre + kinematics.cross_columns_many(j_omega, _mv(rotation, com))
+        return np.swapaxes(rotation, 1, 2) @ j_omega, j_com
+
+    def _mass_matrices_from(self, j_body, j_com):
+        j_body_t = np.swapaxes(j_body, 1, 2)
+        return j_body_t @ self._inertia @ j_body + self._mass * (np.swapaxes(j_com, 1, 2) @ j_com)
 
     def input_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J_u of Eq. 22: maps input torques to generalized forces (identity for the bare wrist).
