@@ -66,3 +66,21 @@ def test_variants_agree_at_small_angles():
     q = np.array([1.0, -0.6])
     far = [ReducedWristModel(j, params).mass_matrix(q) for j in wrist_gym.JOINT_TYPES]
     assert np.abs(far[1] - far[2]).max() > 1e-5
+
+
+@pytest.mark.parametrize("joint", ["ellipsoidal", "fe-rud", "rud-fe", "double-universal"])
+@pytest.mark.parametrize("hand", ["paper", "human"])
+def test_inverse_dynamics_of_many_states_is_each_states_bitwise(joint, hand):
+    """The person's knots come in chunks: ``inverse_dynamics_many`` row by row has the bits of
+    ``inverse_dynamics`` (itself M q̈ + C q̇ − g − the passive torque), on both hands and every joint."""
+    model = ReducedWristModel(joint, make_parameters(hand=hand, **wrist_gym.COUPLED_PASSIVE_IMPEDANCE)
+                              if hand == "human" else make_parameters())
+    rng = np.random.default_rng(5)
+    q, qd, qdd = rng.uniform(-1.2, 1.2, (64, 2)), rng.uniform(-3, 3, (64, 2)), rng.uniform(-30, 30, (64, 2))
+    many = model.inverse_dynamics_many(q, qd, qdd)
+    for i in range(len(q)):
+        one = model.inverse_dynamics(q[i], qd[i], qdd[i])
+        assert np.array_equal(many[i], one)
+        expected = (model.mass_matrix(q[i]) @ qdd[i] + model.coriolis_matrix(q[i], qd[i]) @ qd[i]
+                    - model.gravity_torque(q[i]) - model.passive_torque(q[i], qd[i]))
+        assert np.array_equal(one, expected)
