@@ -7,7 +7,8 @@ import wrist_gym  # noqa: F401
 from wrist_gym.vector import WristVectorEnv
 
 IDS = ["WristGym/Wrist-v0", "WristGym/TAWE-v0", "WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/WristSuppress-v0",
-       "WristGym/TAWESuppress-v0"]
+       "WristGym/TAWESuppress-v0", "WristGym/Wrist-v2", "WristGym/TAWE-v2", "WristGym/WristSuppress-v1",
+       "WristGym/TAWESuppress-v1"]
 
 
 def _single_runs(env_id, n, seed, actions, **kwargs):
@@ -134,6 +135,38 @@ def test_vector_env_with_device_models_equals_single_envs_bitwise(env_id):
     for k in range(45):
         obs, reward, terminated, truncated, info = vec.step(actions[k])
         for i, (o, r, te, tr, single_info) in enumerate(single[k + 1]):
+            assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
+            for key, value in single_info.items():
+                assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key
+    vec.close()
+
+
+@pytest.mark.parametrize("persons", [
+    ({}, {"short_latency_stiffness": 0.7}, {"motor_noise": 0.05, "cocontraction": 0.2}),     # one batch of persons
+    ({}, {"voluntary_delay": 0.1}, {}),                        # a delay of its own: each person steps alone
+])
+def test_suppress_vector_env_with_persons_of_their_own_equals_single_envs_bitwise(persons):
+    """The suppress task's batched form steps persons of different gains as one PersonBatch, and persons whose
+    steps differ in structure one by one: either way the trajectories and infos are the single envs'."""
+    kwargs = dict(episode_seconds=0.08, obs_noise=0.01, reference="quasiperiodic", tremor="parkinsonian")
+    make = [lambda p=p: gymnasium.make("WristGym/WristSuppress-v1", person_kwargs=p, **kwargs) for p in persons]
+    vec = WristVectorEnv.from_envs([m() for m in make], threads=1)
+    assert (vec.tasks.persons is None) == ("voluntary_delay" in persons[1])
+    singles = [m() for m in make]
+    obs, _ = vec.reset(seed=5)
+    np.testing.assert_array_equal(obs, [env.reset(seed=5 + i)[0] for i, env in enumerate(singles)])
+    rng = np.random.default_rng(4)
+    done = [False] * len(singles)
+    for _ in range(90):
+        actions = rng.uniform(-2, 2, (len(singles), 2))
+        obs, reward, terminated, truncated, info = vec.step(actions)
+        for i, env in enumerate(singles):
+            if done[i]:
+                o, single_info = env.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, single_info = env.step(actions[i])
+            done[i] = te or tr
             assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
             for key, value in single_info.items():
                 assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key

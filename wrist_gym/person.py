@@ -72,6 +72,8 @@ MAX_GAIN = 100.0
 #: first is twice the last)
 FIRST_KNOT_CHUNK = 16
 KNOT_CHUNK = 128
+#: motor-noise draws taken from the person's generator at a time (control steps)
+NOISE_CHUNK = 256
 #: the person presets: ``paper`` (the person of the paper's-hand ids, the dataclass defaults) and ``human``
 #: (tuned for the anthropometric hand of the human-hand ids; the reasons in docs/model.md)
 PERSON_PRESETS = {
@@ -251,6 +253,7 @@ class Person:
         #: to 2 ms samples, so that its spectral density does not depend on the control period)
         self._noise = p.motor_noise * math.sqrt(0.002 / self.dt)
         self.rng = None
+        self._draws, self._draw = [], 0
         #: the muscles' effort of the last step: Σ a² over the four muscles (dimensionless)
         self.effort = 0.0
 
@@ -332,6 +335,7 @@ class Person:
         if self.params.motor_noise > 0 and rng is None:
             raise ValueError("a person with motor_noise > 0 needs an rng at reset (their own random stream)")
         self.rng = rng
+        self._draws, self._draw = [], 0          # the motor noise's draws, taken from rng a chunk at a time
         self._reference = reference
         self._knot_index = -2
         self._chunk, self._chunk_start = [], 0
@@ -389,6 +393,16 @@ class Person:
             out[i] = pos_max * a - neg_max * b
         return out
 
+    def _next_draws(self):
+        """This step's 4 standard normal draws of the motor noise: the next row of a chunk drawn at once (a
+        generator's (n, 4) draw is its n successive draws of 4, so the stream is the one of a draw per step)."""
+        i = self._draw
+        if i == len(self._draws):
+            self._draws = self.rng.standard_normal((NOISE_CHUNK, 4)).tolist()
+            i = 0
+        self._draw = i + 1
+        return self._draws[i]
+
     def _step_extended(self, k, state, intended_state, drive):
         """:meth:`step` of the human preset: the same feed-forward, reflexes and activation, plus a voluntary
         stiffness on the error seen after the reaction time, the push-pull split around the co-contraction, the
@@ -405,7 +419,7 @@ class Person:
         dt = self.dt
         out = self.torque
         noise = self._noise
-        draws = self.rng.standard_normal(4).tolist() if noise > 0 else None
+        draws = self._next_draws() if noise > 0 else None
         effort = 0.0
         for i in range(2):
             limit = self._positive[i] if self._integral[i] < 0 else self._negative[i]
@@ -442,3 +456,160 @@ class Person:
         p = self.params
         return np.array([self._kappa * 2 * self._tonic[i] + self._ks[i] + self._kl[i] + self._kv[i]
                          for i in range(2)])
+
+
+class PersonBatch:
+    """N persons stepped together: :meth:`Person.step` over arrays with a leading axis over the persons, the
+    same IEEE operations in the same order (Python's ``min``/``max`` and conditionals as ``np.where`` on the
+    same comparisons), so each row has the bits of its person stepped alone. The feed-forward knots and the
+    motor-noise draws stay each person's own (:meth:`Person._feedforward_at`, :meth:`Person._next_draws`).
+
+    The persons must share the structure of their step (:meth:`batchable`: the same delays in control steps and
+    the same mechanisms on); their gains, strengths and time constants may differ. While the batch steps them,
+    the batch holds their reflex history, integral, activations, torque and command (the persons' own copies
+    keep their values from :meth:`load`); :meth:`load` takes a person's state after its reset.
+
+    :param persons: the persons (one per env).
+    :raises ValueError: for persons whose steps differ in structure.
+    """
+
+    def __init__(self, persons: list[Person]) -> None:
+        if not self.batchable(persons):
+            raise ValueError("the persons' steps differ in structure (delays, mechanisms): step them one by one")
+        self.persons = list(persons)
+        n = self.num = len(self.persons)
+        first = self.persons[0]
+        self.extended, self._noisy = first.extended, first.params.motor_noise > 0
+        self._history = first._history
+        self._delays = (first._d_short, first._d_long, first._d_slow)
+        self._errors = np.zeros((n, self._history, 4))
+        self.integral, self.act_pos, self.act_neg = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+        self.torque, self.command, self.effort = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n)
+        names = ("_positive", "_negative", "_tonic", "_ks", "_bs", "_kl", "_ki", "_kv")
+        self._pairs = {name: np.zeros((n, 2)) for name in names}
+        self._scalars = {name: np.zeros(n) for name in ("_rise", "_fall", "_kappa", "_beta", "_noise", "dt")}
+        for i in range(n):
+            self.load(i)
+
+    @staticmethod
+    def batchable(persons: list[Person]) -> bool:
+        """Whether these persons can be stepped as one batch (the same delays and mechanisms).
+
+        :param persons: the persons.
+        :returns: True when their steps share one structure.
+        """
+        def structure(p):
+            return (p._history, p._d_short, p._d_long, p._d_slow, p.extended, p.params.motor_noise > 0)
+        return bool(persons) and len({structure(p) for p in persons}) == 1
+
+    def load(self, i: int, person: Person | None = None) -> None:
+        """Take person i's constants and state (after its reset; ``person`` replaces the batch's person i).
+
+        :param i: the person's index in the batch.
+        :param person: a new person for row i (None: the same one), of the batch's structure (:meth:`batchable`).
+        """
+        if person is not None:
+            self.persons[i] = person
+        p = self.persons[i]
+        for name, array in self._pairs.items():
+            array[i] = getattr(p, name)
+        for name, array in self._scalars.items():
+            array[i] = getattr(p, name)
+        if getattr(p, "_errors", None) is None:        # not reset yet
+            return
+        self._errors[i] = p._errors
+        self.integral[i], self.act_pos[i], self.act_neg[i] = p._integral, p._act_pos, p._act_neg
+        self.torque[i], self.command[i], self.effort[i] = p.torque, p.command, p.effort
+
+    def store(self, i: int) -> None:
+        """Write row i's state back into person i (who can then step alone, where the batch left off).
+
+        :param i: the person's index in the batch.
+        """
+        p = self.persons[i]
+        if getattr(p, "_errors", None) is None:
+            return
+        p._errors = self._errors[i].tolist()
+        p._integral, p._act_pos, p._act_neg = self.integral[i].tolist(), self.act_pos[i].tolist(), self.act_neg[i].tolist()
+        p.torque[:], p.command[:], p.effort = self.torque[i], self.command[i], float(self.effort[i])
+
+    def step(self, rows: list[int], sel: slice | np.ndarray, k: np.ndarray, state: np.ndarray,
+             intended_state: np.ndarray, drive: np.ndarray) -> np.ndarray:
+        """:meth:`Person.step` of the persons ``rows`` (each at its own step index).
+
+        :param rows: the persons stepped (indices into the batch).
+        :param sel: the same rows as an index of the batch's arrays (a slice for all).
+        :param k: their step indices since their resets, (len(rows),).
+        :param state: their sensed states (len(rows), 4).
+        :param intended_state: their intended states (ρ, ρ̇), (len(rows), 4).
+        :param drive: their tremor drives (len(rows), 2), N·m.
+        :returns: the net muscle torques (len(rows), 2), N·m (a new array; also in :attr:`torque`).
+        """
+        persons, m = self.persons, len(rows)
+        history = self._history
+        d_short, d_long, d_slow = self._delays
+        current = state - intended_state                             # float(state[i]) - float(intended[i])
+        index, errors = np.asarray(rows, dtype=np.intp), self._errors     # the ring buffers of x − ρ
+        errors[index, k % history] = current
+        short = errors[index, (k - d_short) % history]
+        long_ = errors[index, (k - d_long) % history]
+        slow = errors[index, (k - d_slow) % history]
+        ff = np.array([persons[i]._feedforward_at(kk) for i, kk in zip(rows, k.tolist())]).reshape(m, 2)
+        pairs, scalars = self._pairs, self._scalars
+        pos, neg = pairs["_positive"][sel], pairs["_negative"][sel]
+        dt = scalars["dt"][sel][:, None]
+        integral = self.integral[sel]
+        limit = np.where(integral < 0, pos, neg)
+        x = integral + pairs["_ki"][sel] * slow[:, :2] * dt
+        y = np.where(x < limit, x, limit)                            # min(limit, x)
+        low = -limit
+        integral = np.where(y > low, y, low)                         # max(-limit, ...)
+        self.integral[sel] = integral
+        command = ff - pairs["_ks"][sel] * short[:, :2] - pairs["_bs"][sel] * short[:, 2:] \
+            - pairs["_kl"][sel] * long_[:, :2]
+        if self.extended:
+            command = command - pairs["_kv"][sel] * slow[:, :2]
+        command = command - integral + drive
+        self.command[sel] = command
+        rise, fall = scalars["_rise"][sel][:, None], scalars["_fall"][sel][:, None]
+        if self.extended:
+            tonic = pairs["_tonic"][sel]
+            up, down = tonic + 0.5 * command, tonic - 0.5 * command
+            first = down < 0.0
+            second = ~first & (up < 0.0)
+            up, down = np.where(first, command, np.where(second, 0.0, up)), \
+                np.where(first, 0.0, np.where(second, -command, down))
+            e_pos, e_neg = _min1(up / pos), _min1(down / neg)
+            if self._noisy:
+                draws = np.array([persons[i]._next_draws() for i in rows]).reshape(m, 4)
+                noise = scalars["_noise"][sel][:, None]
+                e_pos = _min1(_max0(e_pos * (1.0 + noise * draws[:, 0::2])))
+                e_neg = _min1(_max0(e_neg * (1.0 + noise * draws[:, 1::2])))
+        else:
+            e_pos = np.where(command > 0, _min1(command / pos), 0.0)
+            e_neg = np.where(command < 0, _min1(-command / neg), 0.0)
+        a = self.act_pos[sel]
+        a = a + (e_pos - a) * np.where(e_pos > a, rise, fall)
+        b = self.act_neg[sel]
+        b = b + (e_neg - b) * np.where(e_neg > b, rise, fall)
+        self.act_pos[sel], self.act_neg[sel] = a, b
+        if self.extended:
+            stiffness = scalars["_kappa"][sel][:, None] * (pos * a + neg * b)
+            out = pos * a - neg * b - stiffness * current[:, :2] - scalars["_beta"][sel][:, None] * stiffness \
+                * current[:, 2:]
+            squares = a * a + b * b
+            self.effort[sel] = (0.0 + squares[:, 0]) + squares[:, 1]
+        else:
+            out = pos * a - neg * b
+        self.torque[sel] = out
+        return out
+
+
+def _min1(x):
+    """``min(x, 1.0)`` elementwise as Python's min (x unless 1.0 < x)."""
+    return np.where(1.0 < x, 1.0, x)
+
+
+def _max0(x):
+    """``max(x, 0.0)`` elementwise as Python's max (x unless 0.0 > x)."""
+    return np.where(0.0 > x, 0.0, x)

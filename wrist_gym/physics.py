@@ -524,8 +524,8 @@ class PhysicsBatch:
     Rows with ideal devices and a tremor that does not react to the limb are vectorised; the others take
     their object's own :meth:`WristPhysics.before_step`. The state read, the divergence check and (TAWE) the
     J_u solve are vectorised for all rows. After :meth:`advance`, ``rows``/``sel`` name the rows stepped and
-    ``state``, ``steps``, ``unstable``, ``applied``, ``reference`` (ρ, ρ̇ at the step's end) and ``tremor``
-    (the step's tremor torque) hold them.
+    ``state``, ``steps``, ``unstable``, ``applied``, ``reference`` (ρ, ρ̇ at the step's end), ``intended`` (ρ, ρ̇ at
+    its start) and ``tremor`` (the step's tremor torque) hold them.
 
     :param physics: the physics objects, of one model, action box and timing (envs of one id and kwargs).
     :param threads: the threads that step them (None: the usable CPUs; never more than the objects).
@@ -580,6 +580,7 @@ class PhysicsBatch:
         self.unstable = np.zeros(n, dtype=bool)
         self.tremor = np.zeros((n, 2))
         self.reference = np.zeros((n, 4))
+        self.intended = np.zeros((n, 4))
         self._simple = np.zeros(n, dtype=bool)
         #: every row's sensors are ideal (the sensed state is the state)
         self.ideal_sensors = all(p.sensors.ideal for p in self.physics)
@@ -636,7 +637,7 @@ class PhysicsBatch:
         physics = self.physics
         applied = np.minimum(np.maximum(actions[sel], self._low), self._high)
         self._previous[sel] = self.state[sel]
-        tremor, reference = [], []
+        tremor, reference, intended = [], [], []
         block_steps = BLOCK_STEPS
         simple, control = self._simple, self._control
         (m0, m1) = self._motor_cols
@@ -653,8 +654,9 @@ class PhysicsBatch:
                 control[i] = p._data.ctrl
                 j = p.step_index - p._block_start
             tremor.append(p._tremor_list[j])
-            reference.append(p._rho_list[j + 1] + p._drho_list[j + 1])     # (ρ1, ρ2, ρ̇1, ρ̇2)
-        self.tremor[sel], self.reference[sel] = tremor, reference
+            intended.append(p._rho_list[j] + p._drho_list[j])             # (ρ1, ρ2, ρ̇1, ρ̇2) now
+            reference.append(p._rho_list[j + 1] + p._drho_list[j + 1])     # and at the step's end
+        self.tremor[sel], self.reference[sel], self.intended[sel] = tremor, reference, intended
         mask = simple[sel]
         if mask.all():
             self.applied[sel] = self.delivered[sel] = applied

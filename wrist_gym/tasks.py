@@ -32,7 +32,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .filters import Butterworth2
-from .person import Person, make_person_parameters
+from .person import Person, PersonBatch, make_person_parameters
 from .physics import ROM_HIGH, ROM_LOW
 
 if TYPE_CHECKING:
@@ -160,6 +160,14 @@ class TaskBatch:
         """Take task i's settings after its env's reset (e.g. a randomised observation noise).
 
         The generic batch reads each task's settings when it calls it, so there is nothing to take here.
+
+        :param i: the env's index in the batch.
+        """
+
+    def store(self, i: int) -> None:
+        """Write the batch's state of env i back into its task (before the env's own reset reads it).
+
+        The generic batch steps the tasks themselves, so there is nothing to write.
 
         :param i: the env's index in the batch.
         """
@@ -529,6 +537,160 @@ class SuppressTask(_Task):
         if self.person.extended:        # the human preset: also the muscles' effort (Σ a², co-contraction's cost)
             return {"muscle_torque": self._muscle.copy(), "muscle_effort": self.person.effort}
         return {"muscle_torque": self._muscle.copy()}
+
+    @classmethod
+    def batched(cls, tasks: Sequence[SuppressTask]) -> SuppressTaskBatch:
+        """The vectorised batch of these tasks.
+
+        :param tasks: the suppress tasks, one per env.
+        :returns: their :class:`SuppressTaskBatch`.
+        """
+        return SuppressTaskBatch(tasks)
+
+
+class SuppressTaskBatch(TaskBatch):
+    """:class:`SuppressTask` over N envs, vectorised: the persons stepped as one :class:`wrist_gym.person.PersonBatch`,
+    the band filters and the reward over arrays, the same IEEE operations in the same order as the scalar methods
+    (so the same bits). While the batch steps them, it holds the persons' reflex state and the filters' state
+    (:meth:`refresh` takes them after an env's reset). Persons whose steps differ in structure (delays,
+    mechanisms) are stepped one by one, as the generic :class:`TaskBatch` does.
+
+    :param tasks: the suppress tasks, one per env of the batch, in the batch's order.
+    """
+
+    def __init__(self, tasks: Sequence[SuppressTask]) -> None:
+        super().__init__(tasks)
+        n = len(self.tasks)
+        persons = [t.person for t in self.tasks]
+        self.persons = PersonBatch(persons) if PersonBatch.batchable(persons) else None
+        self.extended = bool(persons[0].extended)
+        self._weights = np.zeros((n, 6))               # W_t, W_r, R
+        self._filters = np.zeros((n, 2, 5))            # (b0, b1, b2, a1, a2) of the high- and the low-pass
+        self._z_high, self._z_low = np.zeros((n, 2, 2)), np.zeros((n, 2, 2))      # (env, channel, state)
+        self._noise = np.zeros((n, 4))
+        self.muscle = np.zeros((n, 2))
+        for i in range(n):
+            self.refresh(i)
+
+    def refresh(self, i: int) -> None:
+        """Take task i's settings and state after its env's reset (its person, filters and noise).
+
+        :param i: the env's index in the batch.
+        """
+        task = self.tasks[i]
+        self._weights[i] = task._tremor_w + task._resistance_w + task._effort_w
+        for row, (filt, z) in enumerate(((task._high, self._z_high), (task._low, self._z_low))):
+            self._filters[i, row] = filt.b + filt.a[1:]
+            z[i] = filt._z                             # (the task's filters start from zero)
+        self._noise[i] = task.obs_noise
+        self.muscle[i] = task._muscle
+        if self.persons is not None:
+            persons = self.persons.persons
+            if PersonBatch.batchable(persons[:i] + [task.person] + persons[i + 1:]):
+                self.persons.load(i, task.person)
+            else:                            # a person of another structure: from now on each steps alone
+                for j in range(len(persons)):
+                    if j != i:
+                        self.persons.store(j)
+                self.persons = None
+
+    def store(self, i: int) -> None:
+        """Write env i's person and filter state back into its task (before the env's own reset reads them: the
+        reset's info has the person's last effort).
+
+        :param i: the env's index in the batch.
+        """
+        task = self.tasks[i]
+        task._high._z, task._low._z = self._z_high[i].tolist(), self._z_low[i].tolist()
+        task._muscle[:] = self.muscle[i]
+        if self.persons is not None:
+            self.persons.store(i)
+
+    @property
+    def num_envs(self) -> int:
+        """The number of envs (tasks) in the batch."""
+        return len(self.tasks)
+
+    def muscle_torque(self, batch: PhysicsBatch) -> np.ndarray:
+        """:meth:`SuppressTask.muscle_torque` of each stepped row (the persons as one batch).
+
+        :param batch: the physics of the N envs.
+        :returns: an (n, 2) array over the rows stepped, (FE, RUD) N·m.
+        """
+        sel, rows = batch.sel, batch.rows
+        if self.persons is None:
+            torque = super().muscle_torque(batch)
+        else:
+            torque = self.persons.step(rows, sel, batch.steps[sel], batch.state[sel], batch.intended[sel],
+                                       batch.tremor[sel])
+        self.muscle[sel] = torque
+        return torque
+
+    def _band(self, z, coefficients, x):
+        """Butterworth2.step_channel of both channels of each row: y = b0 x + z0, z0 = b1 x − a1 y + z1,
+        z1 = b2 x − a2 y."""
+        b0, b1, b2, a1, a2 = (coefficients[:, i, None] for i in range(5))
+        y = b0 * x + z[:, :, 0]
+        z[:, :, 0] = b1 * x - a1 * y + z[:, :, 1]
+        z[:, :, 1] = b2 * x - a2 * y
+        return y
+
+    def reward(self, batch: PhysicsBatch) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`SuppressTask.reward` of each stepped row, vectorised (the same bits); steps the band filters.
+
+        :param batch: the physics of the N envs.
+        :returns: the rewards, an (n,) array over the rows stepped, and ``reward_tremor``, ``reward_effort``,
+            ``reward_resistance``.
+        """
+        sel = batch.sel
+        filters = self._filters[sel]
+        z_high, z_low = self._z_high[sel], self._z_low[sel]
+        h = self._band(z_high, filters[:, 0], batch.state[sel, :2])
+        low = self._band(z_low, filters[:, 1], batch.wrist_torque())
+        self._z_high[sel], self._z_low[sel] = z_high, z_low
+        u = batch.applied[sel]
+        w = self._weights[sel]
+        tremor = -(w[:, 0] * h[:, 0] * h[:, 0] + w[:, 1] * h[:, 1] * h[:, 1])
+        resistance = -(w[:, 2] * low[:, 0] * low[:, 0] + w[:, 3] * low[:, 1] * low[:, 1])
+        effort = -(w[:, 4] * u[:, 0] * u[:, 0] + w[:, 5] * u[:, 1] * u[:, 1])
+        return tremor + effort + resistance, {"reward_tremor": tremor, "reward_effort": effort,
+                                              "reward_resistance": resistance}
+
+    def observe(self, batch: PhysicsBatch, rng: Callable[[int], np.random.Generator]) -> np.ndarray:
+        """:meth:`SuppressTask.observe` of each stepped row (each env's noise from its own generator).
+
+        :param batch: the physics of the N envs.
+        :param rng: ``rng(i)`` is env i's generator, for its observation noise.
+        :returns: an (n, 4) array over the rows stepped.
+        """
+        sel, rows, physics = batch.sel, batch.rows, batch.physics
+        if batch.ideal_sensors:
+            observations = batch.state[sel].copy()
+        else:
+            observations = np.array([physics[i].sensed_state() for i in rows], float).reshape(len(rows), 4)
+        noise = self._noise[sel]
+        noisy = noise.any(axis=1)
+        if noisy.any():
+            draws = np.zeros((len(rows), 4))
+            for row in np.flatnonzero(noisy).tolist():
+                draws[row] = rng(rows[row]).standard_normal(4)
+            observations[noisy] += noise[noisy] * draws[noisy]
+        return observations
+
+    def info(self, batch: PhysicsBatch) -> dict[str, np.ndarray]:
+        """:meth:`SuppressTask.info` of each stepped row: ``muscle_torque`` (and ``muscle_effort`` for the human
+        preset's persons).
+
+        :param batch: the physics of the N envs.
+        :returns: each key's values over the rows stepped.
+        """
+        sel = batch.sel
+        if self.persons is None:
+            return super().info(batch)
+        info = {"muscle_torque": self.muscle[sel].copy()}
+        if self.extended:
+            info["muscle_effort"] = self.persons.effort[sel].copy()
+        return info
 
 
 def make_task(task: str, *, tracking_weights: Sequence[float], effort_weights: Sequence[float],

@@ -112,6 +112,7 @@ class WristVectorEnv(VectorEnv):
         return cls(threads=threads, envs=envs)
 
     def _reset_env(self, i, **kwargs):
+        self.tasks.store(i)                          # the env's own reset reads its task's state
         self._observations[i], info = self._resetters[i].reset(**kwargs)
         self.physics.refresh(i)
         self.tasks.refresh(i)
