@@ -251,13 +251,14 @@ class WristPhysics:
             self._deliver(applied)
         else:
             self._apply(applied)
-            self.delivered_torque[:] = applied
+            delivered = self.delivered_torque
+            delivered[0], delivered[1] = applied[0], applied[1]
         if self._stateful_tremor:        # a tremor that reacts to the limb: one oscillator step per control step
             j = k - self._block_start
             value = self._tremor.step(self.control_dt, self.state[:2], self.state[2:])
             self._tremor_torque[j] = value
             self._tremor_list[j] = [float(value[0]), float(value[1])]
-        self._previous[:] = self.state
+        self._previous = self.state.tolist()          # (a list: after_step writes it back only if the step diverged)
 
     def apply_muscle_torque(self, m1: float, m2: float) -> None:
         """The person's muscle torques on (q1, q2) for this step, N·m.
@@ -405,18 +406,20 @@ class WristPhysics:
         """
         k = self.step_index
         j = k - self._block_start
-        state = self.state
         previous = max(k - 1, 0) - self._block_start
+        # the eight (2,) entries as the rows of one new array (each row its own values: a copy of the plant's)
+        rows = np.array([self._tremor_list[previous], self._rho_list[j], self._drho_list[j], self.applied_torque,
+                         self.delivered_torque, self.wrist_torque(), self.state[:2], self.state[2:]], float)
         return {
             **(head or {}),
-            "tremor_torque": self._tremor_torque[previous].copy(),
-            "reference": self._rho[j].copy(),
-            "reference_velocity": self._drho[j].copy(),
-            "applied_torque": self.applied_torque.copy(),
-            "delivered_torque": self.delivered_torque.copy(),
-            "device_torque": np.array(self.wrist_torque(), float),
-            "angles": state[:2].copy(),
-            "velocities": state[2:].copy(),
+            "tremor_torque": rows[0],
+            "reference": rows[1],
+            "reference_velocity": rows[2],
+            "applied_torque": rows[3],
+            "delivered_torque": rows[4],
+            "device_torque": rows[5],
+            "angles": rows[6],
+            "velocities": rows[7],
             "limit_violation": self.limit_violation(),
             "unstable": bool(self.unstable),
             "time": k * self.control_dt,

@@ -109,12 +109,14 @@ class _Task:
 
     @property
     def obs_noise(self) -> np.ndarray:
-        """Observation noise std of (q1, q2, q̇1, q̇2), rad and rad/s."""
+        """Observation noise std of (q1, q2, q̇1, q̇2), rad and rad/s (read-only: assign a new value to change it)."""
         return self._obs_noise
 
     @obs_noise.setter
     def obs_noise(self, value: np.ndarray) -> None:
-        self._obs_noise = np.broadcast_to(np.asarray(value, float), (4,)).copy()
+        noise = np.broadcast_to(np.asarray(value, float), (4,)).copy()
+        noise.flags.writeable = False        # set through this setter only (it keeps the flag of the hot path)
+        self._obs_noise, self._noise_on = noise, bool(noise.any())
 
     def observation_space(self) -> spaces.Box:
         return spaces.Box(-np.inf, np.inf, shape=(self.observation_size,), dtype=np.float64)
@@ -132,7 +134,7 @@ class _Task:
 
     def _noisy(self, obs, rng):
         noise = self._obs_noise
-        if noise.any():
+        if self._noise_on:
             obs[:4] += noise * rng.standard_normal(4)
 
     @classmethod
@@ -300,10 +302,12 @@ class AssistTask(_Task):
         :param rng: the generator of the observation noise.
         :returns: the (8,) observation, a new array.
         """
+        rho, drho = physics.reference_sample()
+        if physics.sensors.ideal and not self._noise_on:      # the state as it is: one new array
+            return np.array(physics.state.tolist() + rho + drho)
         obs = self._observation
         obs[:4] = physics.sensed_state()
         self._noisy(obs, rng)
-        rho, drho = physics.reference_sample()
         obs[4:6] = rho
         obs[6:8] = drho
         return obs.copy()
@@ -523,7 +527,8 @@ class SuppressTask(_Task):
         :returns: the (4,) observation.
         """
         obs = np.array(physics.sensed_state(), float)
-        self._noisy(obs, rng)
+        if self._noise_on:
+            self._noisy(obs, rng)
         return obs
 
     def info(self, physics: WristPhysics) -> dict[str, Any]:
