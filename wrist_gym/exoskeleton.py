@@ -113,6 +113,9 @@ class TaweLoop:
         self.wrist = wrist
         self.index = np.array([int(m.jnt_qposadr[m.joint(n).id]) for n in EXO_JOINTS])   # qpos of J1..J6
         self.dofs = m.jnt_dofadr[[m.joint(n).id for n in EXO_JOINTS]]                     # qvel of J1..J6
+        j1, j2 = self.dofs[:2].tolist()
+        #: J1's and J2's rows of a tangent map: a slice where they are adjacent (a view, not a gather)
+        self._motor_rows = slice(j1, j1 + 2) if j2 == j1 + 1 else self.dofs[:2]
         self.motors = (m.actuator("tawe_j1_motor").id, m.actuator("tawe_j2_motor").id)
         self.weld = m.equality("tawe_cuff_to_hand").id
         self.cuff_sites = (m.site("tawe_cuff").id, m.site("hand_cuff").id)
@@ -216,7 +219,7 @@ class TaweLoop:
         """
         w = self.wrist
         mujoco.mj_fwdPosition(w.model, w.data)        # constraint Jacobian at the current positions
-        return w.tangent_map()[self.dofs[:2]]
+        return w.tangent_map()[self._motor_rows]
 
     def apply_torque(self, u1: float, u2: float) -> None:
         """Motor torques at TAWE joints J1 and J2; held until changed.
