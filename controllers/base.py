@@ -38,6 +38,9 @@ class Controller:
     #: the parameters a tuning harness may search: constructor keyword -> (low, high, unit), the range of a
     #: number given for both axes (a class with none declares an empty dict)
     tunable: dict[str, tuple[float, float, str]] = {}
+    #: whether :meth:`prepare` computes the first step at reset (a controller whose first step is much slower
+    #: than the others, e.g. the MPC's first linearisation and cold QP)
+    prepares_first_step = False
 
     def __init__(self, env: gymnasium.Env) -> None:
         unwrapped = _check_env(env, type(self).__name__)
@@ -55,6 +58,7 @@ class Controller:
         self.time = 0.0
         self.step_index = 0
         self._ready = False
+        self._seed, self._first = None, None
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode: clear the clock and the timings, reset the plant model (if any), then ``_reset()``.
@@ -65,10 +69,36 @@ class Controller:
         self.time = 0.0
         self.step_index = 0
         self._ready = True
+        self._seed, self._first = seed, None
         plant = getattr(self, "plant", None)
         if plant is not None and hasattr(plant, "reset"):
             plant.reset()
         self._reset()
+
+    def prepare(self, obs: npt.ArrayLike, info: Mapping[str, Any] | None = None) -> None:
+        """After :meth:`reset`, before the first :meth:`act`: where the class sets ``prepares_first_step``, compute
+        the first step now (the MPC: its first linearisation, the QP's factorisation and its cold first solve),
+        so that the control loop's first period is not the slowest. The first ``act`` with this observation and
+        info returns that action; with another it resets the controller and computes its own (the actions are
+        the same with or without ``prepare``).
+
+        :param obs: the episode's first observation (the one the first ``act`` gets).
+        :param info: the info the first ``act`` gets (None: none).
+        """
+        if not self.prepares_first_step:
+            return
+        obs, info = np.array(obs, float), dict(info or {})
+        action = self.act(obs, info)
+        self._times = []                         # the first act()'s time is prepare's, not the loop's
+        self._first = (obs, info, action)
+
+    def _is_first(self, obs, info):
+        """Whether (obs, info) are those :meth:`prepare` computed the first step for."""
+        first_obs, first_info, _ = self._first
+        obs = np.asarray(obs, float)
+        if obs.shape != first_obs.shape or not np.array_equal(obs, first_obs) or info.keys() != first_info.keys():
+            return False
+        return all(np.array_equal(np.asarray(info[key]), np.asarray(first_info[key])) for key in info)
 
     def act(self, obs: npt.ArrayLike, info: Mapping[str, Any] | None = None) -> np.ndarray:
         """The action for ``obs`` given ``info``.
@@ -87,6 +117,14 @@ class Controller:
         if not self._ready:
             raise RuntimeError(f"{type(self).__name__}.act() before reset(): call ctrl.reset(seed) after env.reset()")
         info = {} if info is None else info
+        if self._first is not None:             # prepare() computed the first step
+            start = time.perf_counter()
+            if self._is_first(obs, info):
+                action = self._first[2].copy()
+                self._first = None
+                self._times.append(time.perf_counter() - start)
+                return action
+            self.reset(self._seed)               # not the observation it was prepared for: start afresh
         now = info.get("time")
         if now is None:
             if self.needs_time:

@@ -331,6 +331,8 @@ class MPCController(Controller):
                                spread=spread)
         self._future = np.arange(self.N) * self.dt
 
+    prepares_first_step = True
+
     def _install(self, bare_holding):
         """A new linearisation is in the plant: the QP's model and ū (one control step, after the phases)."""
         plant = self.plant

@@ -88,6 +88,12 @@ def rollout(env: gymnasium.Env, controller: Any, seed: int | None = None,
     who = f"controller {name or getattr(controller, 'name', type(controller).__name__)!r}"
     obs, info = env.reset(seed=seed)
     controller.reset(seed=seed)
+    prepare = getattr(controller, "prepare", None)
+    if prepare is not None:                  # e.g. the MPC's first step, computed at reset
+        prepare(obs, controller_info(env, info))
+    prepare = getattr(controller, "prepare", None)
+    if prepare is not None:                  # e.g. the MPC's first linearisation, outside the first step
+        prepare(obs, controller_info(env, info))
     compute = []
     total = 0.0
     terminated = truncated = False

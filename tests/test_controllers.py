@@ -9,6 +9,7 @@ from wrist_gym import controllers
 from wrist_gym.controllers.bmflc import BMFLC
 from wrist_gym.controllers.mpc import MPCController
 from wrist_gym.controllers.plant import NominalPlant
+from wrist_gym.controllers.rollout import controller_info
 from wrist_gym.reduced_model import ReducedWristModel
 from wrist_gym.tremor import make_tremor
 
@@ -177,3 +178,28 @@ def test_daqp_backend_matches_osqp():
     assert worst_first_move_difference(MPCController(env, backend="daqp"), polished, seed=4) < 1e-4
     with pytest.raises(ValueError, match="valid: osqp, daqp"):
         MPCController(env, backend="qpoases")
+
+
+@pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")
+@pytest.mark.parametrize("env_id, name", [("WristGym/Wrist-v1", "mpc"), ("WristGym/TAWE-v2", "mpc-bmflc"),
+                                          ("WristGym/WristSuppress-v1", "mpc-bmflc")])
+def test_prepare_computes_the_first_step_at_reset_with_the_same_actions(env_id, name):
+    """rollout() calls prepare() after reset: the MPC's first step (linearisation, cold QP) is computed there, and
+    the actions are those of a controller that was not prepared; a prepare() with another observation than the
+    first act()'s changes nothing either."""
+    env = gymnasium.make(env_id, episode_seconds=0.1)
+    plain, prepared, misled = (controllers.make(name, env) for _ in range(3))
+    assert prepared.prepares_first_step
+    obs, info = env.reset(seed=4)
+    info = controller_info(env, info)
+    for ctrl in (plain, prepared, misled):
+        ctrl.reset(seed=4)
+    prepared.prepare(obs, info)
+    misled.prepare(obs + 1e-3, info)
+    for _ in range(30):
+        actions = [ctrl.act(obs, info) for ctrl in (plain, prepared, misled)]
+        assert actions[0].tobytes() == actions[1].tobytes() == actions[2].tobytes()
+        obs, _, terminated, truncated, info = env.step(actions[0])
+        info = controller_info(env, info)
+        assert not (terminated or truncated)
+    assert len(prepared._times) == len(plain._times) == 30
