@@ -410,38 +410,42 @@ class Person:
         mechanical property of active muscle, ∝ the muscle torque) on the current error."""
         history = self._history
         errors = self._errors
-        current = [float(state[i]) - float(intended_state[i]) for i in range(4)]
+        x = state.tolist() if isinstance(state, np.ndarray) else [float(v) for v in state]
+        r = [float(v) for v in intended_state]
+        current = [x[0] - r[0], x[1] - r[1], x[2] - r[2], x[3] - r[3]]
         errors[k % history] = current
         short = errors[(k - self._d_short) % history]
         long_ = errors[(k - self._d_long) % history]
         slow = errors[(k - self._d_slow) % history]
         ff = self._feedforward_at(k)
         dt = self.dt
-        out = self.torque
+        out, command_out = self.torque, self.command
         noise = self._noise
         draws = self._next_draws() if noise > 0 else None
+        positive, negative, integral = self._positive, self._negative, self._integral
+        ki, ks, bs, kl, kv = self._ki, self._ks, self._bs, self._kl, self._kv
+        act_pos, act_neg, rise, fall = self._act_pos, self._act_neg, self._rise, self._fall
+        kappa, beta, split = self._kappa, self._beta, self._split
         effort = 0.0
-        for i in range(2):
-            limit = self._positive[i] if self._integral[i] < 0 else self._negative[i]
-            self._integral[i] = max(-limit, min(limit, self._integral[i] + self._ki[i] * slow[i] * dt))
-            command = (ff[i] - self._ks[i] * short[i] - self._bs[i] * short[i + 2] - self._kl[i] * long_[i]
-                       - self._kv[i] * slow[i] - self._integral[i] + float(drive[i]))
-            self.command[i] = command
-            e_pos, e_neg = self._split(i, command)
+        for i in (0, 1):
+            pos_max, neg_max = positive[i], negative[i]
+            limit = pos_max if integral[i] < 0 else neg_max
+            integral[i] = value = max(-limit, min(limit, integral[i] + ki[i] * slow[i] * dt))
+            command = (ff[i] - ks[i] * short[i] - bs[i] * short[i + 2] - kl[i] * long_[i]
+                       - kv[i] * slow[i] - value + float(drive[i]))
+            command_out[i] = command
+            e_pos, e_neg = split(i, command)
             if draws is not None:                   # sd ∝ the excitation (Harris & Wolpert 1998)
                 e_pos = min(max(e_pos * (1.0 + noise * draws[2 * i]), 0.0), 1.0)
                 e_neg = min(max(e_neg * (1.0 + noise * draws[2 * i + 1]), 0.0), 1.0)
-            a = self._act_pos[i]
-            a += (e_pos - a) * (self._rise if e_pos > a else self._fall)
-            self._act_pos[i] = a
-            b = self._act_neg[i]
-            b += (e_neg - b) * (self._rise if e_neg > b else self._fall)
-            self._act_neg[i] = b
-            pos_max, neg_max = self._positive[i], self._negative[i]
-            active = pos_max * a + neg_max * b                  # the pair's total muscle torque, N·m
-            stiffness = self._kappa * active
-            out[i] = (pos_max * a - neg_max * b - stiffness * current[i]
-                      - self._beta * stiffness * current[i + 2])
+            a = act_pos[i]
+            a += (e_pos - a) * (rise if e_pos > a else fall)
+            act_pos[i] = a
+            b = act_neg[i]
+            b += (e_neg - b) * (rise if e_neg > b else fall)
+            act_neg[i] = b
+            stiffness = kappa * (pos_max * a + neg_max * b)       # κ × the pair's total muscle torque
+            out[i] = pos_max * a - neg_max * b - stiffness * current[i] - beta * stiffness * current[i + 2]
             effort += a * a + b * b
         self.effort = effort
         return out

@@ -429,8 +429,12 @@ class Wrist:
 
         :returns: a new list of 4 floats, rad and rad/s.
         """
-        qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
         (a, b) = self._angle_terms
+        if len(a) == 1 and len(b) == 1:           # one term a row (the joints' angles): 0 + c·q, as sum() gives it
+            qpos, qvel = self._qpos, self._qvel
+            (i, c), (j, d) = a[0], b[0]
+            return [0 + c * qpos.item(i), 0 + d * qpos.item(j), 0 + c * qvel.item(i), 0 + d * qvel.item(j)]
+        qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
         return [sum([c * qpos[i] for i, c in a]), sum([c * qpos[i] for i, c in b]),
                 sum([c * qvel[i] for i, c in a]), sum([c * qvel[i] for i, c in b])]
 
