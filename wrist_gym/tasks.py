@@ -417,7 +417,8 @@ class SuppressTask(_Task):
     tremor-band motion), ``reward_effort = −Σ R_i u_i²`` (device torque, the env's ``effort_weights``), and
     ``reward_resistance = −Σ W_r,i lp(τ_i)²`` with lp the matching 2 Hz low-pass of the device's torque on
     the wrist (its voluntary-band part: what the person has to push against or is pushed by).
-    Its batched form calls these methods per env (the person and the filters are each env's own).
+    Its batched form (:class:`SuppressTaskBatch`) repeats these methods over arrays (the persons as one
+    :class:`wrist_gym.person.PersonBatch`).
 
     :param effort_weights: R, the weights of the squared device torques on (FE, RUD).
     :param tremor_weights: W_t, the weights of the squared tremor-band motion of (q1, q2).
