@@ -534,7 +534,8 @@ class PersonBatch:
         if getattr(p, "_errors", None) is None:
             return
         p._errors = self._errors[i].tolist()
-        p._integral, p._act_pos, p._act_neg = self.integral[i].tolist(), self.act_pos[i].tolist(), self.act_neg[i].tolist()
+        p._integral, p._act_pos = self.integral[i].tolist(), self.act_pos[i].tolist()
+        p._act_neg = self.act_neg[i].tolist()
         p.torque[:], p.command[:], p.effort = self.torque[i], self.command[i], float(self.effort[i])
 
     def step(self, rows: list[int], sel: slice | np.ndarray, k: np.ndarray, state: np.ndarray,

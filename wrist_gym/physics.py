@@ -294,7 +294,8 @@ class WristPhysics:
 
     def _warning_count(self):
         numbers = self._warning_numbers.tolist()
-        return numbers[_BAD_WARNINGS[0]] + numbers[_BAD_WARNINGS[1]] + numbers[_BAD_WARNINGS[2]] + numbers[_BAD_WARNINGS[3]]
+        a, b, c, d = _BAD_WARNINGS
+        return numbers[a] + numbers[b] + numbers[c] + numbers[d]
 
     def _diverged(self, values):
         """MuJoCo's bad-state warnings (it resets the data itself), a non-finite state (``values``: the 4 state
@@ -527,8 +528,8 @@ class PhysicsBatch:
     Rows with ideal devices and a tremor that does not react to the limb are vectorised; the others take
     their object's own :meth:`WristPhysics.before_step`. The state read, the divergence check and (TAWE) the
     J_u solve are vectorised for all rows. After :meth:`advance`, ``rows``/``sel`` name the rows stepped and
-    ``state``, ``steps``, ``unstable``, ``applied``, ``reference`` (ρ, ρ̇ at the step's end), ``intended`` (ρ, ρ̇ at
-    its start) and ``tremor`` (the step's tremor torque) hold them.
+    ``state``, ``steps``, ``unstable``, ``applied``, ``reference`` (ρ, ρ̇ at the step's end), ``intended``
+    (ρ, ρ̇ at its start) and ``tremor`` (the step's tremor torque) hold them.
 
     :param physics: the physics objects, of one model, action box and timing (envs of one id and kwargs).
     :param threads: the threads that step them (None: the usable CPUs; never more than the objects).

@@ -131,8 +131,8 @@ class ReducedWristModel:
         return self._mass * (j_com.T @ self._gravity)
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """τ = M(q) q̈ + C(q, q̇) q̇ − g(q) − (−K q − B q̇): the generalized torque that gives q̈ at (q, q̇). The
-        same operations as the four methods called apart, with the real Jacobians evaluated once.
+        """τ = M(q) q̈ + C(q, q̇) q̇ − g(q) − (−K q − B q̇): the generalized torque that gives q̈ at (q, q̇).
+        The same operations as the four methods called apart, with the real Jacobians evaluated once.
 
         :param q: (q1, q2), rad.
         :param qd: (q̇1, q̇2), rad/s.

@@ -146,7 +146,8 @@ class _Task:
 class TaskBatch:
     """N tasks over a :class:`wrist_gym.physics.PhysicsBatch`: each method acts on the batch's rows stepped
     (``batch.rows``) and returns arrays with a leading axis over them. This generic form calls each task's own
-    method; :class:`AssistTaskBatch` and :class:`SuppressTaskBatch` vectorise. ``rng(i)`` is env i's generator (its observation noise).
+    method; :class:`AssistTaskBatch` and :class:`SuppressTaskBatch` vectorise. ``rng(i)`` is env i's generator
+    (its observation noise).
 
     :param tasks: the tasks, one per env of the batch, in the batch's order (all of one class).
     """
