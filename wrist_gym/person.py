@@ -54,11 +54,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .reduced_model import ReducedWristModel
+from .voluntary import Reference
 
 if TYPE_CHECKING:
     from typing import Any
 
-    from wrist_gym.voluntary import Reference
 
 DEFAULT_STRENGTH = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
 #: the longest reflex or voluntary delay, s (the person keeps a history of delay/dt control steps; a
@@ -68,6 +68,12 @@ MAX_DELAY = 2.0
 MAX_TIME = 10.0
 #: the largest intrinsic muscle stiffness per N·m of muscle torque, 1/rad
 MAX_GAIN = 100.0
+#: feed-forward knots evaluated at a time: the first chunk of an episode, and the largest (each chunk after the
+#: first is twice the last)
+FIRST_KNOT_CHUNK = 16
+KNOT_CHUNK = 128
+#: motor-noise draws taken from the person's generator at a time (control steps)
+NOISE_CHUNK = 256
 #: the person presets: ``paper`` (the person of the paper's-hand ids, the dataclass defaults) and ``human``
 #: (tuned for the anthropometric hand of the human-hand ids; the reasons in docs/model.md)
 #: the central physiological-tremor line: its centre is drawn per episode in this range (Hz), its width (Hz)
@@ -257,7 +263,10 @@ class Person:
         self._central = p.physiological_tremor
         self._resonators = [[0.0, 0.0] for _ in range(4)]
         self._ar = (0.0, 0.0, 0.0)
+        #: the draws per step: 4 for the motor noise, 4 for the central modulation, each where it is on
+        self._width = 4 * (p.motor_noise > 0) + 4 * (p.physiological_tremor > 0)
         self.rng = None
+        self._draws, self._draw = [], 0
         #: the muscles' effort of the last step: Σ a² over the four muscles (dimensionless)
         self.effort = 0.0
 
@@ -272,14 +281,25 @@ class Person:
         :param ddrho: intended accelerations ρ̈, rad/s².
         :returns: the feed-forward muscle torque (FE, RUD), N·m.
         """
-        m = self.model
-        rho, drho, ddrho = (np.asarray(v, float) for v in (rho, drho, ddrho))
-        return (m.mass_matrix(rho) @ ddrho + m.coriolis_matrix(rho, drho) @ drho - m.gravity_torque(rho)
-                - m.passive_torque(rho, drho))
+        return self.model.inverse_dynamics(np.asarray(rho, float), np.asarray(drho, float), np.asarray(ddrho, float))
 
     def _knot(self, j):
-        rho, drho, ddrho = self._reference(j * self._knot_steps * self.dt + self._lead)
-        return self.feedforward(rho, drho, ddrho).tolist()
+        """τ_ff at knot j as a list, from the chunk of knots evaluated at once (then the next chunk)."""
+        i = j - self._chunk_start
+        if 0 <= i < len(self._chunk):
+            return self._chunk[i]
+        reference = self._reference
+        if not (isinstance(reference, Reference) and type(reference).__call__ is Reference.__call__):
+            rho, drho, ddrho = reference(j * self._knot_steps * self.dt + self._lead)     # any callable
+            return self.feedforward(rho, drho, ddrho).tolist()
+        # the chunk's knots in one evaluation of the reference and of the internal model (row by row the bits
+        # of one knot at a time); the first chunk of an episode is short, then each is twice the last
+        size = FIRST_KNOT_CHUNK if not self._chunk else min(KNOT_CHUNK, 2 * len(self._chunk))
+        times = [i * self._knot_steps * self.dt + self._lead for i in range(j, j + size)]
+        rho, drho, ddrho = reference.evaluate(np.array(times))
+        self._chunk = self.model.inverse_dynamics_many(rho, drho, ddrho).tolist()
+        self._chunk_start = j
+        return self._chunk[0]
 
     def _feedforward_at(self, k):
         j = k // self._knot_steps
@@ -330,6 +350,7 @@ class Person:
             raise ValueError("a person with motor_noise or physiological_tremor > 0 needs an rng at reset (their own "
                              "random stream)")
         self.rng = rng
+        self._draws, self._draw = [], 0          # the motor noise's draws, taken from rng a chunk at a time
         if self._central > 0:
             # y_k = a1 y_{k-1} + a2 y_{k-2} + w_k, poles at r e^{±iω}: a 1 Hz wide line at f in 8.5–11.5 Hz, scaled to
             # unit stationary variance (γ0 = (1 − a2) / ((1 + a2)((1 − a2)² − a1²)))
@@ -342,6 +363,7 @@ class Person:
             self.physiological_hz = f
         self._reference = reference
         self._knot_index = -2
+        self._chunk, self._chunk_start = [], 0
         error = [float(state[i]) - float(intended_state[i]) for i in range(4)]
         self._errors = [list(error) for _ in range(self._history)]       # ring buffer of x − ρ
         self._integral = [0.0, 0.0]
@@ -396,6 +418,33 @@ class Person:
             out[i] = pos_max * a - neg_max * b
         return out
 
+    def _next_draws(self):
+        """This step's standard normal draws: 4 of the motor noise (where it is on), then 4 of the central
+        modulation's white input (where it is on); the next row of a chunk drawn at once (a generator's (n, w)
+        draw is its n successive draws of w, so the stream is the one of a draw per step)."""
+        i = self._draw
+        if i == len(self._draws):
+            self._draws = self.rng.standard_normal((NOISE_CHUNK, self._width)).tolist()
+            i = 0
+        self._draw = i + 1
+        return self._draws[i]
+
+    def _central_step(self, row):
+        """Advance the four resonators of the central 8–12 Hz modulation by one step on the row's last four draws.
+
+        :param row: this step's draws (:meth:`_next_draws`).
+        :returns: the four muscles' relative modulations (FE +, FE −, RUD +, RUD −).
+        """
+        a1, a2, gain = self._ar
+        scale = self._central * gain
+        out = []
+        for j, w in enumerate(row[-4:]):
+            y1, y2 = self._resonators[j]
+            y = a1 * y1 + a2 * y2 + w
+            self._resonators[j] = [y, y1]
+            out.append(scale * y)
+        return out
+
     def _step_extended(self, k, state, intended_state, drive):
         """:meth:`step` of the human preset: the same feed-forward, reflexes and activation, plus a voluntary
         stiffness on the error seen after the reaction time, the push-pull split around the co-contraction, the
@@ -403,50 +452,47 @@ class Person:
         mechanical property of active muscle, ∝ the muscle torque) on the current error."""
         history = self._history
         errors = self._errors
-        current = [float(state[i]) - float(intended_state[i]) for i in range(4)]
+        x = state.tolist() if isinstance(state, np.ndarray) else [float(v) for v in state]
+        r = [float(v) for v in intended_state]
+        current = [x[0] - r[0], x[1] - r[1], x[2] - r[2], x[3] - r[3]]
         errors[k % history] = current
         short = errors[(k - self._d_short) % history]
         long_ = errors[(k - self._d_long) % history]
         slow = errors[(k - self._d_slow) % history]
         ff = self._feedforward_at(k)
         dt = self.dt
-        out = self.torque
+        out, command_out = self.torque, self.command
         noise = self._noise
-        draws = self.rng.standard_normal(4).tolist() if noise > 0 else None
-        central = None
-        if self._central > 0:
-            a1, a2, gain = self._ar
-            central = []
-            for j, w in enumerate(self.rng.standard_normal(4).tolist()):
-                y1, y2 = self._resonators[j]
-                y = a1 * y1 + a2 * y2 + w
-                self._resonators[j] = [y, y1]
-                central.append(self._central * gain * y)
+        row = self._next_draws() if self._width else None
+        draws = row if noise > 0 else None
+        central = self._central_step(row) if self._central > 0 else None
+        positive, negative, integral = self._positive, self._negative, self._integral
+        ki, ks, bs, kl, kv = self._ki, self._ks, self._bs, self._kl, self._kv
+        act_pos, act_neg, rise, fall = self._act_pos, self._act_neg, self._rise, self._fall
+        kappa, beta, split = self._kappa, self._beta, self._split
         effort = 0.0
-        for i in range(2):
-            limit = self._positive[i] if self._integral[i] < 0 else self._negative[i]
-            self._integral[i] = max(-limit, min(limit, self._integral[i] + self._ki[i] * slow[i] * dt))
-            command = (ff[i] - self._ks[i] * short[i] - self._bs[i] * short[i + 2] - self._kl[i] * long_[i]
-                       - self._kv[i] * slow[i] - self._integral[i] + float(drive[i]))
-            self.command[i] = command
-            e_pos, e_neg = self._split(i, command)
+        for i in (0, 1):
+            pos_max, neg_max = positive[i], negative[i]
+            limit = pos_max if integral[i] < 0 else neg_max
+            integral[i] = value = max(-limit, min(limit, integral[i] + ki[i] * slow[i] * dt))
+            command = (ff[i] - ks[i] * short[i] - bs[i] * short[i + 2] - kl[i] * long_[i]
+                       - kv[i] * slow[i] - value + float(drive[i]))
+            command_out[i] = command
+            e_pos, e_neg = split(i, command)
             if draws is not None:                   # sd ∝ the excitation (Harris & Wolpert 1998)
                 e_pos = min(max(e_pos * (1.0 + noise * draws[2 * i]), 0.0), 1.0)
                 e_neg = min(max(e_neg * (1.0 + noise * draws[2 * i + 1]), 0.0), 1.0)
             if central is not None:                 # the 8–12 Hz central modulation, ∝ the excitation too
                 e_pos = min(max(e_pos * (1.0 + central[2 * i]), 0.0), 1.0)
                 e_neg = min(max(e_neg * (1.0 + central[2 * i + 1]), 0.0), 1.0)
-            a = self._act_pos[i]
-            a += (e_pos - a) * (self._rise if e_pos > a else self._fall)
-            self._act_pos[i] = a
-            b = self._act_neg[i]
-            b += (e_neg - b) * (self._rise if e_neg > b else self._fall)
-            self._act_neg[i] = b
-            pos_max, neg_max = self._positive[i], self._negative[i]
-            active = pos_max * a + neg_max * b                  # the pair's total muscle torque, N·m
-            stiffness = self._kappa * active
-            out[i] = (pos_max * a - neg_max * b - stiffness * current[i]
-                      - self._beta * stiffness * current[i + 2])
+            a = act_pos[i]
+            a += (e_pos - a) * (rise if e_pos > a else fall)
+            act_pos[i] = a
+            b = act_neg[i]
+            b += (e_neg - b) * (rise if e_neg > b else fall)
+            act_neg[i] = b
+            stiffness = kappa * (pos_max * a + neg_max * b)       # κ × the pair's total muscle torque
+            out[i] = pos_max * a - neg_max * b - stiffness * current[i] - beta * stiffness * current[i + 2]
             effort += a * a + b * b
         self.effort = effort
         return out
@@ -461,3 +507,169 @@ class Person:
         p = self.params
         return np.array([self._kappa * 2 * self._tonic[i] + self._ks[i] + self._kl[i] + self._kv[i]
                          for i in range(2)])
+
+
+class PersonBatch:
+    """N persons stepped together: :meth:`Person.step` over arrays with a leading axis over the persons, the
+    same IEEE operations in the same order (Python's ``min``/``max`` and conditionals as ``np.where`` on the
+    same comparisons), so each row has the bits of its person stepped alone. The feed-forward knots and the
+    motor-noise draws stay each person's own (:meth:`Person._feedforward_at`, :meth:`Person._next_draws`).
+
+    The persons must share the structure of their step (:meth:`batchable`: the same delays in control steps and
+    the same mechanisms on); their gains, strengths and time constants may differ. While the batch steps them,
+    the batch holds their reflex history, integral, activations, torque and command (the persons' own copies
+    keep their values from :meth:`load`); :meth:`load` takes a person's state after its reset.
+
+    :param persons: the persons (one per env).
+    :raises ValueError: for persons whose steps differ in structure.
+    """
+
+    def __init__(self, persons: list[Person]) -> None:
+        if not self.batchable(persons):
+            raise ValueError("the persons' steps differ in structure (delays, mechanisms): step them one by one")
+        self.persons = list(persons)
+        n = self.num = len(self.persons)
+        first = self.persons[0]
+        self.extended, self._noisy = first.extended, first.params.motor_noise > 0
+        self._central = first.params.physiological_tremor > 0
+        self._history = first._history
+        self._delays = (first._d_short, first._d_long, first._d_slow)
+        self._errors = np.zeros((n, self._history, 4))
+        self.integral, self.act_pos, self.act_neg = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+        self.torque, self.command, self.effort = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n)
+        names = ("_positive", "_negative", "_tonic", "_ks", "_bs", "_kl", "_ki", "_kv")
+        self._pairs = {name: np.zeros((n, 2)) for name in names}
+        self._scalars = {name: np.zeros(n) for name in ("_rise", "_fall", "_kappa", "_beta", "_noise", "dt")}
+        for i in range(n):
+            self.load(i)
+
+    @staticmethod
+    def batchable(persons: list[Person]) -> bool:
+        """Whether these persons can be stepped as one batch (the same delays and mechanisms).
+
+        :param persons: the persons.
+        :returns: True when their steps share one structure.
+        """
+        def structure(p):
+            return (p._history, p._d_short, p._d_long, p._d_slow, p.extended, p.params.motor_noise > 0,
+                    p.params.physiological_tremor > 0)
+        return bool(persons) and len({structure(p) for p in persons}) == 1
+
+    def load(self, i: int, person: Person | None = None) -> None:
+        """Take person i's constants and state (after its reset; ``person`` replaces the batch's person i).
+
+        :param i: the person's index in the batch.
+        :param person: a new person for row i (None: the same one), of the batch's structure (:meth:`batchable`).
+        """
+        if person is not None:
+            self.persons[i] = person
+        p = self.persons[i]
+        for name, array in self._pairs.items():
+            array[i] = getattr(p, name)
+        for name, array in self._scalars.items():
+            array[i] = getattr(p, name)
+        if getattr(p, "_errors", None) is None:        # not reset yet
+            return
+        self._errors[i] = p._errors
+        self.integral[i], self.act_pos[i], self.act_neg[i] = p._integral, p._act_pos, p._act_neg
+        self.torque[i], self.command[i], self.effort[i] = p.torque, p.command, p.effort
+
+    def store(self, i: int) -> None:
+        """Write row i's state back into person i (who can then step alone, where the batch left off).
+
+        :param i: the person's index in the batch.
+        """
+        p = self.persons[i]
+        if getattr(p, "_errors", None) is None:
+            return
+        p._errors = self._errors[i].tolist()
+        p._integral, p._act_pos = self.integral[i].tolist(), self.act_pos[i].tolist()
+        p._act_neg = self.act_neg[i].tolist()
+        p.torque[:], p.command[:], p.effort = self.torque[i], self.command[i], float(self.effort[i])
+
+    def step(self, rows: list[int], sel: slice | np.ndarray, k: np.ndarray, state: np.ndarray,
+             intended_state: np.ndarray, drive: np.ndarray) -> np.ndarray:
+        """:meth:`Person.step` of the persons ``rows`` (each at its own step index).
+
+        :param rows: the persons stepped (indices into the batch).
+        :param sel: the same rows as an index of the batch's arrays (a slice for all).
+        :param k: their step indices since their resets, (len(rows),).
+        :param state: their sensed states (len(rows), 4).
+        :param intended_state: their intended states (ρ, ρ̇), (len(rows), 4).
+        :param drive: their tremor drives (len(rows), 2), N·m.
+        :returns: the net muscle torques (len(rows), 2), N·m (a new array; also in :attr:`torque`).
+        """
+        persons, m = self.persons, len(rows)
+        history = self._history
+        d_short, d_long, d_slow = self._delays
+        current = state - intended_state                             # float(state[i]) - float(intended[i])
+        index, errors = np.asarray(rows, dtype=np.intp), self._errors     # the ring buffers of x − ρ
+        errors[index, k % history] = current
+        short = errors[index, (k - d_short) % history]
+        long_ = errors[index, (k - d_long) % history]
+        slow = errors[index, (k - d_slow) % history]
+        ff = np.array([persons[i]._feedforward_at(kk) for i, kk in zip(rows, k.tolist())]).reshape(m, 2)
+        pairs, scalars = self._pairs, self._scalars
+        pos, neg = pairs["_positive"][sel], pairs["_negative"][sel]
+        dt = scalars["dt"][sel][:, None]
+        integral = self.integral[sel]
+        limit = np.where(integral < 0, pos, neg)
+        x = integral + pairs["_ki"][sel] * slow[:, :2] * dt
+        y = np.where(x < limit, x, limit)                            # min(limit, x)
+        low = -limit
+        integral = np.where(y > low, y, low)                         # max(-limit, ...)
+        self.integral[sel] = integral
+        command = ff - pairs["_ks"][sel] * short[:, :2] - pairs["_bs"][sel] * short[:, 2:] \
+            - pairs["_kl"][sel] * long_[:, :2]
+        if self.extended:
+            command = command - pairs["_kv"][sel] * slow[:, :2]
+        command = command - integral + drive
+        self.command[sel] = command
+        rise, fall = scalars["_rise"][sel][:, None], scalars["_fall"][sel][:, None]
+        if self.extended:
+            tonic = pairs["_tonic"][sel]
+            up, down = tonic + 0.5 * command, tonic - 0.5 * command
+            first = down < 0.0
+            second = ~first & (up < 0.0)
+            up, down = np.where(first, command, np.where(second, 0.0, up)), \
+                np.where(first, 0.0, np.where(second, -command, down))
+            e_pos, e_neg = _min1(up / pos), _min1(down / neg)
+            if self._noisy or self._central:
+                rows_drawn = [persons[i]._next_draws() for i in rows]
+            if self._noisy:
+                draws = np.array([row[:4] for row in rows_drawn]).reshape(m, 4)
+                noise = scalars["_noise"][sel][:, None]
+                e_pos = _min1(_max0(e_pos * (1.0 + noise * draws[:, 0::2])))
+                e_neg = _min1(_max0(e_neg * (1.0 + noise * draws[:, 1::2])))
+            if self._central:               # each person's own resonators (Person._central_step)
+                central = np.array([persons[i]._central_step(row) for i, row in zip(rows, rows_drawn)]).reshape(m, 4)
+                e_pos = _min1(_max0(e_pos * (1.0 + central[:, 0::2])))
+                e_neg = _min1(_max0(e_neg * (1.0 + central[:, 1::2])))
+        else:
+            e_pos = np.where(command > 0, _min1(command / pos), 0.0)
+            e_neg = np.where(command < 0, _min1(-command / neg), 0.0)
+        a = self.act_pos[sel]
+        a = a + (e_pos - a) * np.where(e_pos > a, rise, fall)
+        b = self.act_neg[sel]
+        b = b + (e_neg - b) * np.where(e_neg > b, rise, fall)
+        self.act_pos[sel], self.act_neg[sel] = a, b
+        if self.extended:
+            stiffness = scalars["_kappa"][sel][:, None] * (pos * a + neg * b)
+            out = pos * a - neg * b - stiffness * current[:, :2] - scalars["_beta"][sel][:, None] * stiffness \
+                * current[:, 2:]
+            squares = a * a + b * b
+            self.effort[sel] = (0.0 + squares[:, 0]) + squares[:, 1]
+        else:
+            out = pos * a - neg * b
+        self.torque[sel] = out
+        return out
+
+
+def _min1(x):
+    """``min(x, 1.0)`` elementwise as Python's min (x unless 1.0 < x)."""
+    return np.where(1.0 < x, 1.0, x)
+
+
+def _max0(x):
+    """``max(x, 0.0)`` elementwise as Python's max (x unless 0.0 > x)."""
+    return np.where(0.0 > x, 0.0, x)

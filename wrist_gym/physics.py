@@ -251,13 +251,14 @@ class WristPhysics:
             self._deliver(applied)
         else:
             self._apply(applied)
-            self.delivered_torque[:] = applied
+            delivered = self.delivered_torque
+            delivered[0], delivered[1] = applied[0], applied[1]
         if self._stateful_tremor:        # a tremor that reacts to the limb: one oscillator step per control step
             j = k - self._block_start
             value = self._tremor.step(self.control_dt, self.state[:2], self.state[2:])
             self._tremor_torque[j] = value
             self._tremor_list[j] = [float(value[0]), float(value[1])]
-        self._previous[:] = self.state
+        self._previous = self.state.tolist()          # (a list: after_step writes it back only if the step diverged)
 
     def apply_muscle_torque(self, m1: float, m2: float) -> None:
         """The person's muscle torques on (q1, q2) for this step, N·m.
@@ -273,12 +274,15 @@ class WristPhysics:
 
     def after_step(self) -> None:
         """State, divergence and step index after :meth:`advance`; a diverged step keeps the last finite state."""
-        self.wrist.kinematics_changed()
+        wrist = self.wrist
+        wrist.kinematics_changed()
         self.step_index += 1
-        self.wrist.read_state(self.state)
-        unstable = self._diverged()
+        values = wrist.state_values()
+        unstable = self._diverged(values)
         if unstable:
             self.state[:] = self._previous             # report the last finite state, never the reset one
+        else:
+            self.state[:] = values
         self.unstable = unstable
 
     def truncated(self) -> bool:
@@ -289,17 +293,18 @@ class WristPhysics:
         return self.unstable or self.step_index >= self.episode_steps
 
     def _warning_count(self):
-        numbers = self._warning_numbers
-        return (int(numbers[_BAD_WARNINGS[0]]) + int(numbers[_BAD_WARNINGS[1]]) + int(numbers[_BAD_WARNINGS[2]])
-                + int(numbers[_BAD_WARNINGS[3]]))
+        numbers = self._warning_numbers.tolist()
+        a, b, c, d = _BAD_WARNINGS
+        return numbers[a] + numbers[b] + numbers[c] + numbers[d]
 
-    def _diverged(self):
-        """MuJoCo's bad-state warnings (it resets the data itself), a non-finite state, or broken constraints."""
+    def _diverged(self, values):
+        """MuJoCo's bad-state warnings (it resets the data itself), a non-finite state (``values``: the 4 state
+        entries just read), or broken constraints."""
         count = self._warning_count()
         bad = count != self._warnings
         self._warnings = count
-        if not bad:
-            bad = not math.isfinite(float(self.state.sum()))
+        if not bad:                 # numpy's sum of 4 entries: the first plus the rest from −0.0
+            bad = not math.isfinite(values[0] + (((-0.0 + values[1]) + values[2]) + values[3]))
         if not bad and self.equality_rows:
             bad = max(map(abs, self._efc_pos[: self.equality_rows].tolist())) > CONSTRAINT_DIVERGENCE
         return bad
@@ -402,18 +407,20 @@ class WristPhysics:
         """
         k = self.step_index
         j = k - self._block_start
-        state = self.state
         previous = max(k - 1, 0) - self._block_start
+        # the eight (2,) entries as the rows of one new array (each row its own values: a copy of the plant's)
+        rows = np.array([self._tremor_list[previous], self._rho_list[j], self._drho_list[j], self.applied_torque,
+                         self.delivered_torque, self.wrist_torque(), self.state[:2], self.state[2:]], float)
         return {
             **(head or {}),
-            "tremor_torque": self._tremor_torque[previous].copy(),
-            "reference": self._rho[j].copy(),
-            "reference_velocity": self._drho[j].copy(),
-            "applied_torque": self.applied_torque.copy(),
-            "delivered_torque": self.delivered_torque.copy(),
-            "device_torque": np.array(self.wrist_torque(), float),
-            "angles": state[:2].copy(),
-            "velocities": state[2:].copy(),
+            "tremor_torque": rows[0],
+            "reference": rows[1],
+            "reference_velocity": rows[2],
+            "applied_torque": rows[3],
+            "delivered_torque": rows[4],
+            "device_torque": rows[5],
+            "angles": rows[6],
+            "velocities": rows[7],
             "limit_violation": self.limit_violation(),
             "unstable": bool(self.unstable),
             "time": k * self.control_dt,
@@ -521,8 +528,8 @@ class PhysicsBatch:
     Rows with ideal devices and a tremor that does not react to the limb are vectorised; the others take
     their object's own :meth:`WristPhysics.before_step`. The state read, the divergence check and (TAWE) the
     J_u solve are vectorised for all rows. After :meth:`advance`, ``rows``/``sel`` name the rows stepped and
-    ``state``, ``steps``, ``unstable``, ``applied``, ``reference`` (ρ, ρ̇ at the step's end) and ``tremor``
-    (the step's tremor torque) hold them.
+    ``state``, ``steps``, ``unstable``, ``applied``, ``reference`` (ρ, ρ̇ at the step's end), ``intended``
+    (ρ, ρ̇ at its start) and ``tremor`` (the step's tremor torque) hold them.
 
     :param physics: the physics objects, of one model, action box and timing (envs of one id and kwargs).
     :param threads: the threads that step them (None: the usable CPUs; never more than the objects).
@@ -577,6 +584,7 @@ class PhysicsBatch:
         self.unstable = np.zeros(n, dtype=bool)
         self.tremor = np.zeros((n, 2))
         self.reference = np.zeros((n, 4))
+        self.intended = np.zeros((n, 4))
         self._simple = np.zeros(n, dtype=bool)
         #: every row's sensors are ideal (the sensed state is the state)
         self.ideal_sensors = all(p.sensors.ideal for p in self.physics)
@@ -633,7 +641,7 @@ class PhysicsBatch:
         physics = self.physics
         applied = np.minimum(np.maximum(actions[sel], self._low), self._high)
         self._previous[sel] = self.state[sel]
-        tremor, reference = [], []
+        tremor, reference, intended = [], [], []
         block_steps = BLOCK_STEPS
         simple, control = self._simple, self._control
         (m0, m1) = self._motor_cols
@@ -650,8 +658,9 @@ class PhysicsBatch:
                 control[i] = p._data.ctrl
                 j = p.step_index - p._block_start
             tremor.append(p._tremor_list[j])
-            reference.append(p._rho_list[j + 1] + p._drho_list[j + 1])     # (ρ1, ρ2, ρ̇1, ρ̇2)
-        self.tremor[sel], self.reference[sel] = tremor, reference
+            intended.append(p._rho_list[j] + p._drho_list[j])             # (ρ1, ρ2, ρ̇1, ρ̇2) now
+            reference.append(p._rho_list[j + 1] + p._drho_list[j + 1])     # and at the step's end
+        self.tremor[sel], self.reference[sel], self.intended[sel] = tremor, reference, intended
         mask = simple[sel]
         if mask.all():
             self.applied[sel] = self.delivered[sel] = applied
