@@ -108,8 +108,10 @@ def test_the_suite_score_counts_a_reduction_only_within_the_caps():
 def test_the_budget_column_reads_each_method_s_card(monkeypatch):
     card = json.loads((ROOT / "controllers/tuned/damping@WristGym_WristSuppress-v1.json").read_text())
     assert report.budget("damping", "WristGym/WristSuppress-v1") == (card["budget_steps"], "tuned")
-    assert report.budget("damping", "WristGym/TAWESuppress-v1") == (None, "untuned")
-    assert report.budget("band-impedance", "WristGym/WristSuppress-v1") == (None, "untuned")
+    # band-impedance's best TAWE trial was worse than its defaults: no card ships, so it runs untuned there
+    assert not (ROOT / "controllers/tuned/band-impedance@WristGym_TAWESuppress-v1.json").exists()
+    assert report.budget("band-impedance", "WristGym/TAWESuppress-v1") == (None, "untuned")
+    assert report.budget("pd", "WristGym/WristSuppress-v1") == (None, "untuned")
     # a learned policy: its card's training env steps (policy steps × action repeat)
     policy = json.loads((ROOT / "wrist_gym/policies/sac_WristSuppress-v0.json").read_text())
     assert report.budget("sac", "WristGym/WristSuppress-v0") == (policy["training"]["control_steps"], "trained")
