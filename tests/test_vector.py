@@ -31,6 +31,31 @@ def _single_runs(env_id, n, seed, actions, **kwargs):
     return log
 
 
+def _assert_row_is_single(obs, reward, terminated, truncated, info, i, o, r, te, tr, single_info):
+    """Row i of a vector step holds the bits of the single env's step."""
+    assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
+    for key, value in single_info.items():
+        assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key
+
+
+def _steps_like_singles(vec, singles, rng, steps, bound):
+    """Step the vector env and the single envs with the same uniform(−bound, bound) actions for ``steps`` steps (a
+    single env that ended resets, as the vector env's autoreset does) and check every row; closes ``vec``."""
+    done = [False] * len(singles)
+    for _ in range(steps):
+        actions = rng.uniform(-bound, bound, (len(singles), 2))
+        obs, reward, terminated, truncated, info = vec.step(actions)
+        for i, env in enumerate(singles):
+            if done[i]:
+                o, single_info = env.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, single_info = env.step(actions[i])
+            done[i] = te or tr
+            _assert_row_is_single(obs, reward, terminated, truncated, info, i, o, r, te, tr, single_info)
+    vec.close()
+
+
 @pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")      # checks an old id on purpose
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("threads", [1, 2])
@@ -105,22 +130,7 @@ def test_vector_env_mixes_the_vectorised_and_the_per_env_path_bitwise():
     assert [p.stateful_tremor for p in vec.physics.physics] == [False, True, False]   # its own before_step
     expected = [env.reset(seed=3 + i)[0] for i, env in enumerate(singles)]
     np.testing.assert_array_equal(obs, expected)
-    rng = np.random.default_rng(2)
-    done = [False] * 3
-    for _ in range(70):
-        actions = rng.uniform(-3, 3, (3, 2))
-        obs, reward, terminated, truncated, info = vec.step(actions)
-        for i, env in enumerate(singles):
-            if done[i]:
-                o, single_info = env.reset()
-                r, te, tr = 0.0, False, False
-            else:
-                o, r, te, tr, single_info = env.step(actions[i])
-            done[i] = te or tr
-            assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
-            for key, value in single_info.items():
-                assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key
-    vec.close()
+    _steps_like_singles(vec, singles, np.random.default_rng(2), 70, 3.0)
 
 
 @pytest.mark.parametrize("env_id", ["WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/TAWESuppress-v0"])
@@ -135,9 +145,7 @@ def test_vector_env_with_device_models_equals_single_envs_bitwise(env_id):
     for k in range(45):
         obs, reward, terminated, truncated, info = vec.step(actions[k])
         for i, (o, r, te, tr, single_info) in enumerate(single[k + 1]):
-            assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
-            for key, value in single_info.items():
-                assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key
+            _assert_row_is_single(obs, reward, terminated, truncated, info, i, o, r, te, tr, single_info)
     vec.close()
 
 
@@ -155,19 +163,4 @@ def test_suppress_vector_env_with_persons_of_their_own_equals_single_envs_bitwis
     singles = [m() for m in make]
     obs, _ = vec.reset(seed=5)
     np.testing.assert_array_equal(obs, [env.reset(seed=5 + i)[0] for i, env in enumerate(singles)])
-    rng = np.random.default_rng(4)
-    done = [False] * len(singles)
-    for _ in range(90):
-        actions = rng.uniform(-2, 2, (len(singles), 2))
-        obs, reward, terminated, truncated, info = vec.step(actions)
-        for i, env in enumerate(singles):
-            if done[i]:
-                o, single_info = env.reset()
-                r, te, tr = 0.0, False, False
-            else:
-                o, r, te, tr, single_info = env.step(actions[i])
-            done[i] = te or tr
-            assert obs[i].tobytes() == o.tobytes() and reward[i] == r and (terminated[i], truncated[i]) == (te, tr)
-            for key, value in single_info.items():
-                assert np.asarray(info[key][i]).tobytes() == np.asarray(value, info[key].dtype).tobytes(), key
-    vec.close()
+    _steps_like_singles(vec, singles, np.random.default_rng(4), 90, 2.0)

@@ -310,38 +310,34 @@ class Plant:
             merged["person_kwargs"] = person
         return gymnasium.make(self.env_id, **merged)
 
+    def _probe(self, read: Callable[[Any], Any]) -> Any:
+        """``read(env.unwrapped)`` of a short, tremor-free hold env, closed after."""
+        env = self.make(tremor="none", reference="hold", episode_seconds=1.0)
+        try:
+            return read(env.unwrapped)
+        finally:
+            env.close()
+
     def passive_damping(self) -> Any:
         """The wrist's own passive damping as the env builds it.
 
         :returns: the ``damping`` of the env's plant kwargs (N·m·s/rad, a number or an (FE, RUD) pair; 0 where none)
         """
-        env = self.make(tremor="none", reference="hold", episode_seconds=1.0)
-        try:
-            return env.unwrapped.plant_kwargs.get("damping", 0.0) or 0.0
-        finally:
-            env.close()
+        return self._probe(lambda env: env.plant_kwargs.get("damping", 0.0) or 0.0)
 
     def has_device(self) -> bool:
         """Whether the plant wears a device (the exoskeleton's links and joints around the wrist).
 
         :returns: True inside TAWE
         """
-        env = self.make(tremor="none", reference="hold", episode_seconds=1.0)
-        try:
-            return getattr(env.unwrapped.physics, "exo", None) is not None
-        finally:
-            env.close()
+        return self._probe(lambda env: getattr(env.physics, "exo", None) is not None)
 
     def person_parameters(self) -> Any:
         """The person's parameters as the env builds them.
 
         :returns: ``env.unwrapped.task.person.params`` of a short, tremor-free hold env
         """
-        env = self.make(tremor="none", reference="hold", episode_seconds=1.0)
-        try:
-            return env.unwrapped.task.person.params
-        finally:
-            env.close()
+        return self._probe(lambda env: env.task.person.params)
 
 
 def wrist_torque_action(physics: Any, torque: np.ndarray) -> np.ndarray:
@@ -401,9 +397,12 @@ def run_episode(env: gymnasium.Env, seconds: float, seed: int = 0,
     return Trace(t[:n], *(columns[key][:n] for key in ("q", "dq", "rho", "drho", "muscle", "device")), ended=ended)
 
 
-def _record(plant, seconds, seed=0, **kwargs):
+def _record(plant, seconds, seed=0, env_kwargs=None, **kwargs):
+    """Run the plant for ``seconds``: the run's own arguments (torque, the sampled damper, the initial state) go to
+    :func:`run_episode`, the rest and ``env_kwargs`` (env kwargs whose names are run arguments: a passive
+    ``damping``) to the env."""
     make = {key: kwargs.pop(key) for key in list(kwargs) if key not in ("torque", "damping", "angles", "velocities")}
-    env = plant.make(episode_seconds=seconds, **make)
+    env = plant.make(episode_seconds=seconds, **make, **(env_kwargs or {}))
     try:
         return run_episode(env, seconds, seed, **kwargs)
     finally:
@@ -663,8 +662,9 @@ def voluntary(plant: Plant, settings: Settings) -> Outcome:
     return out
 
 
-def _tremor_run(plant, preset, settings, seed, damping=None):
-    trace = _record(plant, settings.tremor_seconds, seed, tremor=preset, reference="hold", damping=damping)
+def _tremor_run(plant, preset, settings, seed, damping=None, env_kwargs=None):
+    trace = _record(plant, settings.tremor_seconds, seed, env_kwargs, tremor=preset, reference="hold",
+                    damping=damping)
     keep = trace.t >= settings.settle_seconds
     return trace, keep
 
@@ -777,10 +777,10 @@ def dampers(plant: Plant, settings: Settings) -> Outcome:
     out = Outcome()
     env_id, preset = plant.env_id, settings.damper_preset
 
-    def tremor_power(damping):
+    def tremor_power(damping, env_kwargs=None):
         powers = []
         for seed in settings.seeds:
-            trace, keep = _tremor_run(plant, preset, settings, seed, damping)
+            trace, keep = _tremor_run(plant, preset, settings, seed, damping, env_kwargs)
             y = analysis.highpass(trace.q[keep] - trace.rho[keep], trace.fs)
             powers.append(float(np.mean(np.sum(y ** 2, axis=1))))
         return float(np.mean(powers))
@@ -815,18 +815,8 @@ def dampers(plant: Plant, settings: Settings) -> Outcome:
     # a passive damper in the model itself (continuous, no sensor or sampling): the metamaterial damper's kind
     passive_b = PASSIVE_DAMPER
     base_damping = np.broadcast_to(np.asarray(plant.passive_damping(), float), (2,))
-    powers = []
-    for seed in settings.seeds:
-        env = plant.make(episode_seconds=settings.tremor_seconds, tremor=preset, reference="hold",
-                         damping=tuple(float(v) for v in base_damping + passive_b))
-        try:
-            trace = run_episode(env, settings.tremor_seconds, seed)
-        finally:
-            env.close()
-        keep = trace.t >= settings.settle_seconds
-        y = analysis.highpass(trace.q[keep] - trace.rho[keep], trace.fs)
-        powers.append(float(np.mean(np.sum(y ** 2, axis=1))))
-    passive_reduction = 10.0 * math.log10(free_power / max(float(np.mean(powers)), 1e-300))
+    passive_power = tremor_power(None, {"damping": tuple(float(v) for v in base_damping + passive_b)})
+    passive_reduction = 10.0 * math.log10(free_power / max(passive_power, 1e-300))
     out.rows.append(Row(env_id, "dampers", f"passive viscous damper B = {passive_b:g} N·m·s/rad in the model (no "
                         f"sensor, no sampling): tremor-band power reduction ({preset})", passive_reduction, "dB",
                         published.VISCOUS_REDUCTION))
