@@ -348,7 +348,24 @@ class WFLC:
         return np.dot(self._tmp, self._ones_2m, out=self._out)
 
 
-class WFLCKF:
+class _WFLCDriven:
+    """What the estimators driven by a WFLC's frequency share: a ``wflc`` and a Kalman filter ``kf``."""
+
+    wflc: WFLC
+    kf: KalmanWeights
+
+    def reset(self) -> None:
+        """The WFLC (frequency, phase) and the Kalman filter back to their start."""
+        self.wflc.reset()
+        self.kf.reset()
+
+    @property
+    def frequency(self) -> np.ndarray:
+        """The WFLC's frequency ω₀ per channel, Hz."""
+        return self.wflc.frequency
+
+
+class WFLCKF(_WFLCDriven):
     """WFLC-KF [Gallego2010]: a WFLC (``harmonics`` of the fundamental in its frequency update) estimates the
     frequency; a Kalman filter estimates the Fourier coefficients of ``kf_harmonics`` sinusoids at multiples of
     it (the amplitude and phase), and is the estimate.
@@ -380,16 +397,6 @@ class WFLCKF:
         self._kx_sin, self._kx_cos = self.kf.x[:, :n], self.kf.x[:, n:]
         self._out = np.zeros(self.channels)
 
-    def reset(self) -> None:
-        """The WFLC and the Kalman filter back to their start."""
-        self.wflc.reset()
-        self.kf.reset()
-
-    @property
-    def frequency(self) -> np.ndarray:
-        """The WFLC's frequency per channel, Hz."""
-        return self.wflc.frequency
-
     def track(self, t: float, sample: np.ndarray) -> np.ndarray:
         """Adapt on one sample.
 
@@ -405,7 +412,7 @@ class WFLCKF:
         return self.kf.estimate(self._out)
 
 
-class EHWFLCKF:
+class EHWFLCKF(_WFLCDriven):
     """eHWFLC-KF after [Zhou2022]: one high-order Fourier model, the fundamental and ``harmonics`` − 1
     harmonics at multiples of an adaptive frequency ω₀; its coefficients by a Kalman filter, and ω₀ by the
     WFLC rule driven by the Kalman filter's innovation and coefficients (no separate LMS fit), normalised.
@@ -435,16 +442,6 @@ class EHWFLCKF:
         self.channels, self.band, self.harmonics = self.wflc.channels, self.wflc.band, self.wflc.harmonics
         self.kf = KalmanWeights(self.channels, 2 * self.harmonics, q, p0, shared=False)
         self._out = np.zeros(self.channels)
-
-    def reset(self) -> None:
-        """Frequency, phase and the Kalman filter back to their start."""
-        self.wflc.reset()
-        self.kf.reset()
-
-    @property
-    def frequency(self) -> np.ndarray:
-        """ω₀ per channel, Hz."""
-        return self.wflc.frequency
 
     def track(self, t: float, sample: np.ndarray) -> np.ndarray:
         """Adapt on one sample.
