@@ -137,7 +137,8 @@ def figure(outcomes: Mapping[str, Outcome], path: str | os.PathLike) -> pathlib.
             twin = ax.twinx()
             twin.semilogx(b, cost, "s--", color="C3", label="voluntary cost")
             twin.set_ylabel("voluntary cost (°)", color="C3")
-            ax.legend(loc="upper left", fontsize=7)
+            handles = ax.get_legend_handles_labels()[0] + twin.get_legend_handles_labels()[0]
+            ax.legend(handles=handles, loc="upper left", fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90, metadata={"Software": None})
