@@ -207,15 +207,15 @@ def test_train_writes_a_safe_policy_curve_and_resumes(tmp_path):
     assert meta["training"]["steps"] >= 120 and meta["model_card"]["evaluation"] and meta["curve"]
     assert meta["training"]["vec"] == "batched"                  # the default: one batched vector env
     assert meta["training"]["command"] == "wrist-gym train smoke --steps 120 --seed 0"      # reproduces this run
-    assert meta["trained_for"] == {"device": "wrist", "task": "suppress", "env_kwargs": {},
+    assert meta["trained_for"] == {"device": "wrist", "task": "suppress", "env_kwargs": {}, "hand": "human",
                                    "passive_impedance": {"stiffness": [0.992, 2.92], "damping": [0.028, 0.082]}}
-    resumed = train("smoke", out=tmp_path, steps=200, resume=True)
+    resumed = train("smoke", out=tmp_path, steps=200, resume=True, progress_bar=True)    # the bar: tqdm
     meta2 = json.loads(resumed.with_suffix(".json").read_text())
     assert meta2["training"]["steps"] >= 200 and len(meta2["curve"]) > len(meta["curve"])
     name = register_policy(resumed)
     try:
         assert controllers.controller_tasks(name) == ("suppress",)
-        env = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.2)
+        env = gymnasium.make("WristGym/WristSuppress-v1", episode_seconds=0.2)
         ctrl = controllers.make(name, env)
         obs, info = env.reset(seed=0)
         ctrl.reset(seed=0)

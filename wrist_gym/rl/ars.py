@@ -1,4 +1,4 @@
-"""Augmented Random Search (ARS V2-t, [Mania2018]) for a linear residual policy.
+"""Augmented Random Search ([Mania2018]; V1-t, or V2-t with ``normalize``) for a linear residual policy.
 
 ``wrist-gym train <an "algo": "ars" config>`` runs :func:`train_ars` (through :func:`wrist_gym.rl.train.train`). The
 policy is linear in the front end's observation (the env's observation, the history window and the base controller's
@@ -6,7 +6,9 @@ action; see :class:`wrist_gym.rl.front_end.PolicyFrontEnd`)::
 
     action = clip(W (x − μ) / σ, −1, 1)        residual torque = residual_limit · action (then high-passed)
 
-μ, σ are the running mean and standard deviation of every observation seen in training (ARS "V2"). One iteration draws
+μ, σ are the running mean and standard deviation of every observation seen in training with ``normalize`` true (ARS
+"V2"), else 0 and 1 (ARS "V1", what the shipped configs run: ``normalize = false`` in ``configs/defaults.toml``;
+their observations are already in comparable units). One iteration draws
 ``directions`` perturbations δ_k of W, runs the pair W ± ν δ_k on **the same seed** (the same patient, tremor, reference
 and noise: common random numbers, so that the pair's difference measures δ_k and not the draw), keeps the ``top``
 directions by max(r⁺, r⁻) (the "-t") and steps ``W += α / (top · σ_R) Σ_k (r⁺_k − r⁻_k) δ_k`` with σ_R the standard

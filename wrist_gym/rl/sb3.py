@@ -184,11 +184,26 @@ def train_sb3(config: dict, folder: pathlib.Path, steps: int, wall_s: float, *, 
               f"reduction {result['reduction_db']:.1f} dB ended early {result['ended_early']}", flush=True)
 
     class Budget(BaseCallback):
+        """The evaluations, the wall-time budget and the progress bar (tqdm, a core dependency: SB3's own bar
+        needs ``rich``, which the package does not depend on)."""
+
         def __init__(self):
             super().__init__()
             self.next_eval = model.num_timesteps + config["eval_every"]
+            self.bar = None
+
+        def _on_training_start(self):
+            if progress_bar:
+                from tqdm.auto import tqdm
+                self.bar = tqdm(total=steps, initial=min(model.num_timesteps, steps), unit="step", desc=name)
+
+        def _on_training_end(self):
+            if self.bar is not None:
+                self.bar.close()
 
         def _on_step(self):
+            if self.bar is not None:
+                self.bar.update(self.training_env.num_envs)
             if self.num_timesteps >= self.next_eval:
                 self.next_eval += config["eval_every"]
                 record()
@@ -198,7 +213,7 @@ def train_sb3(config: dict, folder: pathlib.Path, steps: int, wall_s: float, *, 
         record()                                         # the untrained policy (residual: ≈ the base controller)
     remaining = max(steps - model.num_timesteps, 0)
     if remaining:
-        model.learn(total_timesteps=remaining, callback=Budget(), reset_num_timesteps=False, progress_bar=progress_bar)
+        model.learn(total_timesteps=remaining, callback=Budget(), reset_num_timesteps=False)
     if state["curve"][-1]["steps"] != model.num_timesteps:
         record()
     vec.close()
