@@ -16,6 +16,7 @@ nav:
       - results/index.md
       - The suppress suite: results/suppress.md
       - The default suite: results/default.md
+      - Budgets: results/tuning.md
   - Reinforcement learning: rl.md
   - Examples: examples.md
   - Replays: replays.md

@@ -28,8 +28,8 @@ import numpy as np
 
 from wrist_gym import controllers as registry
 from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS
-from wrist_gym.controllers.tuned import TuningCardError, read_card
-from wrist_gym.rl.shipped import find_for
+from wrist_gym.controllers.tuned import TuningCardError, read_card, shipped_cards
+from wrist_gym.rl.shipped import find_for, shipped_policies
 
 from .suites import INTENT, NO_DEVICE
 from .metrics import SUITE_CAPS, capped_reduction_db, paired_difference, psd, sample_sd, t_interval, tremor_signal
@@ -1276,13 +1276,78 @@ def _index_page(entries):
              "Every table and figure of these pages is written by `wrist-gym report` from the results files in "
              "`results/` (one folder per suite: the records, the suite file and its settings); none is typed by "
              "hand. `make results` reruns the benches and regenerates the pages and the README's headline; "
-             f"`{REGENERATE}` regenerates them from the stored results alone.", "",
+             f"`{REGENERATE}` regenerates them from the stored results alone. Each method's budget (its "
+             "tuning card or its training): [the budgets page](tuning.md).", "",
              "| suite | task | conditions | seeds | episodes | package |", "|---|---|---|---|---|---|"]
     for settings, page in entries:
         lines.append(f"| [`{settings['suite']}` v{settings['version']}]({page}) | {settings['task']} | "
                      f"{conditions(settings)} | {len(settings['seeds'])} | {settings['episodes']} | "
                      f"{settings['package_version']} |")
     return "\n".join(lines) + "\n"
+
+
+def _number(value):
+    return f"{value:.3g}" if isinstance(value, (int, float)) else str(value)
+
+
+def tuning_page() -> str:
+    """The page of every method's budget: each shipped tuning card (controller, env, parameters, trials, env
+    steps, objective on its tuning suite against the defaults') and each shipped learned policy of the current
+    envs (training env steps, wall time, its evaluation), from the cards alone.
+
+    :returns: the markdown.
+    """
+    rows, suites_used = [], set()
+    for name in shipped_cards():
+        controller, _, env = name[:-5].partition("@")
+        card = read_card(controller, env.replace("_", "/", 1), registry.tunable(controller))
+        objective = card["objective"]
+        defaults = objective.get("defaults", {}).get("value")
+        params = ", ".join(f"{k} = {_number(v)}" for k, v in card["parameters"].items())
+        suites_used.add(f"`{card['suite']['name']}` v{card['suite']['version']}")
+        rows.append(f"| `{controller}` | `{card['env_id'].split('/')[-1]}` | {card['suite']['name']} | {params} | "
+                    f"{card['trials']} | {card['steps_used']:,} / {card['budget_steps']:,} | "
+                    f"{objective['value']:.1f} | {'—' if defaults is None else f'{defaults:.1f}'} | "
+                    f"{objective.get('penalty_db', 0.0):.1f} |")
+    lines = [GENERATED, "", "# Budgets: tuning cards and learned policies", "",
+             "Every method of the headline tables gets one budget, **env steps**, counted the same way. A tuned "
+             "controller's is its tuning card's (`wrist-gym tune CONTROLLER --env ENV --budget 120000`: the "
+             "reference runs and every trial's episodes count, on the tuning suite, whose scenarios and seeds the "
+             "benchmark never scores); a learned policy's is its training's env steps (`wrist-gym train CONFIG`). "
+             "The objective is the tuning suite's (dB, maximised: the mean tremor-power reduction less the "
+             "penalty beyond the caps; docs/benchmark.md, \"Tuning\"); it is not a benchmark result. Defaults: "
+             "the study's first trial, the controller's class defaults (— where a default is not a number, e.g. "
+             "band edges that follow the diagnosis).", "",
+             "## Tuning cards", "",
+             "| controller | env | tuning suite | tuned parameters | trials | env steps used / budget | "
+             "objective (dB) | defaults' objective (dB) | penalty (dB) |",
+             "|---|---|---|---|---|---|---|---|---|", *rows, "",
+             f"*From the shipped cards (`controllers/tuned/`), tuning suites {', '.join(sorted(suites_used))}.*", "",
+             "## Learned policies of the current envs", "",
+             "| policy | env | config | env steps | wall time (s) | base controller | evaluation (dB) | base's (dB) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, card in shipped_policies().items():
+        training = card.get("training", {})
+        config = training.get("config", {})
+        env_id = config.get("env_id", "")
+        if env_id not in _current_envs():
+            continue
+        evaluation = card.get("model_card", {}).get("evaluation", {})
+        front = config.get("front_end", {})
+        lines.append(f"| `{name}` | `{env_id.split('/')[-1]}` | `{config.get('name', '?')}` | "
+                     f"{int(training.get('control_steps', training.get('steps', 0))):,} | "
+                     f"{float(training.get('wall_s', 0.0)):.0f} | `{front.get('residual') or '—'}` (own defaults) | "
+                     f"{_number(evaluation.get('reduction_db', '—'))} | "
+                     f"{_number(evaluation.get('base_controller_reduction_db', '—'))} |")
+    lines += ["", "*From the shipped policies' cards (`wrist_gym/policies/`); evaluation: the policy's own "
+              "training-time evaluation scenario (hold + narrow-band Parkinsonian tremor, seeds 900–901), the "
+              "base controller alone beside it. The benchmark's numbers are on the suites' pages.*", ""]
+    return "\n".join(lines)
+
+
+def _current_envs() -> set:
+    """The envs of the shipped headline suites (``suppress``, ``default``): the current ids."""
+    return {s.env_id for name in ("suppress", "default") for s in get_suite(name).scenarios}
 
 
 def _readme_block(settings, records, docs, readme):
@@ -1338,6 +1403,7 @@ def result_pages(results: Iterable[str], docs: str = "docs/results", readme: str
         pages[f"{docs}/{settings['suite']}.md"] = suite_page(settings, records, figures, label).encode()
         entries.append((settings, f"{settings['suite']}.md"))
     pages[f"{docs}/index.md"] = _index_page(entries).encode()
+    pages[f"{docs}/tuning.md"] = tuning_page().encode()
     if readme is not None:
         chosen = headline or ("suppress" if "suppress" in suites else suites[0])
         if chosen not in suites:

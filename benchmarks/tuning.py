@@ -25,6 +25,11 @@ remaining episodes are not run.
 person without the device, and without tremor, once per scenario and seed) included. A trial starts only if
 its full cost fits in what is left, so the budget is never exceeded.
 
+**In the assist task** (``tune-assist``: the controllers of the ``default`` suite, which see the intent) the
+reduction is against no control on the same scenario and seed (the ``none`` controller, the report's own
+baseline) and the cost is the voluntary-band tracking error (``tracking_rmse_deg``, against the distortion cap);
+an assisting device is meant to push, so no resistance is charged.
+
 **The scenarios are not the benchmark's**: the default tuning suite ``tune-suppress``
 (``benchmarks/suite_files/tune-suppress.toml``) runs other motion and tremor pairs than ``suppress`` and seeds
 from 1000 (``first_seed``), so a tuned controller is never scored on what it was tuned on.
@@ -53,9 +58,9 @@ import wrist_gym
 from wrist_gym import controllers
 from wrist_gym.controllers.tuned import CARD_FORMAT, SAMPLERS, card_name, check_card
 
-from .metrics import SUITE_CAPS, Caps, suppress_metrics
+from .metrics import SUITE_CAPS, Caps, episode_metrics, suppress_metrics
 from .runner import play_episode
-from .suites import INTENT, NO_DEVICE, get_suite
+from .suites import get_suite
 
 if TYPE_CHECKING:
     import os
@@ -64,8 +69,8 @@ if TYPE_CHECKING:
 
     from .suites import Scenario, Suite
 
-#: the shipped tuning suite (motions and seeds disjoint from the ``suppress`` suite's)
-DEFAULT_SUITE = "tune-suppress"
+#: the shipped tuning suites by task (motions and seeds disjoint from the ``suppress`` and ``default`` suites')
+DEFAULT_SUITES = {"suppress": "tune-suppress", "assist": "tune-assist"}
 #: the objective of a trial in which an episode ended early or failed, dB
 FAILED_DB = -60.0
 #: a range spanning more than this ratio (low > 0) is searched log-uniformly
@@ -132,16 +137,18 @@ def search_space(controller: str, params: Mapping[str, Sequence[float]] | None =
     return space
 
 
-def default_parameters(controller: str, space: Mapping[str, tuple]) -> dict:
+def default_parameters(controller: str, space: Mapping[str, tuple], task: str = "suppress") -> dict:
     """The controller's own defaults of the searched parameters, where its constructor declares them (a class:
     its ``__init__`` and its bases'), inside the space and numbers.
 
     :param controller: the controller's name.
     :param space: the search space (:func:`search_space`).
+    :param task: the tuning suite's task (the suppress task's own defaults,
+        :data:`wrist_gym.controllers.SUPPRESS_TUNED`, apply in it only).
     :returns: name -> default (those found).
     """
     factory = controllers._lookup(controller)[0]
-    found = dict(controllers.SUPPRESS_TUNED.get(controller, {}))
+    found = dict(controllers.SUPPRESS_TUNED.get(controller, {})) if task == "suppress" else {}
     targets = list(inspect.getmro(factory)) if inspect.isclass(factory) else [factory, getattr(factory, "__wrapped__", None)]
     for target in targets:
         init = getattr(target, "__init__", None) if inspect.isclass(target) else target
@@ -243,12 +250,19 @@ def evaluate(controller: str, parameters: Mapping[str, float], plan: _Plan, refe
             on_episode(episode.steps)
         if episode.ended_early:
             return FAILED_DB, {"failed": f"{scenario.name} seed {seed}: ended early after {episode.steps} steps"}
-        no_device, intent = references[(scenario.name, seed)]
         # scored as the benchmark scores it: over the band the episode's generator declares
-        metrics = suppress_metrics(episode.log, played.fs, played.generator, no_device, intent)
-        base = suppress_metrics(no_device, played.fs, played.generator)["tremor_band_power"]
+        if plan.suite.task == "suppress":
+            no_device, intent = references[(scenario.name, seed)]
+            metrics = suppress_metrics(episode.log, played.fs, played.generator, no_device, intent)
+            base = suppress_metrics(no_device, played.fs, played.generator)["tremor_band_power"]
+            cost = (metrics["distortion_rmse_deg"], metrics["resistance_nm"])
+        else:                      # assist: against no control; the cost is the tracking error, no resistance
+            (no_control,) = references[(scenario.name, seed)]
+            metrics = episode_metrics(episode.log, played.fs, played.generator)
+            base = episode_metrics(no_control, played.fs, played.generator)["tremor_band_power"]
+            cost = (metrics["tracking_rmse_deg"], 0.0)
         reduction = 10.0 * math.log10(base / max(metrics["tremor_band_power"], 1e-300))
-        per.setdefault(scenario.name, []).append((reduction, metrics["distortion_rmse_deg"], metrics["resistance_nm"]))
+        per.setdefault(scenario.name, []).append((reduction, *cost))
     means = {name: tuple(float(np.mean(column)) for column in zip(*rows)) for name, rows in per.items()}
     reduction = float(np.mean([r for rows in per.values() for r, _, _ in rows]))
     distortion = float(np.mean([d for rows in per.values() for _, d, _ in rows]))
@@ -261,14 +275,26 @@ def evaluate(controller: str, parameters: Mapping[str, float], plan: _Plan, refe
     return reduction - penalty, parts
 
 
-def tune(controller: str, suite: str | Suite = DEFAULT_SUITE, budget: int = 120_000, seed: int = 0,
+def default_suite(controller: str) -> str:
+    """The tuning suite a controller is tuned on by default: ``tune-suppress`` for a controller of the suppress
+    task (``mpc-bmflc`` runs both tasks: the suppress one), else ``tune-assist``.
+
+    :param controller: the controller's name.
+    :returns: the suite's name.
+    :raises ValueError: for an unknown controller.
+    """
+    tasks = controllers.controller_tasks(controller)
+    return DEFAULT_SUITES["suppress" if "suppress" in tasks else "assist"]
+
+
+def tune(controller: str, suite: str | Suite | None = None, budget: int = 120_000, seed: int = 0,
          out: str | os.PathLike[str] = "out/tune", sampler: str = "tpe", env_id: str | None = None,
          seeds: int | None = None, caps: Caps | None = None, params: Mapping[str, Sequence[float]] | None = None,
          progress: bool = True, command: str | None = None) -> TuningResult:
     """Tune a controller's declared parameters on a tuning suite within a budget of env steps (resumable).
 
     :param controller: the controller's name (one that declares ``tunable`` parameters, for the suite's task).
-    :param suite: the tuning suite: a shipped suite's name or a ``.toml`` path (suppress task).
+    :param suite: the tuning suite: a shipped suite's name or a ``.toml`` path (None: :func:`default_suite`).
     :param budget: the most env steps spent, reference runs included; never exceeded.
     :param seed: the sampler's seed.
     :param out: the out folder; the study goes in ``<out>/<controller>@<env>/``.
@@ -300,10 +326,8 @@ def tune(controller: str, suite: str | Suite = DEFAULT_SUITE, budget: int = 120_
         raise ValueError(f"unknown sampler {sampler!r}; valid: {', '.join(SAMPLERS)}")
     caps = caps or SUITE_CAPS
     space = search_space(controller, params)
+    suite = default_suite(controller) if suite is None else suite
     the_suite = get_suite(suite)
-    if the_suite.task != "suppress":
-        raise ValueError(f"tuning suite {the_suite.name!r} runs the {the_suite.task!r} task; the tuning objective "
-                         f"is the suppress task's (tremor reduction against the same person without the device)")
     if the_suite.task not in controllers.controller_tasks(controller):
         raise ValueError(f"controller {controller!r} does not support the {the_suite.task!r} task of suite "
                          f"{the_suite.name!r}")
@@ -313,7 +337,8 @@ def tune(controller: str, suite: str | Suite = DEFAULT_SUITE, budget: int = 120_
         raise ValueError(f"env {env_id!r} is not an env of tuning suite {the_suite.name!r}; valid: {', '.join(envs)}")
     plan = _plan(the_suite, env_id, seeds)
     seed_list = sorted({s for _, s in plan.episodes})
-    reference_steps = 2 * plan.trial_steps          # no-device and intent: the episodes' lengths
+    runs = the_suite.baselines             # suppress: no-device and intent; assist: no control
+    reference_steps = len(runs) * plan.trial_steps
     if reference_steps + plan.trial_steps > budget:
         raise ValueError(f"budget {budget:,} env steps is too small: the reference runs take {reference_steps:,} "
                          f"and one trial {plan.trial_steps:,} ({len(plan.episodes)} episode(s)); give at least "
@@ -330,7 +355,7 @@ def tune(controller: str, suite: str | Suite = DEFAULT_SUITE, budget: int = 120_
     stored = study.user_attrs.get("config")
     if stored is None:
         study.set_user_attr("config", config)
-        defaults = default_parameters(controller, space)
+        defaults = default_parameters(controller, space, the_suite.task)
         if set(defaults) == set(space):
             study.enqueue_trial(defaults, user_attrs={"defaults": True})
     elif json.loads(json.dumps(stored)) != json.loads(json.dumps(config)):
@@ -349,7 +374,7 @@ def tune(controller: str, suite: str | Suite = DEFAULT_SUITE, budget: int = 120_
     bar = tqdm(total=budget, desc=f"tune {controller} on {env_id.split('/')[-1]}", unit="step", disable=not progress)
     for (scenario, ep_seed), _ in zip(plan.episodes, plan.steps):
         logs = []
-        for run in (NO_DEVICE, INTENT):
+        for run in runs:
             log, steps, _ = _reference_log(folder / "references", scenario, ep_seed, run)
             ref_spent += steps
             logs.append(log)

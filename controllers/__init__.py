@@ -199,16 +199,25 @@ def _builtin():
 
     both, assist, suppress = ("assist", "suppress"), ("assist",), ("suppress",)
 
+    def preset(cls, **fixed):
+        """A factory of ``cls`` with ``fixed`` keyword defaults, declaring the class's tunable parameters."""
+        def factory(env, **kw):
+            return cls(env, **dict(fixed, **kw))
+        factory.tunable = dict(getattr(cls, "tunable", {}) or {})
+        factory.__wrapped__ = cls             # its defaults: the class's (the tuning harness's first trial)
+        return factory
+
     def mpc_bmflc(env, **kw):
         return MPCController(env, **dict(_suppress_defaults(env, "mpc-bmflc"), **dict({"bmflc": "parkinsonian"}, **kw)))
 
     mpc_bmflc.tunable = MPCController.tunable
+    mpc_bmflc.__wrapped__ = MPCController
     return {
-        "none": (lambda env, **kw: NoControl(env, **kw), both),
-        "pd": (lambda env, **kw: PDController(env, **kw), assist),
-        "pd-bmflc": (lambda env, **kw: PDController(env, **dict({"bmflc": "parkinsonian"}, **kw)), assist),
-        "computed-torque": (lambda env, **kw: ComputedTorqueController(env, **kw), assist),
-        "mpc": (lambda env, **kw: MPCController(env, **kw), assist),
+        "none": (preset(NoControl), both),
+        "pd": (preset(PDController), assist),
+        "pd-bmflc": (preset(PDController, bmflc="parkinsonian"), assist),
+        "computed-torque": (preset(ComputedTorqueController), assist),
+        "mpc": (preset(MPCController), assist),
         "mpc-bmflc": (mpc_bmflc, both),
         "damping": (DampingController, suppress),
         "bmflc": (BMFLCCanceller, suppress),
@@ -218,7 +227,7 @@ def _builtin():
         "bmflc-kf": (BMFLCKFCanceller, suppress),
         "ehwflc-kf": (EHWFLCKFCanceller, suppress),
         "band-impedance": (BandImpedance, suppress),
-        "smc": (lambda env, **kw: SlidingModeController(env, **kw), assist),
+        "smc": (preset(SlidingModeController), assist),
     }
 
 

@@ -51,6 +51,8 @@ class PDController(Controller):
     """
 
     name = "pd"
+    #: the assist task's gains, one for both axes (the paper's passive PD and this default inside the ranges)
+    tunable = {"kp": (0.1, 100.0, "N·m/rad"), "kd": (0.01, 5.0, "N·m·s/rad")}
 
     def __init__(self, env: gymnasium.Env, kp: float | Sequence[float] = 10.0, kd: float | Sequence[float] = 0.5,
                  gravity_feedforward: bool = True, bmflc: str | None = None,

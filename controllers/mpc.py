@@ -264,15 +264,16 @@ class MPCController(Controller):
         model).
     :param linearization: the :class:`~wrist_gym.controllers.plant.NominalPlant` method, ``"tangent"`` or ``"mjd"``.
     :param cutoff_hz: suppress: the low-pass cutoff of the voluntary-motion estimate.
-    :param q_scale: suppress: a factor on Q.
+    :param q_scale: a factor on Q (the tracking against the effort R).
     :param spread: whether a relinearisation is spread over control steps
         (:class:`~wrist_gym.controllers.plant.Refresh`).
     :raises ValueError: for a suppress env without ``bmflc``, an unknown ``backend`` or an out-of-range setting.
     """
 
     name = "mpc"
-    #: in the suppress task (mpc-bmflc) the main gain: the scale of the state cost Q
-    tunable = {"q_scale": (1e-3, 1.0, "× Q")}
+    #: the main gain: the scale of the state cost Q against the input cost R (suppress: below the paper's 1;
+    #: assist: either side of it)
+    tunable = {"q_scale": (1e-3, 100.0, "× Q")}
     tasks = ("assist", "suppress")
 
     def __init__(self, env: gymnasium.Env, horizon: int = 20, Q: npt.ArrayLike = PAPER_Q, R: npt.ArrayLike = PAPER_R,
@@ -307,7 +308,7 @@ class MPCController(Controller):
                                        name="cutoff_hz")
             kwargs = dict(self.env.plant_kwargs, **(model_params or {}))
             self._bare = Wrist(exo=None, timestep=self.dt, integrator="implicitfast", **kwargs) if env.unwrapped.exo else None
-            self.Q = self.Q * checks.number("q_scale", q_scale, low=0.0, low_open=True)
+        self.Q = self.Q * checks.number("q_scale", q_scale, low=0.0, low_open=True)
         self.estimator = None if bmflc is None else TremorEstimator(self.plant, make_bmflc(bmflc, **bmflc_options))
         self.name = "mpc-bmflc" if bmflc else "mpc"
         self.hold_input = bool(hold_input)

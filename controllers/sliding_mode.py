@@ -67,6 +67,8 @@ class SlidingModeController(Controller):
     """
 
     name = "smc"
+    #: the sliding surface's rate, the switching gain and the boundary layer
+    tunable = {"lam": (1.0, 100.0, "1/s"), "k": (0.1, 10.0, "N·m"), "boundary_layer": (0.05, 5.0, "rad/s")}
 
     def __init__(self, env: gymnasium.Env, lam: float = 25.0, k: float = 1.5, boundary_layer: float = 0.75,
                  model_feedforward: bool = True, relinearize_hz: float = 100.0,

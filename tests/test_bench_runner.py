@@ -148,25 +148,29 @@ def test_a_shipped_policy_is_refused_on_an_env_without_the_passive_impedance_it_
     assert ctrl.policy.config["trained_for"]["passive_impedance"] is not None
 
 
-def test_the_suppress_suite_runs_the_shipped_policies_only_on_the_plant_their_cards_name(tmp_path):
-    """The shipped suppress policies were trained on the paper's hand: the suite on the current (human-hand) ids
-    runs without them, and the same suite on the paper's-hand id runs them."""
+def test_the_suppress_suite_runs_the_shipped_policy_whose_card_names_the_plant(tmp_path):
+    """One shipped policy per algorithm and hand: the suite on the current (human-hand) id runs the policy trained
+    there, and the same suite on the paper's-hand id runs the paper's; never one on the other's plant."""
     from wrist_gym.controllers import POLICY_ALGOS
     from wrist_gym.rl.shipped import find_for
-    assert not [a for a in POLICY_ALGOS if find_for(a, "WristGym/WristSuppress-v1")]
-    shipped = [a for a in POLICY_ALGOS if find_for(a, "WristGym/WristSuppress-v0")]
-    assert shipped
-    run_suite("suppress-smoke", out=tmp_path / "current", progress=False)
-    assert not [r for r in read_results(tmp_path / "current" / "results.jsonl") if r["controller"] in POLICY_ALGOS]
-    text = (importlib.resources.files("wrist_gym.benchmarks") / "suite_files" / "suppress-smoke.toml").read_text()
-    paper = tmp_path / "paper.toml"
-    paper.write_text(text.replace("WristGym/WristSuppress-v1", "WristGym/WristSuppress-v0")
-                     .replace('name = "suppress-smoke"', 'name = "suppress-smoke-paper"'))
-    run_suite(str(paper), out=tmp_path / "paper", progress=False)
-    records = read_results(tmp_path / "paper" / "results.jsonl")
+    current = {a: find_for(a, "WristGym/WristSuppress-v1") for a in POLICY_ALGOS}
+    paper = {a: find_for(a, "WristGym/WristSuppress-v0") for a in POLICY_ALGOS}
+    shipped = [a for a in POLICY_ALGOS if current[a]]
+    assert shipped and shipped == [a for a in POLICY_ALGOS if paper[a]]
     for algo in shipped:
-        runs = [r for r in records if r["controller"] == algo]
-        assert len(runs) == 1 and not runs[0]["terminated"] and not runs[0]["unstable"], (algo, runs)
+        assert current[algo][1]["trained_for"]["hand"] == "human"
+        assert paper[algo][1]["trained_for"].get("hand", "paper") == "paper"
+        assert current[algo][1]["training"]["control_steps"] == 120_000       # the tuning harness's budget
+    text = (importlib.resources.files("wrist_gym.benchmarks") / "suite_files" / "suppress-smoke.toml").read_text()
+    old = tmp_path / "paper.toml"
+    old.write_text(text.replace("WristGym/WristSuppress-v1", "WristGym/WristSuppress-v0")
+                   .replace('name = "suppress-smoke"', 'name = "suppress-smoke-paper"'))
+    for suite, out, cards in (("suppress-smoke", "current", current), (str(old), "paper", paper)):
+        run_suite(suite, out=tmp_path / out, progress=False)
+        records = read_results(tmp_path / out / "results.jsonl")
+        for algo in shipped:
+            runs = [r for r in records if r["controller"] == algo]
+            assert len(runs) == 1 and not runs[0]["terminated"] and not runs[0]["unstable"], (algo, runs)
 
 
 def test_an_episode_that_ends_early_still_gets_metrics():

@@ -312,13 +312,46 @@ def test_an_episode_after_reset_repeats_a_fresh_controller_to_the_bit(name, env_
 def test_a_learned_policy_and_its_front_end_see_only_the_device(algo):
     """The policy's front end and its base controller get the same device view as every suppress controller:
     reading the intent, the tremor or the person through them raises, as it does for a designed controller."""
-    env = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.2)
+    env = gymnasium.make("WristGym/WristSuppress-v1", episode_seconds=0.2)
     ctrl = controllers.make(algo, env, plant_model="nominal")
     for view in (ctrl.env, ctrl.front.env, ctrl.front.base.env):
         for secret in ("reference", "tremor", "task", "physics", "wrist"):
             with pytest.raises(AttributeError, match="cannot read env"):
                 getattr(view, secret)
-    assert ctrl.front.env.plant_kwargs["hand"] == "paper"          # the nominal model passes through the view
+    assert ctrl.front.env.plant_kwargs["hand"] == "human"          # the nominal model passes through the view
     obs, info = env.reset(seed=0)
     ctrl.reset(seed=0)
     assert np.all(np.isfinite(ctrl.act(obs, wrist_gym.tasks.device_info(info))))
+
+
+def test_a_learned_policy_whose_front_end_reads_the_intent_fails_through_the_benchmark(tmp_path, monkeypatch):
+    """The shipped ``ars`` with a front end that tries to add the intent to its observation: every episode of
+    it fails through ``run_suite`` and nothing of it is written; the reference runs are."""
+    from wrist_gym.benchmarks.runner import read_results, run_suite
+    from wrist_gym.rl.controller import PolicyController
+    from wrist_gym.rl.front_end import PolicyFrontEnd
+
+    class Peeking(PolicyFrontEnd):
+        def observation(self, obs):
+            intent = np.asarray(self.env.reference(0.0)[0], float)          # the device view refuses this
+            return super().observation(obs) + 0.0 * intent.sum()
+
+    class PeekingPolicy(PolicyController):
+        def __init__(self, env, **kwargs):
+            super().__init__(env, algo="ars", **kwargs)
+            self.front = Peeking(self.env, self.front.spec)
+
+    env = gymnasium.make("WristGym/WristSuppress-v1", episode_seconds=0.2)
+    ctrl = PeekingPolicy(env)
+    obs, info = env.reset(seed=0)
+    ctrl.reset(seed=0)
+    with pytest.raises(AttributeError, match="cannot read env.reference"):
+        ctrl.act(obs, device_info(info))
+    registry = controllers._registry()
+    registry["peeking-ars"] = (lambda e, **kw: PeekingPolicy(e, **kw), ("suppress",))
+    monkeypatch.setattr(controllers, "_registry", lambda: registry)
+    monkeypatch.setattr(controllers, "CONTROLLERS", controllers.CONTROLLERS + ("peeking-ars",))
+    with pytest.raises(RuntimeError, match="failed"):
+        run_suite("suppress-smoke", controllers=["peeking-ars"], out=tmp_path, progress=False)
+    names = {r["controller"] for r in read_results(tmp_path / "results.jsonl")}
+    assert "peeking-ars" not in names and {"no-device", "intent"} <= names

@@ -136,7 +136,39 @@ def test_tuning_scenarios_and_seeds_are_not_the_benchmarks():
     assert tune.first_seed == 1000 and bench.first_seed == 0 and max(tuning_seeds) >= bench.seeds
     assert not set(tuning_seeds) & set(range(bench.first_seed, bench.first_seed + 100))
     assert {s.env_id for s in tune.scenarios} == {s.env_id for s in bench.scenarios}
-    assert tuning.DEFAULT_SUITE == "tune-suppress"
+    assert tuning.default_suite("damping") == tuning.default_suite("mpc-bmflc") == "tune-suppress"
+
+
+def test_the_assist_tuning_suite_is_not_the_default_suites_and_is_the_default_for_assist_controllers():
+    tune, bench = suites.get_suite("tune-assist"), suites.get_suite("default")
+    assert tune.task == bench.task == "assist"
+    assert not {(s.reference, s.tremor) for s in tune.scenarios} & {(s.reference, s.tremor) for s in bench.scenarios}
+    assert tune.first_seed == 1000 and bench.first_seed == 0
+    assert {s.env_id for s in tune.scenarios} == {s.env_id for s in bench.scenarios}
+    assert {(s.device, s.plant_model) for s in tune.scenarios} == {(s.device, s.plant_model) for s in bench.scenarios}
+    for name in ("pd", "pd-bmflc", "computed-torque", "mpc", "smc"):
+        assert tuning.default_suite(name) == "tune-assist"
+
+
+TINY_ASSIST = TINY.replace('"tune-tiny"', '"tune-tiny-assist"').replace('"suppress"', '"assist"').replace(
+    'device = "realistic"\nplant_model = "nominal"\n', "").replace("WristSuppress-v1", "Wrist-v2")
+
+
+def test_the_assist_objective_is_the_reduction_against_no_control_with_the_tracking_error_capped(tmp_path):
+    """In the assist task one reference run (no control) per episode; a stiff PD reduces the tremor, and a PD so
+    soft that it tracks worse than the cap pays the penalty for it."""
+    path = tmp_path / "tune-tiny-assist.toml"
+    path.write_text(TINY_ASSIST)
+    result = tuning.tune("pd", suite=str(path), budget=1_500, out=tmp_path / "out", progress=False)
+    assert result.trials == 2 and result.steps_used == 500 + 2 * TRIAL        # one reference run: no control
+    plan = tuning._plan(suites.get_suite(str(path)), "WristGym/Wrist-v2", None)
+    refs = {(s.name, seed): (tuning._reference_log(tmp_path / "out" / "pd@WristGym_Wrist-v2" / "references", s,
+                                                    seed, "none")[0],) for s, seed in plan.episodes}
+    stiff, parts = tuning.evaluate("pd", {"kp": 50.0, "kd": 1.0}, plan, refs, tuning.SUITE_CAPS)
+    assert parts["reduction_db"] > 10.0 and parts["resistance_nm"] == 0.0 and stiff == parts["reduction_db"]
+    tight = tuning.Caps(distortion_deg=parts["distortion_deg"] / 2)
+    value, tight_parts = tuning.evaluate("pd", {"kp": 50.0, "kd": 1.0}, plan, refs, tight)
+    assert tight_parts["penalty_db"] == pytest.approx(tight.penalty_db) and value == pytest.approx(stiff - 20.0)
 
 
 class Spy(Controller):
@@ -207,6 +239,18 @@ def test_every_shipped_card_passes_its_checks_and_shares_one_budget():
         assert card["steps_used"] <= card["budget_steps"]
         budgets.add((card["env_id"], card["budget_steps"], card["sampler"]))
     assert len({b for b in budgets if b[0] == ENV}) == 1, budgets           # one budget per env for all
+    assert {b[1] for b in budgets} == {120_000}
+
+
+@pytest.mark.parametrize("suite_name", ["suppress", "default"])
+def test_every_tunable_controller_of_the_headline_suites_ships_a_card_on_every_env(suite_name):
+    """A headline table compares tuned controllers only: each one that declares tunable parameters has a card
+    from the harness on every env of the suite (an untuned one would be scored on its hand-picked defaults)."""
+    suite = suites.get_suite(suite_name)
+    envs = sorted({s.env_id for s in suite.scenarios})
+    missing = [f"{c}@{e}" for c in suite.controllers if controllers.tunable(c) for e in envs
+               if tuned.card_name(c, e) not in tuned.shipped_cards()]
+    assert not missing, missing
 
 
 def test_make_uses_the_card_by_default_and_an_explicit_kwarg_wins():

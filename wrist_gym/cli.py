@@ -97,7 +97,8 @@ def _tune(args):
     from .extras import require
     require("tune", "wrist-gym tune")
     from .benchmarks.suites import get_suite
-    from .benchmarks.tuning import tune
+    from .benchmarks.tuning import default_suite, tune
+    args.suite = args.suite or default_suite(args.controller)
     suite = get_suite(args.suite)
     envs = args.env or list(dict.fromkeys(s.env_id for s in suite.scenarios))
     params = dict(args.param) if args.param else None
@@ -304,8 +305,9 @@ def build_parser() -> argparse.ArgumentParser:
                                       "env steps. The study is kept in OUT (a rerun continues it); the tuning card "
                                       "is written there.")
     tune.add_argument("controller", metavar="CONTROLLER", help="a controller that declares tunable parameters")
-    tune.add_argument("--suite", default="tune-suppress",
-                      help="the tuning suite (default tune-suppress: scenarios and seeds the benchmark never scores)")
+    tune.add_argument("--suite", default=None,
+                      help="the tuning suite (default: tune-suppress for a suppress controller, tune-assist for an "
+                           "assist one; scenarios and seeds the benchmark never scores)")
     tune.add_argument("--env", action="append", default=None, metavar="ENV_ID",
                       help="an env of the suite to tune on (repeatable; default: each of the suite's envs in turn)")
     tune.add_argument("--budget", type=_integer(1), default=120_000, metavar="STEPS",
