@@ -57,6 +57,7 @@ results: venv
 
 results-pages: venv
 	$(BIN)/wrist-gym report results --docs docs/results --readme README.md
+	$(BIN)/python -m studies.policy_cards
 
 # the docs site (docs/, mkdocs.yml), strict: a warning fails the build (a test of make test builds it too)
 docs: venv

@@ -922,6 +922,54 @@ def suite_score(records: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def policy_benchmark(settings: dict[str, Any], records: list[dict[str, Any]], controller: str, env_id: str,
+                     against: str) -> dict[str, Any]:
+    """A learned policy's benchmark for its model card, from a suite's results: per scenario of its env the
+    mean reduction (dB), the episodes that ended early and the mean distortion (assist: tracking error), and
+    where it fails: the scenarios over the suite's distortion cap, those it ended early in, and those where it
+    reduces the tremor less than ``against`` (a tuned designed controller of the same suite), by the mean over
+    seeds.
+
+    :param settings: the results folder's settings (:func:`load_results`)
+    :param records: its records
+    :param controller: the policy's name in the records (``ars``, ``sac``)
+    :param env_id: the env it was trained on
+    :param against: the controller it is compared with
+    :returns: ``{"command", "seeds", "scenarios": {name: {reduction_db, ended_early, distortion_deg}},
+        "fails": a sentence}``
+    """
+    group = [r for r in with_reduction(records) if r["env_id"] == env_id]
+    task = _task(group)
+    cap = SUITE_CAPS.distortion_deg
+    scenarios, over, ended, behind = {}, [], [], []
+    for scenario in dict.fromkeys(r["scenario"] for r in group if r["controller"] == controller):
+        mine = [r for r in group if r["controller"] == controller and r["scenario"] == scenario]
+        theirs = [r for r in group if r["controller"] == against and r["scenario"] == scenario]
+        name = scenario.split(":", 1)[-1]
+        reductions = [r["reduction_db"] for r in mine if r["reduction_db"] is not None]
+        costs = [_cost(r, task)[0] for r in mine if _cost(r, task)[0] is not None]
+        early = sum(_ended_early(r) for r in mine)
+        entry = {"reduction_db": round(float(np.mean(reductions)), 2) if reductions else None,
+                 "ended_early": f"{early}/{len(mine)}",
+                 "distortion_deg": round(float(np.mean(costs)), 3) if costs else None}
+        scenarios[name] = entry
+        if entry["distortion_deg"] is not None and entry["distortion_deg"] > cap:
+            over.append(f"{name} ({entry['distortion_deg']:.1f}°)")
+        if early:
+            ended.append(f"{name} ({early}/{len(mine)})")
+        other = [r["reduction_db"] for r in theirs if r["reduction_db"] is not None]
+        if entry["reduction_db"] is not None and other and entry["reduction_db"] < float(np.mean(other)):
+            behind.append(f"{name} ({entry['reduction_db']:.1f} vs {float(np.mean(other)):.1f} dB)")
+    words = [f"over the {cap:g}° distortion cap on {', '.join(over)}" if over else "",
+             f"ended early on {', '.join(ended)}" if ended else "",
+             f"below `{against}` on {', '.join(behind)}" if behind else ""]
+    fails = "; ".join(w for w in words if w) or f"nowhere in the suite: within the cap and at least `{against}`"
+    seeds = sorted({r["seed"] for r in group})
+    return {"command": settings["command"], "suite": f"{settings['suite']} v{settings['version']}",
+            "seeds": len(seeds), "scenarios": scenarios,
+            "fails": f"{settings['suite']} v{settings['version']}, {len(seeds)} seed(s), {conditions(settings)}: {fails}"}
+
+
 def rank(values: dict[str, dict[Any, float | None]]) -> list[dict[str, Any]]:
     """Methods ranked by their mean, each with its paired difference (:func:`.metrics.paired_difference`, over the
     keys both hold: the same scenario and seed) against the best, the best's against the runner-up.

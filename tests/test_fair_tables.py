@@ -108,13 +108,14 @@ def test_the_suite_score_counts_a_reduction_only_within_the_caps():
 def test_the_budget_column_reads_each_method_s_card(monkeypatch):
     card = json.loads((ROOT / "controllers/tuned/damping@WristGym_WristSuppress-v1.json").read_text())
     assert report.budget("damping", "WristGym/WristSuppress-v1") == (card["budget_steps"], "tuned")
-    # band-impedance's best TAWE trial was worse than its defaults: no card ships, so it runs untuned there
-    assert not (ROOT / "controllers/tuned/band-impedance@WristGym_TAWESuppress-v1.json").exists()
-    assert report.budget("band-impedance", "WristGym/TAWESuppress-v1") == (None, "untuned")
+    # a controller on an env without its card runs untuned there (pd has cards in the assist task only)
     assert report.budget("pd", "WristGym/WristSuppress-v1") == (None, "untuned")
-    # a learned policy: its card's training env steps (policy steps × action repeat)
-    policy = json.loads((ROOT / "wrist_gym/policies/sac_WristSuppress-v0.json").read_text())
-    assert report.budget("sac", "WristGym/WristSuppress-v0") == (policy["training"]["control_steps"], "trained")
+    assert report.budget("pd", "WristGym/Wrist-v2")[1] == "tuned"
+    # a learned policy: its card's training env steps (policy steps × action repeat), the tuned controllers' budget
+    policy = json.loads((ROOT / "wrist_gym/policies/sac_WristSuppress-v1.json").read_text())
+    assert policy["training"]["steps"] * policy["front_end"]["action_repeat"] == policy["training"]["control_steps"]
+    assert report.budget("sac", "WristGym/WristSuppress-v1") == (card["budget_steps"], "trained")
+    assert report.budget("sac", "WristGym/Wrist-v2") == (None, "no card")       # no SAC policy for assist ships
     assert report.budget("policy:mine", "WristGym/WristSuppress-v0") == (None, "no card")
     # the headline's column is what the card says: a card of another budget shows that budget
     keys = [("S:0", 0), ("S:0", 1)]

@@ -290,12 +290,15 @@ def test_the_oscillator_varies_across_seeds_around_its_nominal_values_on_the_hum
 
 
 # --- shipped policies name their plant ---------------------------------------------------------------------
-@pytest.mark.parametrize("algo, env_id", [("sac", BARE), ("ars", "WristGym/Wrist-v2")])
-def test_shipped_policies_refuse_the_human_hand(algo, env_id):
+def test_shipped_policies_run_only_on_the_hand_they_were_trained_on():
+    """A human-hand id runs the policy trained on the human hand; where none was (SAC in the assist task) the
+    paper's-hand policy is refused, naming both hands."""
     pytest.importorskip("torch")
-    env = gymnasium.make(env_id)
+    for algo, env_id in (("sac", BARE), ("ars", BARE), ("ars", "WristGym/Wrist-v2")):
+        ctrl = controllers.make(algo, gymnasium.make(env_id))
+        assert ctrl.policy.config["trained_for"]["hand"] == "human", (algo, env_id)
     with pytest.raises(ValueError, match="hand human") as error:
-        controllers.make(algo, env)
+        controllers.make("sac", gymnasium.make("WristGym/Wrist-v2"))
     assert "hand paper" in str(error.value)
 
 

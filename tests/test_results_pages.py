@@ -239,3 +239,14 @@ def test_export_writes_a_results_folder_that_the_pages_read(tmp_path):
     shutil.rmtree(bench)
     with pytest.raises(ValueError, match="out: .* has no results.jsonl"):
         report.export_results(bench, tmp_path / "again")
+
+
+def test_the_learned_policies_cards_say_what_the_tracked_results_measured():
+    """Each shipped policy of the current ids carries its benchmark and where it fails, as
+    ``python -m studies.policy_cards`` derives them from the tracked results (never typed into a card)."""
+    import subprocess
+    import sys
+    result = subprocess.run([sys.executable, "-m", "studies.policy_cards", "--check"], cwd=ROOT,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "ars_WristSuppress-v1:" in result.stdout and "sac_TAWESuppress-v1:" in result.stdout

@@ -80,7 +80,7 @@ def test_every_shipped_card_records_what_its_training_config_trains_for_and_the_
         assert config["name"] in names() and get_config(config["name"]) == config       # the config it names
         _assert_command_reproduces(card["training"])
         tf = card["trained_for"]
-        key = (card["algo"], tf["device"], tf["task"], json.dumps(tf["passive_impedance"]))
+        key = (card["algo"], tf["device"], tf["task"], json.dumps(tf["passive_impedance"]), tf.get("hand", "paper"))
         assert key not in seen, f"two shipped policies for {key}"            # the lookup is unambiguous
         seen.add(key)
     devices = {(c["trained_for"]["device"], c["trained_for"]["task"]) for c in shipped.values()}
@@ -118,10 +118,10 @@ def test_the_lookup_follows_the_plant_not_the_id():
     assert controllers.controller_tasks("ars") == ("assist", "suppress")
 
 
-def test_the_shipped_policies_fit_the_paper_hand_scenarios_and_no_human_hand_one():
-    """The shipped policies were trained on the paper's hand: every scenario of the shipped suites on the paper's-hand
-    ids gets its device's policy (each patient's own impedance included), and no scenario of the current
-    (human-hand) suites gets one."""
+def test_every_scenario_of_the_headline_suites_gets_the_policy_of_its_own_plant():
+    """Every scenario of the shipped suites on the current (human-hand) ids gets the policy trained on the human
+    hand for its device and task (each patient's own impedance and body included), trained on the tuning
+    budget; the same scenarios on the paper's-hand ids get the paper's-hand policies, never one of the other."""
     from wrist_gym.benchmarks.suites import get_suite
     paper = {"WristGym/Wrist-v2": "WristGym/Wrist-v1", "WristGym/TAWE-v2": "WristGym/TAWE-v1",
              "WristGym/WristSuppress-v1": "WristGym/WristSuppress-v0",
@@ -129,14 +129,19 @@ def test_the_shipped_policies_fit_the_paper_hand_scenarios_and_no_human_hand_one
     for name in ("default", "suppress", "population"):
         suite = get_suite(name)
         for scenario in suite.scenarios:
-            for algo in ("ars", "sac"):
+            algos = ("ars", "sac") if suite.task == "suppress" else ("ars",)
+            for algo in algos:
                 env_id, kwargs, _ = scenario.run_spec(algo)
-                assert find_for(algo, env_id, kwargs) is None, (name, env_id, algo)
+                found = find_for(algo, env_id, kwargs)
+                assert found is not None, (name, env_id, algo)
+                assert found[1]["trained_for"]["hand"] == "human" and found[1]["task"] == suite.task
+                assert found[1]["training"]["control_steps"] == 120_000
                 kwargs = {k: v for k, v in kwargs.items() if k not in ("body_mass", "hand_length")}
-                found = find_for(algo, paper[env_id], kwargs)
-                assert found is not None, (name, paper[env_id], algo)
-                made_for, what = found[1]["trained_for"], trained_for.of_make(paper[env_id], kwargs)
+                old = find_for(algo, paper[env_id], kwargs)
+                assert old is not None and old[1]["trained_for"].get("hand", "paper") == "paper", (name, algo)
+                made_for, what = old[1]["trained_for"], trained_for.of_make(paper[env_id], kwargs)
                 assert made_for["device"] == what["device"] and made_for["task"] == what["task"] == suite.task
+    assert find_for("sac", "WristGym/Wrist-v2") is None          # no SAC assist policy on the human hand
 
 
 def _copy_policy(tmp_path, name="ars_Wrist-v0"):
