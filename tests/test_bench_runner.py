@@ -26,8 +26,8 @@ def test_smoke_suite_through_the_console_script(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "| Wrist-v2:hold+narrowband-parkinsonian | mpc |" in result.stdout
     records = read_results(tmp_path / "results.jsonl")
-    # the shipped policies' cards name the paper's hand: on the current (human-hand) id they do not run
-    assert sorted(r["controller"] for r in records) == ["mpc", "none", "pd"]
+    # the suite's controllers, and the shipped policy trained for this plant (ARS on the human hand, assist)
+    assert sorted(r["controller"] for r in records) == ["ars", "mpc", "none", "pd"]
     by_name = {r["controller"]: r for r in records}
     # the controllers really suppress tremor relative to no control (narrow-band tremor: ~9 dB for the MPC)
     assert by_name["mpc"]["tremor_band_power"] < 0.3 * by_name["none"]["tremor_band_power"]
