@@ -295,7 +295,8 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None) -> None
         lines.append(f"| `{env_id}` | {v['vector']:.0f} | {v['sync']:.0f} | {v['vector'] / v['sync']:.2f} |")
     lines += ["", "## Where the physics' time goes: the integrator", "",
               f"Raw `mj_step` per second of each id's own model (timestep 1 ms), with its integrator and with "
-              f"`implicitfast` on a copy, beside `InvertedDoublePendulum-v5`'s ({idp_physics['integrator']}, "
+              f"`implicitfast` on a copy (a fresh `MjData` at the env's initial posture, so the rates differ a "
+              f"little from the bound above), beside `InvertedDoublePendulum-v5`'s ({idp_physics['integrator']}, "
               f"frame skip {idp_physics['frame_skip']}: {idp_physics['rate']:.0f} mj_step/s, "
               f"{idp_physics['rate'] / idp_physics['frame_skip']:.0f} env steps/s of physics). RK4 evaluates "
               "the dynamics four times a step; the current ids keep it (their validation, tuning cards and "
