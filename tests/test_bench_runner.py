@@ -22,8 +22,9 @@ def test_cli_help_for_every_command():
 
 def test_smoke_suite_through_the_console_script(tmp_path):
     result = subprocess.run([sys.executable, "-m", "wrist_gym.cli", "bench", "--suite", "smoke", "--out",
-                             str(tmp_path)], capture_output=True, text=True, timeout=300)
+                             str(tmp_path), "--no-progress"], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
+    assert "episodes:" not in result.stderr                     # --no-progress: no bar
     assert "| Wrist-v2:hold+narrowband-parkinsonian | mpc |" in result.stdout
     records = read_results(tmp_path / "results.jsonl")
     # the suite's controllers, and the shipped policy trained for this plant (ARS on the human hand, assist)

@@ -74,7 +74,7 @@ def _bench(args):
     _add_plugin_paths(args.plugin_path)
     run_suite(args.suite, controllers=args.controllers, seeds=args.seeds, jobs=args.jobs, out=args.out,
               record=args.record, executor=args.executor, address=args.address, record_filter=args.record_filter,
-              policies=args.policy, episode_timeout_s=args.episode_timeout,
+              policies=args.policy, episode_timeout_s=args.episode_timeout, progress=not args.no_progress,
               **({} if args.max_episodes is None else {"max_episodes": args.max_episodes}))
 
 
@@ -110,10 +110,12 @@ def _tune(args):
                       sampler=args.sampler, env_id=env_id, params=params, progress=not args.no_progress,
                       command=command)
         values = ", ".join(f"{k}={v:.4g}" for k, v in result.parameters.items())
+        cost = (f"distortion {result.objective['distortion_deg']:.2f} deg, resistance "
+                f"{result.objective['resistance_nm']:.3f} N·m" if suite.task == "suppress"
+                else f"tracking error {result.objective['distortion_deg']:.2f} deg")
         print(f"{args.controller} on {env_id}: {values}; objective {result.objective['value']:.2f} dB "
-              f"(reduction {result.objective['reduction_db']:.2f} dB, distortion "
-              f"{result.objective['distortion_deg']:.2f} deg, resistance {result.objective['resistance_nm']:.3f} "
-              f"N·m); {result.steps_used:,} of {result.budget_steps:,} env steps, {result.trials} trials")
+              f"(reduction {result.objective['reduction_db']:.2f} dB, {cost}); {result.steps_used:,} of "
+              f"{result.budget_steps:,} env steps, {result.trials} trials")
         print(f"card: {result.card_path} (copy it into controllers/tuned/ to ship it)")
 
 
@@ -281,6 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
                             ".zip; read without unpickling) to run as controller policy:<file stem>; repeatable")
     bench.add_argument("--seeds", type=_integer(1), default=None, help="seeds per scenario, >= 1 (default: the suite's)")
     bench.add_argument("--jobs", type=_integer(1), default=1, help="parallel worker processes, >= 1")
+    bench.add_argument("--no-progress", action="store_true", help="no progress bar (as tune and train)")
     bench.add_argument("--episode-timeout", type=_seconds, default=600.0, metavar="S",
                        help="wall-clock budget of one episode in seconds, finite and > 0 (default 600): an episode "
                             "past it is stopped and reported as failed, and the run goes on")
@@ -301,9 +304,9 @@ def build_parser() -> argparse.ArgumentParser:
     tune = sub.add_parser("tune", help="tune a controller's declared parameters on a tuning suite (Optuna; resumable)",
                           description="Search the controller's declared tunable parameters (Optuna) for the best "
                                       "mean tremor reduction (dB) on the tuning suite's scenarios, with a penalty "
-                                      "beyond the caps on voluntary distortion and resistance, within a budget of "
-                                      "env steps. The study is kept in OUT (a rerun continues it); the tuning card "
-                                      "is written there.")
+                                      "beyond the caps on voluntary distortion and resistance (assist: on the "
+                                      "tracking error), within a budget of env steps. The study is kept in OUT (a "
+                                      "rerun continues it); the tuning card is written there.")
     tune.add_argument("controller", metavar="CONTROLLER", help="a controller that declares tunable parameters")
     tune.add_argument("--suite", default=None,
                       help="the tuning suite (default: tune-suppress for a suppress controller, tune-assist for an "
