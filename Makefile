@@ -36,12 +36,13 @@ bench-assist: venv
 # each suite's bench runs from scratch in out/results/<suite> (stale episodes of an older plant or controller are
 # never reused; RESUME=1 keeps that folder, to continue a bench that was stopped), is exported to results/<suite>,
 # then every page is regenerated. results-pages: the pages alone, from the tracked results files.
-RESULTS_SUITES ?= suppress default
+RESULTS_SUITES ?= suppress default assist-realistic
 RESULTS_SEEDS ?= 3
 RESULTS_JOBS ?= 2
 # a suite's own seed count where RESULTS_SEEDS is too slow (RESULTS_SEEDS_<suite> ?= N). On 2 shared cores,
 # suppress with 3 seeds takes about 25 min; default (MPC on TAWE) about 12 min a seed, so 2 seeds here
 RESULTS_SEEDS_default ?= 2
+RESULTS_SEEDS_assist-realistic ?= 2
 
 define bench_results
 	[ -n "$(RESUME)" ] || rm -rf out/results/$(1)

@@ -16,6 +16,7 @@ nav:
       - results/index.md
       - The suppress suite: results/suppress.md
       - The default suite: results/default.md
+      - The assist suite on a realistic device: results/assist-realistic.md
       - Budgets: results/tuning.md
   - Reinforcement learning: rl.md
   - Examples: examples.md

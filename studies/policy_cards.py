@@ -1,6 +1,7 @@
 """Fill the model cards of the shipped learned policies of the current ids from the tracked results: their
-benchmark per scenario and where they fail (over the distortion cap, ended early, below a tuned designed
-controller), as :func:`wrist_gym.benchmarks.report.policy_benchmark` reads them.
+benchmark per scenario (the headline suite of their task) and where they fail in every tracked suite that ran
+them (over the distortion cap, ended early, below a tuned designed controller), as
+:func:`wrist_gym.benchmarks.report.policy_benchmark` reads them.
 
     python -m studies.policy_cards [--results results] [--check]
 
@@ -20,6 +21,8 @@ from wrist_gym.rl.shipped import shipped_policies
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 #: the tuned designed controller each task's policies are compared with: the simplest tuned law of the task
 AGAINST = {"suppress": "damping", "assist": "pd"}
+#: the suite whose per-scenario numbers a card holds (every suite that ran the policy adds where it fails)
+HEADLINE = {"suppress": "suppress", "assist": "default"}
 
 
 def main(argv=None) -> int:
@@ -36,11 +39,12 @@ def main(argv=None) -> int:
                                                                           x["controller"] == algo for x in r)]
         if not found:
             continue
-        settings, records = found[0]
-        bench = report.policy_benchmark(settings, records, algo, env_id, AGAINST[task])
+        found.sort(key=lambda pair: pair[0]["suite"] != HEADLINE[task])     # the headline suite's first
+        benches = [report.policy_benchmark(s, r, algo, env_id, AGAINST[task]) for s, r in found]
+        bench = benches[0]
+        fails = " | ".join(b.pop("fails") for b in benches)
         path = folder / f"{name}.json"
         data = json.loads(path.read_text())
-        fails = bench.pop("fails")
         new = dict(data, model_card=dict(data["model_card"], benchmark=bench, fails=fails))
         if new != data:
             stale.append(name)
