@@ -1,4 +1,5 @@
 """What the device really knows and can do: stochastic tremor, sensors, actuator, cuff, nominal models."""
+import hashlib
 import math
 
 import gymnasium
@@ -10,6 +11,7 @@ import wrist_gym  # noqa: F401
 from wrist_gym import controllers
 from wrist_gym.devices import Actuator, Cuff, Sensors
 from wrist_gym.parameters import PAPER_NOMINAL_PATIENT as NOMINAL_PATIENT   # the paper-hand ids
+from wrist_gym.tasks import device_info
 from wrist_gym.tremor import NarrowbandTremor, make_tremor
 
 FS = 500.0
@@ -208,3 +210,28 @@ def test_tawe_angles_come_from_the_encoders_forward_kinematics():
     quantised = gymnasium.make("WristGym/TAWE-v1", sensors={"latency_steps": 0})
     obs, info = quantised.reset(seed=0)
     assert 0 < np.abs(obs[:2] - info["angles"]).max() < 2e-3        # a few encoder counts through J_u
+
+
+#: sha256 (first 16 hex digits) of 1500 control steps under the realistic sensors, actuator and cuff (obs,
+#: reward, device and delivered torque), recorded before the actuator and cuff stepped in Python floats
+DEVICE_GOLDEN = {"WristGym/WristSuppress-v1": "cab444060290cf66", "WristGym/TAWESuppress-v1": "128286c9f3fee27f",
+                 "WristGym/Wrist-v2": "187c0be6bdeb5529"}
+
+
+@pytest.mark.parametrize("env_id", sorted(DEVICE_GOLDEN))
+def test_the_realistic_device_chain_keeps_its_bits(env_id):
+    """The device models' arithmetic (per axis, in floats) gives the trajectories it gave over (2,) arrays."""
+    env = gymnasium.make(env_id, episode_seconds=3.0, sensors="realistic", actuator="realistic", cuff="realistic",
+                         tremor="narrowband-parkinsonian", reference="quasiperiodic")
+    suppress = "Suppress" in env_id
+    ctrl = controllers.make("damping" if suppress else "pd", env, tuned=False)
+    obs, info = env.reset(seed=3)
+    ctrl.reset(seed=3)
+    digest = hashlib.sha256()
+    for _ in range(1500):
+        obs, reward, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info) if suppress else info))
+        for value in (obs, reward, info["device_torque"], info["delivered_torque"]):
+            digest.update(np.asarray(value, float).tobytes())
+        if terminated or truncated:
+            break
+    assert digest.hexdigest()[:16] == DEVICE_GOLDEN[env_id]

@@ -229,27 +229,34 @@ class Actuator:
         """Start an episode: the delay line, the rate limiter and the lag at zero torque."""
         if self.ideal:
             return
-        self._queue = [np.zeros(2) for _ in range(int(self.spec["delay_steps"]) + 1)]
+        self._queue = [(0.0, 0.0) for _ in range(int(self.spec["delay_steps"]) + 1)]
         self._head = 0
-        self._limited = np.zeros(2)
-        self._output = np.zeros(2)
+        self._limited = (0.0, 0.0)
+        self._output = (0.0, 0.0)
         tau = self.spec["time_constant"]
         self._alpha = 1.0 - math.exp(-self.dt / tau) if tau > 0 else 1.0
 
     def __call__(self, command):
         if self.ideal:
             return command
+        # per axis in Python floats: the same IEEE operations as over (2,) arrays (np.clip is min(max(x, lo), hi))
         n = len(self._queue)
-        self._queue[self._head] = np.array(command, float)
+        c0, c1 = (float(v) for v in command)
+        self._queue[self._head] = (c0, c1)
         self._head = (self._head + 1) % n
-        delayed = self._queue[self._head]
-        step = self.spec["rate_limit"] * self.dt
+        d0, d1 = self._queue[self._head]
+        l0, l1 = self._limited
         if self.spec["rate_limit"] > 0:
-            self._limited = self._limited + np.clip(delayed - self._limited, -step, step)
+            step = self.spec["rate_limit"] * self.dt
+            l0 = l0 + min(max(d0 - l0, -step), step)
+            l1 = l1 + min(max(d1 - l1, -step), step)
         else:
-            self._limited = delayed.copy()
-        self._output = self._output + self._alpha * (self._limited - self._output)
-        return self._output.copy()
+            l0, l1 = d0, d1
+        self._limited = (l0, l1)
+        o0, o1 = self._output
+        alpha = self._alpha
+        self._output = (o0 + alpha * (l0 - o0), o1 + alpha * (l1 - o1))
+        return np.array(self._output)
 
 
 class Cuff:
@@ -306,13 +313,24 @@ class Cuff:
         k, b, inertia = s["stiffness"], s["damping"], s["inertia"]
         n = s["substeps"]
         h = self.dt / n
-        q, dq = np.asarray(state[:2], float), np.asarray(state[2:], float)
-        torque_sum = np.zeros(2)
-        for i in range(n):                  # semi-implicit Euler; the hand's motion over the step extrapolated
-            qi = q + dq * (i * h)
-            tau = k * (self.theta - qi) + b * (self.omega - dq)
-            self.omega = self.omega + h * (np.asarray(device_torque, float) - tau) / inertia
-            self.theta = self.theta + h * self.omega
-            torque_sum += tau
-        self.torque = torque_sum / n
+        q0, q1, dq0, dq1 = (float(v) for v in state[:4])
+        u0, u1 = (float(v) for v in device_torque)
+        theta0, theta1 = self.theta.tolist()
+        omega0, omega1 = self.omega.tolist()
+        sum0 = sum1 = 0.0
+        # semi-implicit Euler; the hand's motion over the step extrapolated. Per axis in Python floats: the same
+        # IEEE operations in the same order as over (2,) arrays (the same bits), without a ufunc call each
+        for i in range(n):
+            t = i * h
+            tau0 = k * (theta0 - (q0 + dq0 * t)) + b * (omega0 - dq0)
+            tau1 = k * (theta1 - (q1 + dq1 * t)) + b * (omega1 - dq1)
+            omega0 = omega0 + h * (u0 - tau0) / inertia
+            omega1 = omega1 + h * (u1 - tau1) / inertia
+            theta0 = theta0 + h * omega0
+            theta1 = theta1 + h * omega1
+            sum0 += tau0
+            sum1 += tau1
+        self.theta = np.array([theta0, theta1])
+        self.omega = np.array([omega0, omega1])
+        self.torque = np.array([sum0 / n, sum1 / n])
         return self.torque.copy()
