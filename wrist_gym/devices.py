@@ -151,8 +151,8 @@ class Sensors:
             return
         s = self.spec
         self.rng = rng
-        self._bias = np.zeros(2)
-        self._rate_bias = rng.uniform(-1, 1, 2) * s.get("rate_bias", 0.0) if s["kind"] == "imu" else np.zeros(2)
+        self._bias = (0.0, 0.0)
+        self._rate_bias = (rng.uniform(-1, 1, 2) * s.get("rate_bias", 0.0) if s["kind"] == "imu" else np.zeros(2)).tolist()
         self._previous = None
         self._rate = np.zeros(2)
         n = int(s["latency_steps"]) + 1
@@ -163,11 +163,16 @@ class Sensors:
     def _estimate(self, state, exo_angles=None):
         s, rng = self.spec, self.rng
         q, dq = state[:2], state[2:]
-        if s["kind"] == "imu":
-            self._bias += s["bias_walk"] * math.sqrt(self.dt) * rng.standard_normal(2)
-            angles = q + self._bias + s["angle_noise"] * rng.standard_normal(2)
-            rates = dq + self._rate_bias + s["rate_noise"] * rng.standard_normal(2)
-            return np.concatenate([angles, rates])
+        if s["kind"] == "imu":            # per axis in Python floats: the same IEEE operations as over arrays
+            walk = s["bias_walk"] * math.sqrt(self.dt)
+            w0, w1 = rng.standard_normal(2).tolist()
+            self._bias = b0, b1 = (self._bias[0] + walk * w0, self._bias[1] + walk * w1)
+            a0, a1 = rng.standard_normal(2).tolist()
+            r0, r1 = rng.standard_normal(2).tolist()
+            q0, q1, dq0, dq1 = (float(v) for v in state[:4])
+            noise, rate_noise = s["angle_noise"], s["rate_noise"]
+            return np.array([(q0 + b0) + noise * a0, (q1 + b1) + noise * a1,
+                             (dq0 + self._rate_bias[0]) + rate_noise * r0, (dq1 + self._rate_bias[1]) + rate_noise * r1])
         quantum = s["quantum"]
         if s.get("forward_kinematics") and exo_angles is not None:
             encoders = np.round(exo_angles / quantum) * quantum if quantum > 0 else np.asarray(exo_angles, float)
