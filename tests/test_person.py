@@ -197,15 +197,22 @@ def test_a_controller_reading_ground_truth_fails(tmp_path, monkeypatch):
     with pytest.raises(AttributeError, match="cannot read env.reference"):
         ctrl.act(obs, device_info(info))
     # through the benchmark: the cheating controller's episodes fail, nothing is written for them
-    registry = controllers._registry()
-    registry["cheat"] = (lambda e, **kw: _Cheat(e, **kw), ("assist", "suppress"))
-    monkeypatch.setattr(controllers, "_registry", lambda: registry)
-    monkeypatch.setattr(controllers, "CONTROLLERS", controllers.CONTROLLERS + ("cheat",))
+    _fails_through_the_benchmark("cheat", lambda e, **kw: _Cheat(e, **kw), ("assist", "suppress"), tmp_path,
+                                 monkeypatch)
+
+
+def _fails_through_the_benchmark(name, factory, tasks, out, monkeypatch):
+    """Register ``factory`` as ``name`` and run the suppress smoke suite with it: its episodes fail, none of
+    them is written, the reference runs are."""
     from wrist_gym.benchmarks.runner import read_results, run_suite
+    registry = controllers._registry()
+    registry[name] = (factory, tasks)
+    monkeypatch.setattr(controllers, "_registry", lambda: registry)
+    monkeypatch.setattr(controllers, "CONTROLLERS", controllers.CONTROLLERS + (name,))
     with pytest.raises(RuntimeError, match="failed"):
-        run_suite("suppress-smoke", controllers=["cheat"], out=tmp_path, progress=False)
-    names = {r["controller"] for r in read_results(tmp_path / "results.jsonl")}
-    assert "cheat" not in names and {"no-device", "intent"} <= names
+        run_suite("suppress-smoke", controllers=[name], out=out, progress=False)
+    names = {r["controller"] for r in read_results(out / "results.jsonl")}
+    assert name not in names and {"no-device", "intent"} <= names
 
 
 # --- suppress controllers ---------------------------------------------------------------------------
@@ -327,7 +334,6 @@ def test_a_learned_policy_and_its_front_end_see_only_the_device(algo):
 def test_a_learned_policy_whose_front_end_reads_the_intent_fails_through_the_benchmark(tmp_path, monkeypatch):
     """The shipped ``ars`` with a front end that tries to add the intent to its observation: every episode of
     it fails through ``run_suite`` and nothing of it is written; the reference runs are."""
-    from wrist_gym.benchmarks.runner import read_results, run_suite
     from wrist_gym.rl.controller import PolicyController
     from wrist_gym.rl.front_end import PolicyFrontEnd
 
@@ -347,11 +353,5 @@ def test_a_learned_policy_whose_front_end_reads_the_intent_fails_through_the_ben
     ctrl.reset(seed=0)
     with pytest.raises(AttributeError, match="cannot read env.reference"):
         ctrl.act(obs, device_info(info))
-    registry = controllers._registry()
-    registry["peeking-ars"] = (lambda e, **kw: PeekingPolicy(e, **kw), ("suppress",))
-    monkeypatch.setattr(controllers, "_registry", lambda: registry)
-    monkeypatch.setattr(controllers, "CONTROLLERS", controllers.CONTROLLERS + ("peeking-ars",))
-    with pytest.raises(RuntimeError, match="failed"):
-        run_suite("suppress-smoke", controllers=["peeking-ars"], out=tmp_path, progress=False)
-    names = {r["controller"] for r in read_results(tmp_path / "results.jsonl")}
-    assert "peeking-ars" not in names and {"no-device", "intent"} <= names
+    _fails_through_the_benchmark("peeking-ars", lambda e, **kw: PeekingPolicy(e, **kw), ("suppress",), tmp_path,
+                                 monkeypatch)
