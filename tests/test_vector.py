@@ -133,11 +133,15 @@ def test_vector_env_mixes_the_vectorised_and_the_per_env_path_bitwise():
     _steps_like_singles(vec, singles, np.random.default_rng(2), 70, 3.0)
 
 
-@pytest.mark.parametrize("env_id", ["WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/TAWESuppress-v0"])
+@pytest.mark.parametrize("env_id", ["WristGym/Wrist-v2", "WristGym/WristSuppress-v1", "WristGym/TAWE-v2",
+                                    "WristGym/TAWESuppress-v1", "WristGym/Wrist-v1", "WristGym/TAWESuppress-v0"])
 def test_vector_env_with_device_models_equals_single_envs_bitwise(env_id):
-    """Realistic sensors, actuator and cuff: each env's own before_step and sensed state inside the batch."""
+    """Realistic sensors, actuator and cuff: on the bare wrist the batch's device chain over arrays
+    (devices.DeviceBatch), on TAWE each env's own before_step and sensed state; the same bits either way,
+    across the episodes' autoresets."""
     kwargs = dict(episode_seconds=0.04, obs_noise=0.01, sensors="realistic", actuator="realistic", cuff="realistic")
     vec = gymnasium.make_vec(env_id, 3, vectorization_mode="vector_entry_point", threads=2, **kwargs)
+    assert (vec.physics._devices is not None) == ("TAWE" not in env_id)
     actions = np.random.default_rng(5).uniform(-2, 2, (45, 3, 2))
     single = _single_runs(env_id, 3, 8, actions, **kwargs)
     obs, _ = vec.reset(seed=8)

@@ -339,3 +339,141 @@ class Cuff:
         self.omega = np.array([omega0, omega1])
         self.torque = np.array([sum0 / n, sum1 / n])
         return self.torque.copy()
+
+
+class DeviceBatch:
+    """The device chain (actuator, cuff, IMU sensors) of N bare-wrist envs over arrays, for
+    :class:`wrist_gym.physics.PhysicsBatch`: the same IEEE operations per element as the scalar models, so the
+    same bits (tested against single envs).
+
+    It holds the device state of its rows between resets: :meth:`load` copies a row's state from its scalar
+    models after the env's reset (the scalar models make the reset's own draws), and the batch steps it from
+    there (the scalar models keep the state of their reset).
+
+    :param sensors: every row's :class:`Sensors` (one spec for all; ``"imu"`` or ideal).
+    :param actuators: every row's :class:`Actuator` (one spec for all).
+    :param cuffs: every row's :class:`Cuff` (one spec for all).
+    :raises ValueError: for rows of different specs, or encoder sensors (use each row's own models).
+    """
+
+    def __init__(self, sensors: list[Sensors], actuators: list[Actuator], cuffs: list[Cuff]) -> None:
+        if not self.batchable(sensors, actuators, cuffs):
+            raise ValueError("a DeviceBatch needs rows of one sensors, actuator and cuff spec and no encoder")
+        n = len(sensors)
+        self.sensors, self.actuators, self.cuffs = sensors, actuators, cuffs
+        s, a, c = sensors[0], actuators[0], cuffs[0]
+        self.ideal_sensors, self.ideal_actuator, self.ideal_cuff = s.ideal, a.ideal, c.ideal
+        self.dt = a.dt
+        if not a.ideal:
+            self._queue = np.zeros((n, int(a.spec["delay_steps"]) + 1, 2))
+            self._act_head = np.zeros(n, dtype=np.intp)
+            self._limited, self._output = np.zeros((n, 2)), np.zeros((n, 2))
+            self._rate_limit = a.spec["rate_limit"]
+            tau = a.spec["time_constant"]
+            self._alpha = 1.0 - math.exp(-a.dt / tau) if tau > 0 else 1.0
+        if not c.ideal:
+            self._theta, self._omega = np.zeros((n, 2)), np.zeros((n, 2))
+        if not s.ideal:
+            self._buffer = np.zeros((n, int(s.spec["latency_steps"]) + 1, 4))
+            self._sense_head = np.zeros(n, dtype=np.intp)
+            self._bias, self._rate_bias = np.zeros((n, 2)), np.zeros((n, 2))
+
+    @staticmethod
+    def batchable(sensors: list[Sensors], actuators: list[Actuator], cuffs: list[Cuff]) -> bool:
+        """Whether rows with these models can be stepped as one batch.
+
+        :param sensors: every row's sensors.
+        :param actuators: every row's actuator.
+        :param cuffs: every row's cuff.
+        :returns: one spec per model for all rows, the sensors ideal or IMUs.
+        """
+        if not sensors or any(s.spec != sensors[0].spec for s in sensors) or \
+                any(a.spec != actuators[0].spec for a in actuators) or any(c.spec != cuffs[0].spec for c in cuffs):
+            return False
+        return sensors[0].ideal or sensors[0].spec["kind"] == "imu"
+
+    def load(self, i: int) -> None:
+        """Take row i's device state from its scalar models (after its env's reset).
+
+        :param i: the row (a row whose models were never reset keeps zeros: its env's reset loads it).
+        """
+        if not self.ideal_actuator and hasattr(self.actuators[i], "_queue"):
+            a = self.actuators[i]
+            self._queue[i] = a._queue
+            self._act_head[i] = a._head
+            self._limited[i], self._output[i] = a._limited, a._output
+        if not self.ideal_cuff and hasattr(self.cuffs[i], "theta"):
+            self._theta[i], self._omega[i] = self.cuffs[i].theta, self.cuffs[i].omega
+        if not self.ideal_sensors and hasattr(self.sensors[i], "rng"):
+            s = self.sensors[i]
+            self._buffer[i] = s._buffer
+            self._sense_head[i] = s._head
+            self._bias[i], self._rate_bias[i] = s._bias, s._rate_bias
+
+    def deliver(self, rows: np.ndarray, command: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`Actuator.__call__` then :meth:`Cuff.__call__` of ``rows``.
+
+        :param rows: the rows' indices.
+        :param command: their (len(rows), 2) clipped commands, N·m.
+        :param state: their (len(rows), 4) states (q, q̇) now.
+        :returns: (the delivered motor torques, the torques on the hand), each (len(rows), 2).
+        """
+        if self.ideal_actuator:
+            delivered = command.copy()
+        else:
+            queue, head = self._queue, self._act_head
+            queue[rows, head[rows]] = command
+            head[rows] = (head[rows] + 1) % queue.shape[1]
+            delayed = queue[rows, head[rows]]
+            limited = self._limited[rows]
+            if self._rate_limit > 0:
+                step = self._rate_limit * self.dt
+                limited = limited + np.minimum(np.maximum(delayed - limited, -step), step)
+            else:
+                limited = delayed
+            output = self._output[rows]
+            output = output + self._alpha * (limited - output)
+            self._limited[rows], self._output[rows] = limited, output
+            delivered = output
+        if self.ideal_cuff:
+            return delivered, delivered.copy()
+        spec = self.cuffs[0].spec
+        k, b, inertia, n = spec["stiffness"], spec["damping"], spec["inertia"], spec["substeps"]
+        h = self.dt / n
+        q, dq = state[:, :2], state[:, 2:]
+        theta, omega = self._theta[rows], self._omega[rows]
+        total = np.zeros((len(rows), 2))
+        for i in range(n):                  # Cuff.__call__'s operations, elementwise over the rows
+            t = i * h
+            tau = k * (theta - (q + dq * t)) + b * (omega - dq)
+            omega = omega + h * (delivered - tau) / inertia
+            theta = theta + h * omega
+            total += tau
+        self._theta[rows], self._omega[rows] = theta, omega
+        return delivered, total / n
+
+    def sense(self, rows: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """:meth:`Sensors.measure` of ``rows`` (each row's draws from its own generator, in the scalar order).
+
+        :param rows: the rows' indices.
+        :param state: their (len(rows), 4) true states.
+        :returns: the (len(rows), 4) estimates available now.
+        """
+        if self.ideal_sensors:
+            return state.copy()
+        spec = self.sensors[0].spec
+        draws = np.empty((len(rows), 3, 2))
+        sensors = self.sensors
+        for row, i in enumerate(rows.tolist()):
+            rng = sensors[i].rng
+            draws[row, 0], draws[row, 1], draws[row, 2] = (rng.standard_normal(2), rng.standard_normal(2),
+                                                           rng.standard_normal(2))
+        bias = self._bias[rows] + spec["bias_walk"] * math.sqrt(self.dt) * draws[:, 0]
+        self._bias[rows] = bias
+        estimate = np.empty((len(rows), 4))
+        estimate[:, :2] = (state[:, :2] + bias) + spec["angle_noise"] * draws[:, 1]
+        estimate[:, 2:] = (state[:, 2:] + self._rate_bias[rows]) + spec["rate_noise"] * draws[:, 2]
+        buffer, head = self._buffer, self._sense_head
+        buffer[rows, head[rows]] = estimate
+        head[rows] = (head[rows] + 1) % buffer.shape[1]
+        return buffer[rows, head[rows]]

@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 from . import checks
-from .devices import Actuator, Cuff, Sensors
+from .devices import Actuator, Cuff, DeviceBatch, Sensors
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
@@ -574,6 +574,18 @@ class PhysicsBatch:
         for i, p in enumerate(self.physics):           # the objects' arrays become rows of the batch's
             self.state[i], self.applied[i], self.delivered[i] = p.state, p.applied_torque, p.delivered_torque
             p.state, p.applied_torque, p.delivered_torque = self.state[i], self.applied[i], self.delivered[i]
+        # the bare wrist's device chain over arrays where every row has the same device models (DeviceBatch);
+        # otherwise each row with device models steps its own (WristPhysics.before_step)
+        self._devices = None
+        if (not self.tawe and all(p.device_models and not p.stateful_tremor for p in self.physics)
+                and DeviceBatch.batchable([p.sensors for p in self.physics], [p.actuator for p in self.physics],
+                                          [p.cuff for p in self.physics])):
+            self._devices = DeviceBatch([p.sensors for p in self.physics], [p.actuator for p in self.physics],
+                                        [p.cuff for p in self.physics])
+            self.device_torque = np.zeros((n, 2))
+            for i, p in enumerate(self.physics):
+                self.device_torque[i] = p._device_torque
+                p._device_torque = self.device_torque[i]
         self._control = np.zeros((n, nu))
         self._positions = np.zeros((n, nq + nv))
         self._warn_numbers = np.zeros((n, len(first._warning_numbers)), dtype=np.int64)
@@ -619,6 +631,8 @@ class PhysicsBatch:
         self.unstable[i] = p.unstable
         self._control[i] = p.data.ctrl
         self._simple[i] = not p.device_models and not p.stateful_tremor
+        if self._devices is not None:
+            self._devices.load(i)
 
     def close(self) -> None:
         """Shut the thread pool down (the batch steps on the calling thread afterwards)."""
@@ -645,9 +659,10 @@ class PhysicsBatch:
         block_steps = BLOCK_STEPS
         simple, control = self._simple, self._control
         (m0, m1) = self._motor_cols
+        devices = self._devices
         for row, i in enumerate(rows):
             p = physics[i]
-            if simple[i]:
+            if simple[i] or devices is not None:
                 k = p.step_index
                 j = k - p._block_start
                 if j + 1 >= p._block_length:            # samples k and k + 1 must be in the block
@@ -661,6 +676,15 @@ class PhysicsBatch:
             intended.append(p._rho_list[j] + p._drho_list[j])             # (ρ1, ρ2, ρ̇1, ρ̇2) now
             reference.append(p._rho_list[j + 1] + p._drho_list[j + 1])     # and at the step's end
         self.tremor[sel], self.reference[sel], self.intended[sel] = tremor, reference, intended
+        if devices is not None:               # WristPhysics._deliver of every row, over arrays
+            delivered, torque = devices.deliver(np.asarray(rows, dtype=np.intp), applied, self.state[sel])
+            bad = ~np.isfinite(torque).all(axis=1)
+            if bad.any():                     # Wrist.apply_torque's error, for the first row concerned
+                tau = torque[int(np.flatnonzero(bad)[0])]
+                raise ValueError(f"torques must be finite, got ({tau[0]}, {tau[1]})")
+            self.applied[sel], self.delivered[sel], self.device_torque[sel] = applied, delivered, torque
+            control[sel, m0], control[sel, m1] = torque[:, 0], torque[:, 1]
+            return
         mask = simple[sel]
         if mask.all():
             self.applied[sel] = self.delivered[sel] = applied
@@ -774,6 +798,8 @@ class PhysicsBatch:
         """
         sel, physics = self.sel, self.physics
         u = self.applied[sel]
+        if self._devices is not None:
+            return self.device_torque[sel].copy()
         if not self.tawe and self._simple[sel].all():
             return u.copy()
         if self.tawe and self._simple[sel].all():
@@ -781,6 +807,18 @@ class PhysicsBatch:
             # bits, tested; an elementwise a*b + c*d would not be: BLAS fuses the multiply-adds)
             return np.matmul(np.swapaxes(self._input_jacobian[sel], 1, 2), u[:, :, None])[:, :, 0]
         return np.array([physics[i].wrist_torque() for i in self.rows], float).reshape(len(self.rows), 2)
+
+    def sensed_state(self) -> np.ndarray:
+        """:meth:`WristPhysics.sensed_state` of the rows stepped (once per step: a sensor model advances).
+
+        :returns: a (len(rows), 4) array, rad and rad/s.
+        """
+        sel, rows = self.sel, self.rows
+        if self.ideal_sensors:
+            return self.state[sel].copy()
+        if self._devices is not None:
+            return self._devices.sense(np.asarray(rows, dtype=np.intp), self.state[sel])
+        return np.array([self.physics[i].sensed_state() for i in rows], float).reshape(len(rows), 4)
 
     def info(self) -> dict[str, np.ndarray]:
         """:meth:`WristPhysics.info` of the rows stepped, as arrays (the same keys, order and bits).

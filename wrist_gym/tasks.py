@@ -385,11 +385,7 @@ class AssistTaskBatch(TaskBatch):
         """
         sel, rows, physics = batch.sel, batch.rows, batch.physics
         observations = np.empty((len(rows), 8))
-        if batch.ideal_sensors:
-            observations[:, :4] = batch.state[sel]
-        else:
-            for row, i in enumerate(rows):
-                observations[row, :4] = physics[i].sensed_state()
+        observations[:, :4] = batch.sensed_state()
         noise = self._noise[sel]
         noisy = noise.any(axis=1)
         if noisy.any():
@@ -670,10 +666,7 @@ class SuppressTaskBatch(TaskBatch):
         :returns: an (n, 4) array over the rows stepped.
         """
         sel, rows, physics = batch.sel, batch.rows, batch.physics
-        if batch.ideal_sensors:
-            observations = batch.state[sel].copy()
-        else:
-            observations = np.array([physics[i].sensed_state() for i in rows], float).reshape(len(rows), 4)
+        observations = batch.sensed_state()
         noise = self._noise[sel]
         noisy = noise.any(axis=1)
         if noisy.any():
