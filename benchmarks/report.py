@@ -947,7 +947,7 @@ def policy_benchmark(settings: dict[str, Any], records: list[dict[str, Any]], co
         theirs = [r for r in group if r["controller"] == against and r["scenario"] == scenario]
         name = scenario.split(":", 1)[-1]
         reductions = [r["reduction_db"] for r in mine if r["reduction_db"] is not None]
-        costs = [_cost(r, task)[0] for r in mine if _cost(r, task)[0] is not None]
+        costs = [c for c in (_cost(r, task)[0] for r in mine) if c is not None]
         early = sum(_ended_early(r) for r in mine)
         entry = {"reduction_db": round(float(np.mean(reductions)), 2) if reductions else None,
                  "ended_early": f"{early}/{len(mine)}",
@@ -1374,11 +1374,12 @@ def tuning_page() -> str:
              "## Learned policies of the current envs", "",
              "| policy | env | config | env steps | wall time (s) | base controller | evaluation (dB) | base's (dB) |",
              "|---|---|---|---|---|---|---|---|"]
+    current = _current_envs()
     for name, card in shipped_policies().items():
         training = card.get("training", {})
         config = training.get("config", {})
         env_id = config.get("env_id", "")
-        if env_id not in _current_envs():
+        if env_id not in current:
             continue
         evaluation = card.get("model_card", {}).get("evaluation", {})
         front = config.get("front_end", {})

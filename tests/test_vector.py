@@ -18,17 +18,19 @@ def _single_runs(env_id, n, seed, actions, **kwargs):
     done = [False] * n
     log = [np.array(obs)]
     for step_actions in actions:
-        rows = []
-        for i, env in enumerate(envs):
-            if done[i]:
-                o, info = env.reset()
-                r, te, tr = 0.0, False, False
-            else:
-                o, r, te, tr, info = env.step(step_actions[i])
-            done[i] = te or tr
-            rows.append((o, r, te, tr, info))
+        rows = [_step_single(env, done[i], step_actions[i]) for i, env in enumerate(envs)]
+        done = [te or tr for _, _, te, tr, _ in rows]
         log.append(rows)
     return log
+
+
+def _step_single(env, ended, action):
+    """One step of a single env as the vector env's NEXT_STEP autoreset takes it: a reset (reward 0, neither
+    terminated nor truncated) after the env ended, else ``env.step(action)``."""
+    if ended:
+        o, info = env.reset()
+        return o, 0.0, False, False, info
+    return env.step(action)
 
 
 def _assert_row_is_single(obs, reward, terminated, truncated, info, i, o, r, te, tr, single_info):
@@ -46,11 +48,7 @@ def _steps_like_singles(vec, singles, rng, steps, bound):
         actions = rng.uniform(-bound, bound, (len(singles), 2))
         obs, reward, terminated, truncated, info = vec.step(actions)
         for i, env in enumerate(singles):
-            if done[i]:
-                o, single_info = env.reset()
-                r, te, tr = 0.0, False, False
-            else:
-                o, r, te, tr, single_info = env.step(actions[i])
+            o, r, te, tr, single_info = _step_single(env, done[i], actions[i])
             done[i] = te or tr
             _assert_row_is_single(obs, reward, terminated, truncated, info, i, o, r, te, tr, single_info)
     vec.close()

@@ -577,11 +577,11 @@ class PhysicsBatch:
         # the bare wrist's device chain over arrays where every row has the same device models (DeviceBatch);
         # otherwise each row with device models steps its own (WristPhysics.before_step)
         self._devices = None
+        models = ([p.sensors for p in self.physics], [p.actuator for p in self.physics],
+                  [p.cuff for p in self.physics])
         if (not self.tawe and all(p.device_models and not p.stateful_tremor for p in self.physics)
-                and DeviceBatch.batchable([p.sensors for p in self.physics], [p.actuator for p in self.physics],
-                                          [p.cuff for p in self.physics])):
-            self._devices = DeviceBatch([p.sensors for p in self.physics], [p.actuator for p in self.physics],
-                                        [p.cuff for p in self.physics])
+                and DeviceBatch.batchable(*models)):
+            self._devices = DeviceBatch(*models)
             self.device_torque = np.zeros((n, 2))
             for i, p in enumerate(self.physics):
                 self.device_torque[i] = p._device_torque

@@ -174,6 +174,25 @@ class TaskBatch:
         :param i: the env's index in the batch.
         """
 
+    def _noisy_sensed(self, batch: PhysicsBatch, rng: Callable[[int], np.random.Generator]) -> np.ndarray:
+        """The sensed state of each stepped row plus the task's observation noise (``self._noise``, the (N, 4)
+        standard deviations a subclass keeps; each env's draws from its own generator, as the scalar task's).
+
+        :param batch: the physics of the N envs.
+        :param rng: ``rng(i)`` is env i's generator, for its observation noise.
+        :returns: an (n, 4) array over the rows stepped.
+        """
+        rows = batch.rows
+        observations = batch.sensed_state()
+        noise = self._noise[batch.sel]
+        noisy = noise.any(axis=1)
+        if noisy.any():
+            draws = np.zeros((len(rows), 4))
+            for row in np.flatnonzero(noisy).tolist():
+                draws[row] = rng(rows[row]).standard_normal(4)
+            observations[noisy] += noise[noisy] * draws[noisy]
+        return observations
+
     def muscle_torque(self, batch: PhysicsBatch) -> np.ndarray:
         """Each stepped row's muscle torque for the step about to be taken (the task's own method, per env).
 
@@ -383,17 +402,9 @@ class AssistTaskBatch(TaskBatch):
         :param rng: ``rng(i)`` is env i's generator, for its observation noise.
         :returns: an (n, 8) array over the rows stepped.
         """
-        sel, rows, physics = batch.sel, batch.rows, batch.physics
-        observations = np.empty((len(rows), 8))
-        observations[:, :4] = batch.sensed_state()
-        noise = self._noise[sel]
-        noisy = noise.any(axis=1)
-        if noisy.any():
-            draws = np.zeros((len(rows), 4))
-            for row in np.flatnonzero(noisy).tolist():
-                draws[row] = rng(rows[row]).standard_normal(4)
-            observations[noisy, :4] += noise[noisy] * draws[noisy]
-        observations[:, 4:] = batch.reference[sel]
+        observations = np.empty((len(batch.rows), 8))
+        observations[:, :4] = self._noisy_sensed(batch, rng)
+        observations[:, 4:] = batch.reference[batch.sel]
         return observations
 
     def info(self, batch: PhysicsBatch) -> dict[str, np.ndarray]:
@@ -665,16 +676,7 @@ class SuppressTaskBatch(TaskBatch):
         :param rng: ``rng(i)`` is env i's generator, for its observation noise.
         :returns: an (n, 4) array over the rows stepped.
         """
-        sel, rows, physics = batch.sel, batch.rows, batch.physics
-        observations = batch.sensed_state()
-        noise = self._noise[sel]
-        noisy = noise.any(axis=1)
-        if noisy.any():
-            draws = np.zeros((len(rows), 4))
-            for row in np.flatnonzero(noisy).tolist():
-                draws[row] = rng(rows[row]).standard_normal(4)
-            observations[noisy] += noise[noisy] * draws[noisy]
-        return observations
+        return self._noisy_sensed(batch, rng)
 
     def info(self, batch: PhysicsBatch) -> dict[str, np.ndarray]:
         """:meth:`SuppressTask.info` of each stepped row: ``muscle_torque`` (and ``muscle_effort`` for the human
