@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+import wrist_gym
 from wrist_gym import controllers as registry
 from wrist_gym.controllers import CONTROLLERS, POLICY_ALGOS
 from wrist_gym.controllers.tuned import TuningCardError, read_card, shipped_cards
@@ -1395,8 +1396,8 @@ def tuning_page() -> str:
 
 
 def _current_envs() -> set:
-    """The envs of the shipped headline suites (``suppress``, ``default``): the current ids."""
-    return {s.env_id for name in ("suppress", "default") for s in get_suite(name).scenarios}
+    """The current ids (``wrist_gym.CURRENT_IDS``: the envs of the headline suites, a test checks)."""
+    return set(wrist_gym.CURRENT_IDS)
 
 
 def _readme_block(settings, records, docs, readme):

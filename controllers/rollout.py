@@ -3,6 +3,7 @@
     episode = rollout(env, controller, seed=0, fields={"angles": "angles", "action": "action"})
     episode.log["angles"]          # (steps, 2), one row per control step
     episode.compute_s              # the wall time of every act() call, measured around the call
+    episode.prepare_s              # the controller's prepare() at reset (its first step), on the same clock
 
 The benchmark runner, the training evaluation, the studies and the viewer all step an episode through
 :func:`rollout`, so the rules hold everywhere:
@@ -58,6 +59,8 @@ class Episode:
     compute_s: np.ndarray
     #: the episode's wall time, s
     wall_s: float
+    #: the time of the controller's ``prepare`` at reset (its first step computed before the loop), s (0.0: none)
+    prepare_s: float = 0.0
 
     @property
     def ended_early(self) -> bool:
@@ -89,11 +92,11 @@ def rollout(env: gymnasium.Env, controller: Any, seed: int | None = None,
     obs, info = env.reset(seed=seed)
     controller.reset(seed=seed)
     prepare = getattr(controller, "prepare", None)
+    prepare_s = 0.0
     if prepare is not None:                  # e.g. the MPC's first step, computed at reset
+        before = clock()
         prepare(obs, controller_info(env, info))
-    prepare = getattr(controller, "prepare", None)
-    if prepare is not None:                  # e.g. the MPC's first linearisation, outside the first step
-        prepare(obs, controller_info(env, info))
+        prepare_s = clock() - before
     compute = []
     total = 0.0
     terminated = truncated = False
@@ -112,4 +115,4 @@ def rollout(env: gymnasium.Env, controller: Any, seed: int | None = None,
             truncated = True
     wall = time.perf_counter() - start
     log = {k: np.asarray(v, float) for k, v in rows.items()}
-    return Episode(log, len(compute), bool(terminated), bool(truncated), info, total, np.asarray(compute), wall)
+    return Episode(log, len(compute), bool(terminated), bool(truncated), info, total, np.asarray(compute), wall, prepare_s)

@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 
+import wrist_gym
 from wrist_gym.benchmarks import runner
 from wrist_gym.benchmarks.runner import TIMING_FIELDS, read_results, run_suite
 
@@ -98,21 +99,26 @@ def test_a_ppo_config_file_trains_on_the_one_path_and_runs_as_a_controller(tmp_p
         obs, *_ = env.step(action)
 
 
-#: the current env ids: each shipped policy runs on every id with its device and task and a passive impedance
-CURRENT_IDS = ("WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/WristSuppress-v0", "WristGym/TAWESuppress-v0")
+#: the ids with shipped policies -> the algos shipped for each: the paper-hand policies on the older ids, and the
+#: learned policies of the tuning budget on the current ids (ARS on all four, SAC in suppress)
+SHIPPED_ALGOS = {**dict.fromkeys(("WristGym/Wrist-v1", "WristGym/TAWE-v1", "WristGym/WristSuppress-v0",
+                                  "WristGym/TAWESuppress-v0"), ("ars", "sac")),
+                 "WristGym/Wrist-v2": ("ars",), "WristGym/TAWE-v2": ("ars",),
+                 "WristGym/WristSuppress-v1": ("ars", "sac"), "WristGym/TAWESuppress-v1": ("ars", "sac")}
 
 
-@pytest.mark.parametrize("env_id", CURRENT_IDS)
-def test_every_shipped_algo_runs_on_every_current_id(env_id):
-    """controllers.make(algo, gymnasium.make(id)) finds the shipped policy trained for the id's device, task
+@pytest.mark.parametrize("env_id", SHIPPED_ALGOS)
+def test_every_shipped_algo_runs_on_every_id_it_was_trained_for(env_id):
+    """controllers.make(algo, gymnasium.make(id)) finds the shipped policy trained for the id's device, task, hand
     and impedance (never by the id string) and runs a 0.2 s episode with finite actions within the limits."""
     import gymnasium
     from wrist_gym import controllers
     from wrist_gym.controllers.base import task_of
     from wrist_gym.rl import available_policies
     from wrist_gym.tasks import device_info
-    algos = available_policies()
-    assert set(algos) >= {"ars", "sac"}
+    assert set(available_policies()) >= {"ars", "sac"}
+    assert set(SHIPPED_ALGOS) >= set(wrist_gym.CURRENT_IDS)
+    algos = SHIPPED_ALGOS[env_id]
     for algo in algos:
         env = gymnasium.make(env_id, episode_seconds=0.2)
         ctrl = controllers.make(algo, env)

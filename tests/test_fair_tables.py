@@ -156,3 +156,11 @@ def test_the_tracked_headline_marks_a_best_only_where_its_interval_excludes_zero
     assert ("**best**" in rows[0]) == lead.excludes_zero
     assert all("**" not in row for row in rows[1:])
     assert all("budget (env steps)" in line for line in block.splitlines() if line.startswith("| controller |"))
+
+
+def test_the_headline_suites_run_the_current_ids():
+    """wrist_gym.CURRENT_IDS is the one list of current versions: the headline suites' envs are exactly those."""
+    import wrist_gym
+    from wrist_gym.benchmarks.suites import get_suite
+    envs = {s.env_id for name in ("suppress", "default") for s in get_suite(name).scenarios}
+    assert envs == set(wrist_gym.CURRENT_IDS)

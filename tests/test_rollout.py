@@ -122,3 +122,26 @@ def test_the_viewer_steps_through_the_rollout_until_its_seconds(monkeypatch):
     env = gymnasium.make("WristGym/WristSuppress-v0", episode_seconds=0.02)   # 10 steps an episode
     viewer.view(env, seconds=0.05, controller="damping")
     assert len(synced) == 25                     # 0.05 s at 500 Hz, over three episodes
+
+
+class _Preparing(_Spy):
+    """Counts its prepare() calls and sleeps in them."""
+
+    def __init__(self, env, sleep=0.0):
+        super().__init__(env)
+        self.prepared, self.prepare_sleep = 0, sleep
+
+    def prepare(self, obs, info=None):
+        self.prepared += 1
+        time.sleep(self.prepare_sleep)
+
+
+def test_prepare_runs_once_at_reset_on_the_rollouts_clock():
+    """The first step computed at reset runs once per episode (not once per copy of the call), and its time is
+    the episode's prepare_s, apart from the loop's compute_s."""
+    env = gymnasium.make("WristGym/WristSuppress-v1", episode_seconds=0.02)
+    ctrl = _Preparing(env, sleep=0.02)
+    episode = rollout(env, ctrl, seed=0)
+    assert ctrl.prepared == 1
+    assert episode.prepare_s >= 0.019 and episode.compute_s.max() < 0.019
+    assert rollout(env, controllers.make("none", env), seed=0).prepare_s < 0.019

@@ -11,7 +11,7 @@ def __getattr__(name: str):
     raise AttributeError(name)
 
 __all__ = ["JOINT_TYPES", "HAND_PRESETS", "PASSIVE_IMPEDANCE", "COUPLED_PASSIVE_IMPEDANCE", "WristParameters", "Wrist", "make_parameters",
-           "RerunRecorder", "ENV_IDS", "__version__"]
+           "RerunRecorder", "ENV_IDS", "CURRENT_IDS", "__version__"]
 __version__ = "0.1.0"
 
 
@@ -50,6 +50,10 @@ ENV_IDS = {
     "WristGym/TAWESuppress-v1": ("wrist_gym.envs.registration:make_tawe", "wrist_gym.vector:make_tawe_vector",
                                  {"task": "suppress", **HUMAN_DEFAULTS}),
 }
+
+#: the current version of every env: the ids the suites, cards, policies, studies and docs use (the older
+#: versions stay registered unchanged, for their results)
+CURRENT_IDS = ("WristGym/Wrist-v2", "WristGym/TAWE-v2", "WristGym/WristSuppress-v1", "WristGym/TAWESuppress-v1")
 
 
 def _register_environments() -> None:
