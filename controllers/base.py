@@ -38,9 +38,10 @@ class Controller:
     #: the parameters a tuning harness may search: constructor keyword -> (low, high, unit), the range of a
     #: number given for both axes (a class with none declares an empty dict)
     tunable: dict[str, tuple[float, float, str]] = {}
-    #: whether :meth:`prepare` computes the first step at reset (a controller whose first step is much slower
-    #: than the others, e.g. the MPC's first linearisation and cold QP)
-    prepares_first_step = False
+    #: whether :meth:`prepare` computes the first step at reset: every controller's first step is its slowest (the
+    #: first linearisation of the nominal plant, J_u, the MPC's cold QP, a policy's first forward pass), so all
+    #: do by default; the actions are the same either way
+    prepares_first_step = True
 
     def __init__(self, env: gymnasium.Env) -> None:
         unwrapped = _check_env(env, type(self).__name__)

@@ -17,16 +17,19 @@ BMFLC prediction of the tremor torque over the horizon for ``mpc-bmflc`` (active
 
 Backends (``backend=``):
 
-* ``"osqp"`` (default): sparse formulation z = (u_0..u_{N−1}, x_1..x_N, s_1..s_N) with slack s ≥ 0 on the
+* ``"daqp"`` (default): the condensed form in u alone (Γ, H rebuilt at relinearisation only), the state limits
+  as DAQP soft constraints, warm-started from the shifted last plan. An active-set solve of 40 variables: exact,
+  one or two iterations a step, 0.4-0.8 ms per act() on one core whatever Q's scale. **Decision**: the default
+  since the tuned suppress weights (q_scale) made OSQP's ADMM take 93 iterations on average and up to 590, so
+  that ``mpc-bmflc`` on OSQP missed the 2 ms period (p99 1.7-2.0 ms, maximum 2.4 ms; ``studies.controller_timing``);
+  on DAQP its p99 is 0.5-0.8 ms. The tuning cards of ``mpc`` and ``mpc-bmflc`` are tuned on DAQP.
+* ``"osqp"``: sparse formulation z = (u_0..u_{N−1}, x_1..x_N, s_1..s_N) with slack s ≥ 0 on the
   state limits (exact penalty ρ₁ = 1e4, ρ₂ = 1e3: every QP is feasible). Set up once; afterwards only the
   A/B values in the constraint matrix (at relinearisation), the bounds and the linear cost change, written
-  into preallocated arrays. eps 1e-3 without polishing (the real-time default): polishing is one
-  more factorisation per solve (median solve 0.13 → 0.10 ms without it, OSQP's own solve_time); closed loop
-  (``controller_timing``'s episodes, seed 1) it moved the tremor reduction by 0.1-0.17 dB and the Eq. 33 max
+  into preallocated arrays. eps 1e-3 without polishing (the real-time setting): polishing is one
+  more factorisation per solve; closed loop it moved the tremor reduction by 0.1-0.17 dB and the Eq. 33 max
   error by < 1e-4 rad. ``polishing=True`` gives the first move of a 1e-10 solve to 6e-8 N·m (eps 1e-4
   without polishing was off by 4e-3 N·m).
-* ``"daqp"`` (optional extra ``pip install daqp``): the condensed form in u alone (Γ, H rebuilt at
-  relinearisation only), state limits as DAQP soft constraints, warm-started from the shifted last plan.
 """
 from __future__ import annotations
 
@@ -34,6 +37,7 @@ import functools
 from typing import TYPE_CHECKING
 
 import numpy as np
+import daqp
 import scipy.sparse as sp
 
 from wrist_gym import checks
@@ -181,9 +185,6 @@ class CondensedDAQP:
 
     def __init__(self, N: int, Q: npt.ArrayLike, R: npt.ArrayLike, low: npt.ArrayLike, high: npt.ArrayLike,
                  x_min: npt.ArrayLike, x_max: npt.ArrayLike, **_: Any) -> None:
-        import daqp  # optional extra
-
-        self.daqp = daqp
         self.N, self.Q, self.R = N, Q, R
         self.Qbar = np.tile(Q, N)
         self.Rbar = np.tile(R, N)
@@ -229,7 +230,7 @@ class CondensedDAQP:
         upper = np.concatenate([self.bounds_high, self.x_max - free])
         lower = np.concatenate([self.bounds_low, self.x_min - free])
         start = np.concatenate([self.previous[2:], self.previous[-2:]])
-        x, _, exitflag, info = self.daqp.solve(self.H, f, self.Gamma, upper, lower, self.sense, primal_start=start)
+        x, _, exitflag, info = daqp.solve(self.H, f, self.Gamma, upper, lower, self.sense, primal_start=start)
         ok = exitflag >= 1
         if ok:
             self.previous = x
@@ -249,10 +250,10 @@ class MPCController(Controller):
     :param Q: the state weights (4,), the paper's by default.
     :param R: the input weights (2,), the paper's by default.
     :param relinearize_hz: the relinearisation rate.
-    :param backend: the QP solver, ``"osqp"`` or ``"daqp"``.
-    :param eps: the solver's tolerance.
+    :param backend: the QP solver, ``"daqp"`` (default) or ``"osqp"``.
+    :param eps: OSQP's tolerance (DAQP's active-set solve is exact).
     :param polishing: whether OSQP polishes its solution.
-    :param max_iter: the solver's iteration limit.
+    :param max_iter: OSQP's iteration limit.
     :param slack_linear: the linear penalty ρ₁ on the state-limit slack.
     :param slack_quadratic: the quadratic penalty ρ₂ on the state-limit slack.
     :param hold_input: whether ū is the holding torque (assist); False: ū = 0, as in the paper.
@@ -277,7 +278,7 @@ class MPCController(Controller):
     tasks = ("assist", "suppress")
 
     def __init__(self, env: gymnasium.Env, horizon: int = 20, Q: npt.ArrayLike = PAPER_Q, R: npt.ArrayLike = PAPER_R,
-                 relinearize_hz: float = 100.0, backend: str = "osqp", eps: float = 1e-3, polishing: bool = False,
+                 relinearize_hz: float = 100.0, backend: str = "daqp", eps: float = 1e-3, polishing: bool = False,
                  max_iter: int = 4000, slack_linear: float = 1e4, slack_quadratic: float = 1e3, hold_input: bool = True,
                  velocity_limit: float = VELOCITY_LIMIT, bmflc: str | None = None,
                  bmflc_kwargs: Mapping[str, Any] | None = None, model_params: dict[str, Any] | None = None,
@@ -331,8 +332,6 @@ class MPCController(Controller):
                                extra=(lambda state: holding_torque(bare, state[:2])) if bare is not None else None,
                                spread=spread)
         self._future = np.arange(self.N) * self.dt
-
-    prepares_first_step = True
 
     def _install(self, bare_holding):
         """A new linearisation is in the plant: the QP's model and ū (one control step, after the phases)."""

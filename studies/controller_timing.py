@@ -1,17 +1,22 @@
-"""Per-step compute time and basic performance of every controller on Wrist-v1 and TAWE-v1 (one core).
+"""Compute time per control step of every controller on every current id, against the 2 ms control period.
 
-    python -m studies.controller_timing [--seconds 10] [--seed 1] [--controllers pd mpc ...]
+    python -m studies.controller_timing [--seconds 10] [--seed 1] [--ids ...] [--controllers pd mpc ...]
+                                        [--clock cpu|wall]
 
-For each environment and controller: compute time per act() (median, p99, p99.9, max; the relinearisation
-included), the tremor-band power of the wrist angles while holding (0, 0) under Parkinsonian tremor and its
-reduction in dB against the baseline, and the max tracking error of Eq. 33 after the first second (no tremor).
-The tremor-band power is ``wrist_gym.benchmarks.metrics.band_power`` over ``metrics.tremor_band`` after the
-first second: the definition of ``wrist-gym bench`` (high-passed above 2 Hz, Welch with 2 s segments, 3-6 Hz),
-so both README tables agree. The wrist has the Charles-lab passive impedance in every run.
-Baseline ("none+gravity"): the exoskeleton only carries the hand's weight (constant gravity feed-forward, no
-feedback); zero torque is no baseline here, because the hand then falls out of the ROM.
-Target: p99 < 1 ms and p99.9 < 2 ms per 500 Hz step for every controller, OSQP and DAQP.
-Run it pinned to one core (``taskset -c 0``) on an otherwise idle machine.
+For each current id (``wrist_gym.CURRENT_IDS``, its registered defaults) and each controller of its task, as the
+benchmark builds it (``controllers.make``: its tuning card for the id, the shipped policy where one was trained
+for the id; the MPCs on both QP backends, ``[daqp]``), one episode of ``--seconds`` through the one rollout loop
+(:func:`wrist_gym.controllers.rollout.rollout`), timed on ``--clock`` around every ``act()``:
+
+* median, p99 and maximum of the loop's ``act()`` times, the first step included, each also ÷ the period;
+* the controller's ``prepare()`` at reset (the MPC computes its first linearisation, factorisation and cold QP
+  there, before the control loop's first period), on the same clock.
+
+Targets: p99 <= 0.5 of the period and maximum <= one period for every controller. Run it pinned to one core
+(``taskset -c 0``) on an otherwise idle machine; ``--clock cpu`` (the thread's CPU time) leaves out the time the OS
+gives to other processes. ``python -m studies.env_speed --docs docs/performance.md`` puts this table on the
+performance page. The tremor reduction and the tracking error of each controller are the benchmark's
+(``wrist-gym bench``), not this study's.
 """
 from __future__ import annotations
 
@@ -23,80 +28,126 @@ from typing import TYPE_CHECKING
 import gymnasium
 import numpy as np
 
-import wrist_gym  # noqa: F401
+import wrist_gym
 from wrist_gym import controllers
 from wrist_gym.controllers.rollout import rollout
 
-from wrist_gym.benchmarks.metrics import FS_DEFAULT, band_power, tremor_band
-
 if TYPE_CHECKING:
-    from collections.abc import Mapping, Sequence
+    from collections.abc import Sequence
     from typing import Any
 
-    import numpy.typing as npt
-
-CASES = [("none+gravity", "pd", {"kp": 0.0, "kd": 0.0}), ("pd", "pd", {}), ("pd-bmflc", "pd-bmflc", {}),
-         ("computed-torque", "computed-torque", {}), ("smc", "smc", {}), ("mpc", "mpc", {}),
-         ("mpc-bmflc", "mpc-bmflc", {}), ("mpc[daqp]", "mpc", {"backend": "daqp"}),
-         ("mpc-bmflc[daqp]", "mpc-bmflc", {"backend": "daqp"})]
-TREMOR = "parkinsonian"
-#: "wall": perf_counter per act() (the controller's own stats); "cpu": the thread's CPU time per act(), which
-#: leaves out the time the OS gave to other processes (on a shared machine the wall tail is theirs)
-CLOCK = "wall"
+#: the QP backends beside the default one: label suffix -> kwargs
+BACKENDS = {"[daqp]": {"backend": "daqp"}}
+#: the controllers with a QP
+QP_CONTROLLERS = ("mpc", "mpc-bmflc")
+#: the targets, as fractions of the control period
+P99_TARGET, MAX_TARGET = 0.5, 1.0
 
 
-def episode(env_id: str, name: str, kwargs: Mapping[str, Any], seconds: float, seed: int,
-            **env_kwargs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-    env = gymnasium.make(env_id, episode_seconds=seconds, **env_kwargs)
-    ctrl = controllers.make(name, env, **kwargs)
+def cases(env_id: str, names: Sequence[str] | None = None) -> list[tuple[str, str, dict]]:
+    """(label, controller name, kwargs) of every controller of the id's task, the MPCs also on DAQP.
+
+    :param env_id: a registered id.
+    :param names: only these controller names (None: all of the task's).
+    :returns: the cases, in the registry's order.
+    """
+    env = gymnasium.make(env_id, episode_seconds=0.1)
+    task = env.unwrapped.task.name
+    env.close()
+    out = []
+    for name in controllers.all_names():
+        if task not in controllers.controller_tasks(name) or (names is not None and name not in names):
+            continue
+        out.append((name, name, {}))
+        if name in QP_CONTROLLERS:
+            out += [(name + suffix, name, dict(kwargs)) for suffix, kwargs in BACKENDS.items()]
+    return out
+
+
+def time_controller(env_id: str, name: str, kwargs: dict, seconds: float, seed: int,
+                    clock=time.thread_time) -> dict[str, Any] | None:
+    """One episode's timing of a controller (None where no shipped policy was trained for the id).
+
+    :param env_id: a registered id (its defaults).
+    :param name: the controller's name.
+    :param kwargs: its keyword arguments.
+    :param seconds: the episode's length.
+    :param seed: the episode's seed.
+    :param clock: the clock around each ``act()`` and ``prepare()``.
+    :returns: ``median_ms``, ``p99_ms``, ``max_ms``, ``first_ms`` (the loop's first ``act()``), ``prepare_ms``,
+        ``steps``, ``ended_early`` and ``period_ms``.
+    """
+    env = gymnasium.make(env_id, episode_seconds=seconds)
+    try:
+        ctrl = controllers.make(name, env, **kwargs)
+    except ValueError as error:
+        if "no shipped" in str(error):
+            return None
+        raise
     gc.collect()
-    # the CPU time of each act() (the rollout's clock), and the controller's own wall-clock stats beside it
-    run = rollout(env, ctrl, seed=seed, fields={"angles": "angles", "reference": "reference"}, name=name,
-                  clock=time.thread_time)
-    angles, errors, cpu, terminated = run.log["angles"], run.log["angles"] - run.log["reference"], run.compute_s, \
-        run.terminated
-    wall, cpu = np.asarray(ctrl._times), np.asarray(cpu)
-    times, other = (wall, cpu) if CLOCK == "wall" else (cpu, wall)
-    return angles, errors, times, other, terminated
+    episode = rollout(env, ctrl, seed=seed, name=name, clock=clock)
+    times = 1e3 * episode.compute_s
+    period = 1e3 * env.unwrapped.control_dt
+    env.close()
+    return {"median_ms": float(np.median(times)), "p99_ms": float(np.percentile(times, 99)),
+            "max_ms": float(times.max()), "first_ms": float(times[0]), "prepare_ms": 1e3 * episode.prepare_s,
+            "steps": int(episode.steps), "ended_early": bool(episode.ended_early), "period_ms": period}
 
 
-def timing(times: npt.ArrayLike) -> tuple[float, float, float, float]:
-    """(median, p99, p99.9, max) in ms."""
-    t = 1e3 * np.asarray(times)
-    return float(np.median(t)), float(np.percentile(t, 99)), float(np.percentile(t, 99.9)), float(t.max())
+def measure(env_ids: Sequence[str] = wrist_gym.CURRENT_IDS, seconds: float = 10.0, seed: int = 1,
+            names: Sequence[str] | None = None, clock=time.thread_time, progress: bool = True) -> list[dict]:
+    """:func:`time_controller` of every case of every id.
+
+    :param env_ids: the ids.
+    :param seconds: each episode's length.
+    :param seed: each episode's seed.
+    :param names: only these controllers (None: all).
+    :param clock: the clock.
+    :param progress: print a line per case.
+    :returns: one dict per (id, case) with a result, with ``env_id`` and ``controller`` (the label).
+    """
+    rows = []
+    for env_id in env_ids:
+        for label, name, kwargs in cases(env_id, names):
+            result = time_controller(env_id, name, kwargs, seconds, seed, clock)
+            if result is None:
+                continue
+            rows.append({"env_id": env_id, "controller": label, **result})
+            if progress:
+                print(f"  {env_id} {label}: p99 {result['p99_ms']:.3f} ms, max {result['max_ms']:.3f} ms", flush=True)
+    return rows
+
+
+def markdown(rows: Sequence[dict]) -> list[str]:
+    """The table of :func:`measure`'s rows, with each target's verdict.
+
+    :param rows: the rows.
+    :returns: the markdown lines.
+    """
+    lines = ["| id | controller | median ms | p99 ms | p99 ÷ period | max ms | max ÷ period | first act() ms | "
+             "prepare() at reset ms | within targets |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        period = r["period_ms"]
+        ok = r["p99_ms"] <= P99_TARGET * period and r["max_ms"] <= MAX_TARGET * period
+        lines.append(f"| `{r['env_id'].split('/')[1]}` | {r['controller']} | {r['median_ms']:.3f} | {r['p99_ms']:.3f} | "
+                     f"{r['p99_ms'] / period:.2f} | {r['max_ms']:.3f} | {r['max_ms'] / period:.2f} | "
+                     f"{r['first_ms']:.3f} | {r['prepare_ms']:.3f} | {'yes' if ok else '**no**'} |")
+    return lines
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--seconds", type=float, default=10.0, help="each episode's length (default: 10)")
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--controllers", nargs="*", default=None, help="labels of CASES (default: all)")
-    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                        help="the main columns' clock (the other clock's tail is printed too): wall: perf_counter; "
-                             "cpu: thread CPU time (excludes preemption by other processes)")
+    parser.add_argument("--ids", nargs="*", default=list(wrist_gym.CURRENT_IDS), choices=list(wrist_gym.ENV_IDS),
+                        help="env ids (default: the current ones)")
+    parser.add_argument("--controllers", nargs="*", default=None, help="controller names (default: all)")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="cpu",
+                        help="cpu: the thread's CPU time (default); wall: perf_counter")
     args = parser.parse_args(argv)
-    global CLOCK
-    CLOCK = args.clock
-    cases = [c for c in CASES if args.controllers is None or c[0] in args.controllers or c[0] == "none+gravity"]
-    other = "wall" if CLOCK == "cpu" else "CPU"
-    print(f"| env | controller | median ms | p99 ms | p99.9 ms | max ms | {other} p99 / p99.9 / max ms "
-          "| tremor-band power (rad²) | reduction dB | Eq. 33 max err (rad) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    skip = int(FS_DEFAULT)
-    for env_id in ("WristGym/Wrist-v1", "WristGym/TAWE-v1"):
-        baseline = None
-        for label, name, kwargs in cases:
-            angles, _, times, other_times, _ = episode(env_id, name, kwargs, args.seconds, args.seed, tremor=TREMOR)
-            _, other_p99, other_p999, other_max = timing(other_times)
-            power = band_power(angles[skip:], FS_DEFAULT, tremor_band(TREMOR))
-            baseline = power if baseline is None else baseline
-            _, track, _, _, terminated = episode(env_id, name, kwargs, args.seconds, args.seed, tremor="none",
-                                                        reference="eq33")
-            tracking = np.abs(track[skip:]).max() if not terminated else float("nan")
-            median, p99, p999, worst = timing(times)
-            print(f"| {env_id.split('/')[1]} | {label} | {median:.3f} | {p99:.3f} | {p999:.3f} | {worst:.3f} | "
-                  f"{other_p99:.3f} / {other_p999:.3f} / {other_max:.3f} | "
-                  f"{power:.2e} | {10 * np.log10(baseline / power):.1f} | {tracking:.3f} |", flush=True)
+    clock = time.thread_time if args.clock == "cpu" else time.perf_counter
+    rows = measure(args.ids, args.seconds, args.seed, args.controllers, clock)
+    print("\n".join(markdown(rows)))
 
 
 if __name__ == "__main__":

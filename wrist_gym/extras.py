@@ -15,14 +15,13 @@ EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
     "rl": (("torch", "stable_baselines3"), "stable-baselines3 policies (sac, ppo) and wrist-gym train"),
     "replay": (("rerun", "rerun_loader_mjcf"), "rerun recordings (RerunRecorder, --record, wrist-gym replay)"),
     "ray": (("ray",), "the Ray executor of wrist-gym bench (--executor ray)"),
-    "daqp": (("daqp",), "the DAQP solver of the MPC controllers"),
     "tune": (("optuna",), "wrist-gym tune (Optuna studies of the controllers' tunable parameters)"),
     "sbx": (("sbx", "jax"), "SAC on JAX (backend = \"sbx\" in a sac training config)"),
 }
 
 #: distributions whose versions ``wrist-gym info`` prints (the core first, then the extras)
-DISTRIBUTIONS = ("wrist-gym", "mujoco", "gymnasium", "numpy", "scipy", "osqp", "matplotlib", "tqdm", "pyarrow",
-                 "imageio", "torch", "stable-baselines3", "rerun-sdk", "rerun-loader-mjcf", "ray", "daqp", "optuna", "pytest",
+DISTRIBUTIONS = ("wrist-gym", "mujoco", "gymnasium", "numpy", "scipy", "osqp", "daqp", "matplotlib", "tqdm", "pyarrow",
+                 "imageio", "torch", "stable-baselines3", "rerun-sdk", "rerun-loader-mjcf", "ray", "optuna", "pytest",
                  "mkdocs", "mkdocs-material", "mkdocstrings-python")
 
 
