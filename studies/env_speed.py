@@ -1,26 +1,25 @@
 """Env steps/s of every current id as ratios measured in one run, and the docs' performance page.
 
     python -m studies.env_speed [--steps 5000] [--repeats 3] [--vector-envs 1 2 8 64] [--threads 2]
-                                [--vector-ids ...] [--skip-single] [--docs docs/performance.md] [--clock cpu]
+                                [--vector-ids ...] [--skip-single] [--clock cpu]
+    python -m studies.env_speed --docs docs/performance.md [--steps 2000] [--repeats 3] [--clock cpu]
+                                [--controller-seconds 10] [--no-learners]
 
-``--docs PAGE`` writes the page: every current id's ``gymnasium.make`` rate beside Gymnasium's
-``InvertedDoublePendulum-v5`` and the physics bound (raw ``mj_step`` rate ÷ physics steps per control step) of the
-same run, then the vector env against ``SyncVectorEnv`` at 64 envs.
+Without ``--docs``:
 
-1. against raw mj_step of the same model and substeps (same MjModel/MjData): env/raw is the share of time
-   left to physics (target >= 0.5: Python adds at most the physics' own cost), for the unwrapped env and
-   for ``gymnasium.make``'s wrappers;
-2. against Gymnasium's own MuJoCo envs ``InvertedDoublePendulum-v5`` and ``Reacher-v5`` (``gymnasium.make``,
-   zero action) on the same machine;
-3. the batched vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``,
+1. every current id's ``gymnasium.make`` rate (zero action) against Gymnasium's own MuJoCo envs
+   ``InvertedDoublePendulum-v5`` and ``Reacher-v5`` and against the id's physics bound (its own episode's physics
+   replayed in C by ``mujoco.rollout``, :func:`trajectory_loop`), interleaved in rounds, best of ``--repeats``;
+2. the batched vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``,
    :mod:`wrist_gym.vector`) against ``SyncVectorEnv`` of the same env at each ``--vector-envs`` count:
-   total env steps/s and their ratio (target at 64 envs on 2 cores: >= 1.8), as a table over ``--vector-ids``
-   (default: all four ids) and ``--vector-envs``; the
+   total env steps/s and their ratio, as a table over ``--vector-ids`` (default: all four ids); the
    vector env and ``SyncVectorEnv`` alternate in each repeat. Before it, raw ``mj_step`` cycling over 64 envs
    on one thread and on ``--threads``: their ratio says whether the cores were free (~2 on a quiet 2-core
    machine, ~1 when other jobs hold the second core, and then no thread pool can help).
 
-Prints the best of ``--repeats`` runs for each, and the machine's load average before and after.
+``--docs PAGE`` writes the performance page from one run: the table of 1., the vector env at 64 envs, the
+realistic device, the integrator, every controller's compute time (:mod:`studies.controller_timing`) and the
+learners' rates (:mod:`studies.learner_speed`, the ``rl`` extra; ``--no-learners`` leaves them out).
 """
 from __future__ import annotations
 
@@ -36,6 +35,7 @@ import mujoco
 import numpy as np
 
 import wrist_gym  # noqa: F401  (registers the environments)
+from studies import controller_timing, learner_speed
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -57,32 +57,6 @@ def _best_rate(loop, steps, repeats):
     return best
 
 
-def measure(env_id: str = "WristGym/Wrist-v0", steps: int = 5000, repeats: int = 3, **kwargs: Any) -> dict[str, Any]:
-    wrapped = gymnasium.make(env_id, episode_seconds=steps / 500.0 + 1.0, **kwargs)
-    env = wrapped.unwrapped
-    action = np.zeros(env.action_space.shape)
-
-    def env_loop(env_like):
-        def loop(n):
-            env_like.reset(seed=0)
-            for _ in range(n):
-                env_like.step(action)
-        return loop
-
-    def raw_loop(n):
-        env.reset(seed=0)
-        model, data, substeps = env.unwrapped.wrist.model, env.unwrapped.wrist.data, env.substeps
-        for _ in range(n):
-            mujoco.mj_step(model, data, nstep=substeps)
-
-    raw = _best_rate(raw_loop, steps, repeats)
-    unwrapped = _best_rate(env_loop(env), steps, repeats)
-    made = _best_rate(env_loop(wrapped), steps, repeats)
-    return {"env_id": env_id, "substeps": env.substeps, "raw_steps_per_s": raw,
-            "env_steps_per_s": unwrapped, "made_env_steps_per_s": made,
-            "ratio": unwrapped / raw, "made_ratio": made / raw}
-
-
 def _zero_action_loop(env: gymnasium.Env):
     """``loop(n)``: n zero-action steps of ``env`` from a seeded reset, resetting when an episode ends."""
     action = np.zeros(env.action_space.shape)
@@ -94,11 +68,6 @@ def _zero_action_loop(env: gymnasium.Env):
             if terminated or truncated:
                 env.reset()
     return loop
-
-
-def gymnasium_rate(env_id: str, steps: int, repeats: int) -> float:
-    """Steps/s of one of Gymnasium's MuJoCo envs (gymnasium.make, zero action, reset when it ends)."""
-    return _best_rate(_zero_action_loop(gymnasium.make(env_id)), steps, repeats)
 
 
 def vector_rates(env_id: str, num_envs: int, steps: int, repeats: int, threads: int | None = None,
@@ -128,7 +97,7 @@ def vector_rates(env_id: str, num_envs: int, steps: int, repeats: int, threads: 
 
 
 #: the current version of every id
-CURRENT_IDS = ("WristGym/Wrist-v2", "WristGym/TAWE-v2", "WristGym/WristSuppress-v1", "WristGym/TAWESuppress-v1")
+CURRENT_IDS = wrist_gym.CURRENT_IDS
 VECTOR_IDS = CURRENT_IDS
 #: the realistic device of the suppress suite and of the training configs, and the ids the page measures it on
 REALISTIC = {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"}
@@ -150,6 +119,9 @@ def main(argv: Sequence[str] | None = None) -> None:
                         help="env ids of the vector env table (default: all four)")
     parser.add_argument("--skip-single", action="store_true", help="only the vector env table")
     parser.add_argument("--docs", default=None, help="write the performance page (markdown) here")
+    parser.add_argument("--controller-seconds", type=float, default=10.0,
+                        help="the page: each controller's timed episode (default: 10)")
+    parser.add_argument("--no-learners", action="store_true", help="the page without the learners' section")
     parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
                         help="the one-env rates' clock: wall (perf_counter) or cpu (the thread's CPU time)")
     args = parser.parse_args(argv)
@@ -157,7 +129,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     CLOCK = time.thread_time if args.clock == "cpu" else time.perf_counter
     print(f"wrist-gym env speed; {_load()}")
     if args.docs:
-        write_page(args.docs, args.steps, args.repeats, args.threads)
+        write_page(args.docs, args.steps, args.repeats, args.threads, args.controller_seconds, not args.no_learners)
         return
     if not args.skip_single:
         single_env_rates(args)
@@ -189,14 +161,54 @@ def made_rate(env_id: str, steps: int, repeats: int) -> dict[str, Any]:
     return {**rates, "substeps": base.substeps}
 
 
+def trajectory_loop(env: gymnasium.Env, steps: int):
+    """``loop(n)``: the physics alone of ``n`` control steps of ``env``'s own zero-action episode from
+    ``reset(seed=0)``, in C: the inputs the env wrote into MuJoCo each step (``ctrl``, ``qfrc_applied``,
+    ``xfrc_applied``: device, tremor and muscle torques), recorded once, replayed by ``mujoco.rollout`` from the
+    same initial state and warm start, ``substeps`` mj_steps a control step. The physics bound of the motion the
+    env actually simulates (a wrist shaken by its tremor needs one solver iteration a step where a wrist at rest
+    needs none).
+
+    :param env: a made wrist-gym env.
+    :param steps: the most control steps a loop may ask for.
+    :returns: the loop.
+    """
+    from mujoco import rollout as mj_rollout
+
+    base = env.unwrapped
+    model, data, substeps = base.wrist.model, base.wrist.data, base.substeps
+    full, inputs = mujoco.mjtState.mjSTATE_FULLPHYSICS, (mujoco.mjtState.mjSTATE_CTRL
+                                                         | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+                                                         | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+    env.reset(seed=0)
+    initial = np.empty(mujoco.mj_stateSize(model, full))
+    mujoco.mj_getState(model, data, initial, full)
+    warmstart = data.qacc_warmstart.copy()
+    controls = np.empty((steps, mujoco.mj_stateSize(model, inputs)))
+    action = np.zeros(env.action_space.shape)
+    for k in range(steps):
+        env.step(action)
+        mujoco.mj_getState(model, data, controls[k], inputs)
+    controls = np.repeat(controls, substeps, axis=0)
+    replay = mujoco.MjData(model)
+    out = np.empty((1, steps * substeps, initial.size))
+
+    def loop(n):
+        mj_rollout.rollout(model, replay, initial[None], controls[None, : n * substeps], control_spec=inputs,
+                           initial_warmstart=warmstart[None], state=out[:, : n * substeps])
+    return loop
+
+
 def interleaved_rates(steps: int, repeats: int) -> tuple[float, float, dict[str, dict[str, Any]]]:
     """The page's one-env rates, each the best of ``repeats`` rounds that run everything once in turn (IDP-v5,
-    Reacher-v5, then each id's env and its raw ``mj_step``), so that a change of machine load within the run hits
-    every rate alike and the ratios stay meaningful.
+    Reacher-v5, then each id's env, its raw ``mj_step`` at rest and its physics on its own trajectory), so that a
+    change of machine load within the run hits every rate alike and the ratios stay meaningful.
 
     :param steps: steps per measurement.
     :param repeats: the rounds.
-    :returns: the IDP-v5 and Reacher-v5 rates and, by id, :func:`made_rate`'s dict.
+    :returns: the IDP-v5 and Reacher-v5 rates and, by id, ``env_steps_per_s``, ``raw_steps_per_s`` (raw
+        ``mj_step`` from the reset posture with no inputs), ``bound_steps_per_s`` (:func:`trajectory_loop`: the
+        physics bound), ``substeps`` and ``realistic_steps_per_s``.
     """
     loops = {name: _zero_action_loop(gymnasium.make(name)) for name in ("InvertedDoublePendulum-v5", "Reacher-v5")}
     envs = {env_id: gymnasium.make(env_id) for env_id in CURRENT_IDS}
@@ -214,6 +226,7 @@ def interleaved_rates(steps: int, repeats: int) -> tuple[float, float, dict[str,
     for env_id, env in envs.items():
         measures[env_id] = _zero_action_loop(env)
         measures[env_id + " raw"] = raw_loop(env)
+        measures[env_id + " bound"] = trajectory_loop(gymnasium.make(env_id), steps)
         if env_id in REALISTIC_IDS:
             measures[env_id + " realistic"] = _zero_action_loop(gymnasium.make(env_id, **REALISTIC))
     best = {name: 0.0 for name in measures}
@@ -221,7 +234,8 @@ def interleaved_rates(steps: int, repeats: int) -> tuple[float, float, dict[str,
         for name, loop in measures.items():
             best[name] = max(best[name], _best_rate(loop, steps, 1))
     rows = {env_id: {"env_steps_per_s": best[env_id], "raw_steps_per_s": best[env_id + " raw"],
-                     "substeps": env.unwrapped.substeps, "realistic_steps_per_s": best.get(env_id + " realistic")}
+                     "bound_steps_per_s": best[env_id + " bound"], "substeps": env.unwrapped.substeps,
+                     "realistic_steps_per_s": best.get(env_id + " realistic")}
             for env_id, env in envs.items()}
     return best["InvertedDoublePendulum-v5"], best["Reacher-v5"], rows
 
@@ -260,13 +274,18 @@ def integrator_rates(steps: int, repeats: int) -> tuple[dict[str, Any], dict[str
     return reference, out
 
 
-def write_page(path: str, steps: int, repeats: int, threads: int | None) -> None:
-    """Measure and write the performance page (markdown) to ``path``.
+def write_page(path: str, steps: int, repeats: int, threads: int | None, controller_seconds: float = 10.0,
+               learners: bool = True) -> None:
+    """Measure and write the performance page (markdown) to ``path``: the one env, the vector env, the realistic
+    device, the integrator, every controller's compute time (:mod:`studies.controller_timing`) and the learners'
+    rates (:mod:`studies.learner_speed`), all in this process.
 
     :param path: the page.
     :param steps: env steps per repeat.
     :param repeats: the best of this many.
     :param threads: the vector env's threads (None: the CPUs usable).
+    :param controller_seconds: each controller's timed episode.
+    :param learners: measure the learners (needs the ``rl`` extra).
     """
     import platform
 
@@ -275,24 +294,35 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None) -> None
     vectors = {env_id: vector_rates(env_id, 64, steps, repeats, threads) for env_id in CURRENT_IDS}
     realistic = {env_id: vector_rates(env_id, 64, steps, repeats, threads, **REALISTIC) for env_id in REALISTIC_IDS}
     idp_physics, integrators = integrator_rates(steps, repeats)
+    timings = controller_timing.measure(CURRENT_IDS, controller_seconds, seed=1)
+    if learners:
+        import torch
+        torch.set_num_threads(1)
+        learner_lines = learner_speed.markdown("WristGym/WristSuppress-v1")
+    after = _load()
     lines = ["# Performance", "",
              f"Generated by `python -m studies.env_speed --docs docs/performance.md --steps {steps} --repeats {repeats}"
              f"{' --clock cpu' if CLOCK is time.thread_time else ''}` (one run: every rate below comes "
              "from the same process, so the ratios travel between machines and the absolute rates do not; each one-env "
              "rate is the best of rounds that measure every one-env rate once in turn).",
              f"Python {platform.python_version()}, MuJoCo {mujoco.__version__}, {os.cpu_count()} CPUs; "
-             f"{before} before, {_load()} after.", "",
+             f"{before} before, {after} after.", "",
              "## One env (`gymnasium.make`, zero action, best of the repeats)", "",
              f"Clock: {'the thread CPU time' if CLOCK is time.thread_time else 'wall (perf_counter)'}.", "",
              f"Reference rates of the same run: `InvertedDoublePendulum-v5` {idp:.0f} steps/s, `Reacher-v5` "
-             f"{reacher:.0f} steps/s. The physics bound is raw `mj_step` of the env's own model, in control steps/s "
-             f"(the physics steps per control step included). Targets: ÷ IDP-v5 >= 1.0 for every id, ÷ the "
-             f"physics bound >= 0.7 for the assist ids.", "",
-             "| id | physics steps per control step | env steps/s | ÷ IDP-v5 | physics bound, steps/s | ÷ bound |",
-             "|---|---|---|---|---|---|"]
+             f"{reacher:.0f} steps/s. The physics bound is the env's own physics alone, in control steps/s: the "
+             "inputs its zero-action episode wrote into MuJoCo each step (device, tremor and muscle torques), "
+             "replayed by `mujoco.rollout` in C from the same state (the replay ends on the env's own `qpos`, bit "
+             "for bit), the physics steps per control step included. Beside it, raw `mj_step` from the reset "
+             "posture with no inputs: a wrist at rest needs no solver iteration where the shaken one needs one, "
+             "so that rate is 15-25% higher than the motion the env simulates. Targets: ÷ IDP-v5 >= 1.0 for every "
+             "id, ÷ the physics bound >= 0.7 for the assist ids.", "",
+             "| id | physics steps per control step | env steps/s | ÷ IDP-v5 | physics bound, steps/s | ÷ bound | "
+             "raw mj_step at rest, steps/s | ÷ it |", "|---|---|---|---|---|---|---|---|"]
     for env_id, r in rows.items():
         lines.append(f"| `{env_id}` | {r['substeps']} | {r['env_steps_per_s']:.0f} | "
-                     f"{r['env_steps_per_s'] / idp:.2f} | {r['raw_steps_per_s']:.0f} | "
+                     f"{r['env_steps_per_s'] / idp:.2f} | {r['bound_steps_per_s']:.0f} | "
+                     f"{r['env_steps_per_s'] / r['bound_steps_per_s']:.2f} | {r['raw_steps_per_s']:.0f} | "
                      f"{r['env_steps_per_s'] / r['raw_steps_per_s']:.2f} |")
     lines += ["", "## The vector env at 64 envs", "",
               "`gymnasium.make_vec(id, 64, vectorization_mode=\"vector_entry_point\")` against "
@@ -323,33 +353,42 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None) -> None
     for env_id, rates in integrators.items():
         own, fast = next(iter(rates.items())), rates.get("IMPLICITFAST")
         lines.append(f"| `{env_id}` | {own[0]} | {own[1]:.0f} | {fast:.0f} | {fast / own[1]:.2f} |")
+    lines += ["", "## Controllers on one core", "",
+              f"Every controller of each current id's task, as the benchmark builds it (its tuning card, the shipped "
+              f"policy trained for the id), one {controller_seconds:g} s episode of the id's defaults (seed 1) "
+              "through the rollout, the thread's CPU time around every `act()` (`python -m "
+              "studies.controller_timing`). Targets: p99 <= 0.5 of the 2 ms period and maximum <= one period, the "
+              "first step included; `prepare()` computes the first step at reset, before the loop's first period.",
+              ""] + controller_timing.markdown(timings)
+    if learners:
+        lines += ["", "## Learners", "",
+                  "Training throughput in policy steps/s on `WristGym/WristSuppress-v1` (`python -m "
+                  "studies.learner_speed`), each ÷ the batched training env alone of the same envs under random "
+                  "actions, measured alternating in this run; one torch thread. ARS: the `suppress-v1-residual-ars` "
+                  "config's iterations; PPO: `suppress-recurrent-ppo` (RecurrentPPO) and the same config with an "
+                  "MLP; SAC: `suppress-v1-residual-sac` (SB3; sbx's SAC beside it where `sbx-rl` is installed). "
+                  "Target: ARS and PPO >= 0.8× their env.", ""] + learner_lines
     pathlib.Path(path).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
 def single_env_rates(args: argparse.Namespace) -> None:
-    # tremor on, zero action, gravity off and the passive wrist impedance: the wrist stays in the ROM
-    results = [measure(env_id, steps=args.steps, repeats=args.repeats, gravity=False, **wrist_gym.PASSIVE_IMPEDANCE)
-               for env_id in ("WristGym/Wrist-v0", "WristGym/TAWE-v0")]
-    for r in results:
-        print(f"{r['env_id']} ({r['substeps']} substeps/step): raw mj_step {r['raw_steps_per_s']:.0f} control "
-              f"steps/s, env {r['env_steps_per_s']:.0f} (ratio {r['ratio']:.2f}), "
-              f"gymnasium.make {r['made_env_steps_per_s']:.0f} (ratio {r['made_ratio']:.2f})")
-    print(f"TAWE-v0 / Wrist-v0 env steps/s: {results[1]['env_steps_per_s'] / results[0]['env_steps_per_s']:.2f}")
-    for other in ("InvertedDoublePendulum-v5", "Reacher-v5"):
-        rate = gymnasium_rate(other, args.steps, args.repeats)
-        print(f"{other} (gymnasium.make) {rate:.0f} steps/s; gymnasium.make of Wrist-v0 / it: "
-              f"{results[0]['made_env_steps_per_s'] / rate:.2f}, TAWE-v0 / it: {results[1]['made_env_steps_per_s'] / rate:.2f}")
+    """Print the page's one-env table (every current id, IDP-v5 and Reacher-v5 interleaved)."""
+    idp, reacher, rows = interleaved_rates(args.steps, args.repeats)
+    print(f"InvertedDoublePendulum-v5 {idp:.0f} steps/s, Reacher-v5 {reacher:.0f} steps/s")
+    for env_id, r in rows.items():
+        print(f"{env_id}: {r['env_steps_per_s']:.0f} steps/s, ÷ IDP-v5 {r['env_steps_per_s'] / idp:.2f}, "
+              f"÷ the physics bound {r['env_steps_per_s'] / r['bound_steps_per_s']:.2f} "
+              f"(bound {r['bound_steps_per_s']:.0f}, raw mj_step at rest {r['raw_steps_per_s']:.0f})")
 
 
 def physics_scaling(threads: int, num_envs: int = 64, steps: int = 100, repeats: int = 3) -> tuple[float, float]:
-    """Control steps/s of raw ``mj_step`` cycling over ``num_envs`` Wrist-v0 envs on one thread and on ``threads``
+    """Control steps/s of raw ``mj_step`` cycling over ``num_envs`` Wrist-v2 envs on one thread and on ``threads``
     threads (each looping over its share). Their ratio is ~``threads`` when that many cores are free, ~1 when
     other jobs hold them: the ceiling of the vector env's gain from threads on the machine it runs on; the one-thread
     rate is the physics' own one-core ceiling for that many envs (colder caches than one env's)."""
     from concurrent.futures import ThreadPoolExecutor
-    from wrist_gym.envs.wrist import WristEnv
-    envs = [WristEnv(gravity=False, **wrist_gym.PASSIVE_IMPEDANCE) for _ in range(num_envs)]
+    envs = [gymnasium.make("WristGym/Wrist-v2").unwrapped for _ in range(num_envs)]
     for env in envs:
         env.reset(seed=0)
     bounds = np.linspace(0, num_envs, threads + 1).round().astype(int)
@@ -376,7 +415,7 @@ def vector_table(args: argparse.Namespace) -> None:
     threads = args.threads or _default_threads()
     if threads > 1:
         one, many = physics_scaling(threads)
-        print(f"\nraw mj_step cycling over 64 Wrist-v0 envs: {one:.0f} control steps/s on 1 thread, {many:.0f} on "
+        print(f"\nraw mj_step cycling over 64 Wrist-v2 envs: {one:.0f} control steps/s on 1 thread, {many:.0f} on "
               f"{threads} threads, ratio {many / one:.2f} (the most the vector env's threads can give now; {_load()})")
     print(f"\nbatched vector env (wrist_gym.vector, {threads} threads) vs SyncVectorEnv, total env steps/s, "
           f"(at most one per env), zero actions, best of {args.repeats}; {_load()}")
@@ -384,14 +423,13 @@ def vector_table(args: argparse.Namespace) -> None:
     print("|---|---|---|---|---|")
     for env_id in args.vector_ids:
         for n in args.vector_envs:
-            rates = vector_rates(env_id, n, args.steps, args.repeats, args.threads, gravity=False,
-                                 **wrist_gym.PASSIVE_IMPEDANCE)
+            rates = vector_rates(env_id, n, args.steps, args.repeats, args.threads)
             print(f"| {env_id.split('/')[1]} | {n} | {rates['vector']:.0f} | {rates['sync']:.0f} | "
                   f"{rates['vector'] / rates['sync']:.2f} |", flush=True)
     print(f"(after: {_load()})")
     if threads > 1:
         one, many = physics_scaling(threads)
-        print(f"raw mj_step cycling over 64 Wrist-v0 envs after the table: {one:.0f} control steps/s on 1 thread, "
+        print(f"raw mj_step cycling over 64 Wrist-v2 envs after the table: {one:.0f} control steps/s on 1 thread, "
               f"{many:.0f} on {threads} threads, ratio {many / one:.2f}")
 
 

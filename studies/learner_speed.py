@@ -6,12 +6,12 @@
 Every rate is in policy steps/s; every ratio is of two rates measured in this process, alternating, best of
 ``--repeats`` (so the ratios travel between machines and the absolute rates do not):
 
-* ``ars``: the ``suppress-residual-ars`` config's iterations (its ``2 · directions`` rollouts of one episode, as
+* ``ars``: the ``suppress-v1-residual-ars`` config's iterations (its ``2 · directions`` rollouts of one episode, as
   :func:`wrist_gym.rl.ars.train_ars` runs them, one worker process and its configured ``workers``) against
   :class:`wrist_gym.rl.vec_env.BatchedTrainingEnv` of the same ``2 · directions`` envs under random actions;
 * ``ppo``: ``suppress-recurrent-ppo`` (RecurrentPPO, ``--ppo-rollouts`` rollouts of ``n_steps`` and their
   updates), and the same config with an MLP ``ppo``, against the batched env of its ``n_envs``;
-* ``sac``: ``suppress-residual-sac`` with SB3's SAC (torch) and, where the ``sbx-rl`` package is installed, sbx's
+* ``sac``: ``suppress-v1-residual-sac`` with SB3's SAC (torch) and, where the ``sbx-rl`` package is installed, sbx's
   SAC (JAX): the same hyperparameters and ``net_arch``, ``learning_starts`` capped at a third of
   ``--sac-steps``, the config's ``n_envs``, one thread each (``torch.set_num_threads(1)``; XLA's CPU client on
   one thread); each model is built once and warmed past ``learning_starts`` (JAX compiles there), then timed
@@ -83,7 +83,7 @@ def ars_rates(env_id: str, env_steps: int, repeats: int) -> tuple[int, dict[str,
     from wrist_gym.rl.front_end import FrontEndSpec
     from wrist_gym.rl.vec_env import make_batched_training_env, make_training_env
 
-    config = _config("suppress-residual-ars", env_id)
+    config = _config("suppress-v1-residual-ars", env_id)
     hp = dict(ars.DEFAULTS, **config["hyperparameters"])
     n = 2 * int(hp["directions"])
     probe = make_training_env(config)
@@ -195,7 +195,7 @@ def sac_rates(env_id: str, env_steps: int, steps: int, repeats: int) -> tuple[in
 
     from wrist_gym.rl.vec_env import make_batched_training_env
 
-    config = _config("suppress-residual-sac", env_id)
+    config = _config("suppress-v1-residual-sac", env_id)
     n = int(config.get("n_envs", 1))
     hp = dict(config["hyperparameters"])
     net = hp.pop("net_arch")
@@ -223,6 +223,33 @@ def sac_rates(env_id: str, env_steps: int, steps: int, repeats: int) -> tuple[in
     return n, best
 
 
+def markdown(env_id: str, parts: Sequence[str] = ("ars", "ppo", "sac"), repeats: int = 2, env_steps: int = 300,
+             ppo_rollouts: int = 2, sac_steps: int = 1500) -> list[str]:
+    """Measure ``parts`` on ``env_id`` and return the table (markdown lines): each candidate's policy steps/s,
+    ÷ the batched env alone of the same envs, and SAC ÷ SB3's SAC.
+
+    :param env_id: replaces every config's ``env_id``.
+    :param parts: ``ars``, ``ppo``, ``sac``.
+    :param repeats: best of this many runs per candidate (alternating).
+    :param env_steps: vector steps of each env-alone measure.
+    :param ppo_rollouts: PPO rollouts per run.
+    :param sac_steps: SAC policy steps per timed run.
+    :returns: the lines.
+    """
+    lines = ["| part | envs | candidate | policy steps/s | ÷ env alone | ÷ sb3 sac |", "|---|---|---|---|---|---|"]
+    for part in parts:
+        if part == "ars":
+            n, best = ars_rates(env_id, env_steps, repeats)
+        elif part == "ppo":
+            n, best = ppo_rates(env_id, env_steps, ppo_rollouts, repeats)
+        else:
+            n, best = sac_rates(env_id, env_steps, sac_steps, repeats)
+        for name, rate in best.items():
+            sac = f"{rate / best['sb3 sac']:.2f}" if "sb3 sac" in best and name.endswith("sac") else ""
+            lines.append(f"| {part} | {n} | {name} | {rate:.0f} | {rate / best['env alone']:.2f} | {sac} |")
+    return lines
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Print the rates and their ratios (markdown tables).
 
@@ -241,18 +268,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     import torch
     torch.set_num_threads(args.threads)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; env {args.env_id}")
-    print("| part | envs | candidate | policy steps/s | ÷ env alone | ÷ sb3 sac |")
-    print("|---|---|---|---|---|---|")
-    for part in args.parts:
-        if part == "ars":
-            n, best = ars_rates(args.env_id, args.env_steps, args.repeats)
-        elif part == "ppo":
-            n, best = ppo_rates(args.env_id, args.env_steps, args.ppo_rollouts, args.repeats)
-        else:
-            n, best = sac_rates(args.env_id, args.env_steps, args.sac_steps, args.repeats)
-        for name, rate in best.items():
-            sac = f"{rate / best['sb3 sac']:.2f}" if "sb3 sac" in best and name.endswith("sac") else ""
-            print(f"| {part} | {n} | {name} | {rate:.0f} | {rate / best['env alone']:.2f} | {sac} |", flush=True)
+    print("\n".join(markdown(args.env_id, args.parts, args.repeats, args.env_steps, args.ppo_rollouts,
+                              args.sac_steps)))
     print(f"(after: load average {os.getloadavg()[0]:.2f})")
 
 
