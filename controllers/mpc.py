@@ -22,7 +22,10 @@ Backends (``backend=``):
   one or two iterations a step, 0.4-0.8 ms per act() on one core whatever Q's scale. **Decision**: the default
   since the tuned suppress weights (q_scale) made OSQP's ADMM take 93 iterations on average and up to 590, so
   that ``mpc-bmflc`` on OSQP missed the 2 ms period (p99 1.7-2.0 ms, maximum 2.4 ms; ``studies.controller_timing``);
-  on DAQP its p99 is 0.5-0.8 ms. The tuning cards of ``mpc`` and ``mpc-bmflc`` are tuned on DAQP.
+  on DAQP its p99 is 0.5-0.8 ms. It is also the exact solve of the QP stated: where the state limits bind
+  (suppress, Eq. 33 beyond 270°/s) its first moves are within 1e-6 N·m of a tight polished OSQP solve, and
+  OSQP's real-time setting is 0.027 N·m off (tested). The tuning cards of ``mpc`` and ``mpc-bmflc`` are tuned on
+  DAQP.
 * ``"osqp"``: sparse formulation z = (u_0..u_{N−1}, x_1..x_N, s_1..s_N) with slack s ≥ 0 on the
   state limits (exact penalty ρ₁ = 1e4, ρ₂ = 1e3: every QP is feasible). Set up once; afterwards only the
   A/B values in the constraint matrix (at relinearisation), the bounds and the linear cost change, written

@@ -30,8 +30,9 @@ if TYPE_CHECKING:
 CONDITIONS = ("ideal", "tremor", "sensors", "actuator", "cuff", "model", "all")
 ASSIST = ("pd", "pd-bmflc", "computed-torque", "mpc", "mpc-bmflc", "smc")
 SUPPRESS = ("damping", "bmflc", "pd-lowpass", "mpc-bmflc")
-ENVS = {("assist", "Wrist"): "WristGym/Wrist-v1", ("assist", "TAWE"): "WristGym/TAWE-v1",
-        ("suppress", "Wrist"): "WristGym/WristSuppress-v0", ("suppress", "TAWE"): "WristGym/TAWESuppress-v0"}
+#: the current ids (wrist_gym.CURRENT_IDS), by (task, device)
+ENVS = {("assist", "Wrist"): "WristGym/Wrist-v2", ("assist", "TAWE"): "WristGym/TAWE-v2",
+        ("suppress", "Wrist"): "WristGym/WristSuppress-v1", ("suppress", "TAWE"): "WristGym/TAWESuppress-v1"}
 
 
 def condition_kwargs(condition: str) -> tuple[dict[str, Any], dict[str, Any]]:

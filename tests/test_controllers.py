@@ -133,13 +133,16 @@ def worst_first_move_difference(first, second, seed, steps=300):
 
 
 def test_osqp_first_move_matches_a_tight_solve():
-    """The real-time default (eps 1e-3, no polishing) within 1e-2 N·m of a 1e-10 solve (7.4e-3 measured, 1 %
+    """OSQP's real-time setting (eps 1e-3, no polishing) within 1e-2 N·m of a 1e-10 solve (7.4e-3 measured, 1 %
     of the holding torque); with polishing within 1e-6 N·m (6e-8 measured)."""
     env = gymnasium.make(ENVS[0], tremor="parkinsonian", episode_seconds=1.0)
-    tight = dict(eps=1e-10, max_iter=100000)
-    worst = worst_first_move_difference(MPCController(env, **tight), MPCController(env), seed=2)
-    polished = worst_first_move_difference(MPCController(env, **tight), MPCController(env, polishing=True), seed=2)
-    print(f"first move vs tight solve: {worst:.1e} N·m (default), {polished:.1e} N·m (polished)")
+    tight = dict(backend="osqp", eps=1e-10, max_iter=100000)
+    osqp = MPCController(env, backend="osqp")
+    assert osqp.backend == "osqp" and MPCController(env).backend == "daqp"        # DAQP is the default
+    worst = worst_first_move_difference(MPCController(env, **tight), osqp, seed=2)
+    polished = worst_first_move_difference(MPCController(env, **tight),
+                                           MPCController(env, backend="osqp", polishing=True), seed=2)
+    print(f"first move vs tight solve: {worst:.1e} N·m (real-time OSQP), {polished:.1e} N·m (polished)")
     assert worst < 1e-2
     assert polished < 1e-6
 
@@ -171,13 +174,36 @@ def test_linearisations_agree():
 
 
 def test_daqp_backend_matches_osqp():
-    pytest.importorskip("daqp")
     env = gymnasium.make(ENVS[0], tremor="parkinsonian", episode_seconds=1.0)
-    # against the polished OSQP solve (the default stops at eps 1e-3 without polishing: ~1e-2 N·m)
-    polished = MPCController(env, polishing=True)
+    # against the polished OSQP solve (OSQP's real-time setting stops at eps 1e-3 without polishing: ~1e-2 N·m)
+    polished = MPCController(env, backend="osqp", polishing=True)
     assert worst_first_move_difference(MPCController(env, backend="daqp"), polished, seed=4) < 1e-4
     with pytest.raises(ValueError, match="valid: osqp, daqp"):
         MPCController(env, backend="qpoases")
+
+
+def test_daqp_is_the_exact_solve_where_the_state_limits_bind():
+    """In suppress with a voluntary motion beyond the 270°/s limit (Eq. 33) the soft state limits bind: fed the
+    same observations, DAQP's first moves stay within 1e-4 N·m of a tight polished OSQP solve (6.9e-7 measured
+    over 0.8 s), where OSQP's real-time setting is 0.027 N·m off: the default solves the QP it states."""
+    env = gymnasium.make("WristGym/TAWESuppress-v1", reference="eq33", tremor="narrowband-parkinsonian",
+                         episode_seconds=1.0)
+    daqp_ctrl = controllers.make("mpc-bmflc", env)
+    tight_ctrl = controllers.make("mpc-bmflc", env, backend="osqp", eps=1e-6, polishing=True, max_iter=100000)
+    real_time = controllers.make("mpc-bmflc", env, backend="osqp")
+    obs, info = env.reset(seed=1000)
+    for c in (daqp_ctrl, tight_ctrl, real_time):
+        c.reset(seed=1000)
+    worst = {"daqp": 0.0, "real-time osqp": 0.0}
+    for _ in range(400):
+        seen = controller_info(env, info)
+        a, b, c = daqp_ctrl.act(obs, seen), tight_ctrl.act(obs, seen), real_time.act(obs, seen)
+        worst["daqp"] = max(worst["daqp"], float(np.abs(a - b).max()))
+        worst["real-time osqp"] = max(worst["real-time osqp"], float(np.abs(c - b).max()))
+        obs, _, terminated, truncated, info = env.step(b)
+        assert not (terminated or truncated)
+    print(worst)
+    assert worst["daqp"] < 1e-4 and worst["real-time osqp"] > 100 * worst["daqp"]
 
 
 @pytest.mark.filterwarnings("ignore:.*is out of date:DeprecationWarning")
