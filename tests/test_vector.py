@@ -131,17 +131,25 @@ def test_vector_env_mixes_the_vectorised_and_the_per_env_path_bitwise():
     _steps_like_singles(vec, singles, np.random.default_rng(2), 70, 3.0)
 
 
-@pytest.mark.parametrize("env_id", ["WristGym/Wrist-v2", "WristGym/WristSuppress-v1", "WristGym/TAWE-v2",
-                                    "WristGym/TAWESuppress-v1", "WristGym/Wrist-v1", "WristGym/TAWESuppress-v0"])
-def test_vector_env_with_device_models_equals_single_envs_bitwise(env_id):
-    """Realistic sensors, actuator and cuff: on the bare wrist the batch's device chain over arrays
-    (devices.DeviceBatch), on TAWE each env's own before_step and sensed state; the same bits either way,
-    across the episodes' autoresets."""
-    kwargs = dict(episode_seconds=0.04, obs_noise=0.01, sensors="realistic", actuator="realistic", cuff="realistic")
-    vec = gymnasium.make_vec(env_id, 3, vectorization_mode="vector_entry_point", threads=2, **kwargs)
-    assert (vec.physics._devices is not None) == ("TAWE" not in env_id)
-    actions = np.random.default_rng(5).uniform(-2, 2, (45, 3, 2))
-    single = _single_runs(env_id, 3, 8, actions, **kwargs)
+REALISTIC = dict(sensors="realistic", actuator="realistic", cuff="realistic")
+
+
+@pytest.mark.parametrize("env_id, devices", [
+    *[(env_id, REALISTIC) for env_id in ("WristGym/Wrist-v2", "WristGym/WristSuppress-v1", "WristGym/TAWE-v2",
+                                         "WristGym/TAWESuppress-v1", "WristGym/Wrist-v1", "WristGym/TAWESuppress-v0")],
+    ("WristGym/TAWESuppress-v1", dict(REALISTIC, cuff="ideal")),         # motors = the delivered torque
+    ("WristGym/TAWE-v2", dict(sensors="realistic")),                     # encoders alone
+    ("WristGym/TAWE-v2", dict(sensors={"kind": "encoder", "forward_kinematics": 0}, actuator="realistic")),
+])
+def test_vector_env_with_device_models_equals_single_envs_bitwise(env_id, devices):
+    """Realistic sensors, actuator and cuff: the batch's device chain over arrays (devices.DeviceBatch; on TAWE
+    with J_u solved for all rows, the cuff on J_uᵀ u, the motors' J_u⁻ᵀ τ and the encoders' rates and latency
+    batched) gives the single envs' bits, across the episodes' autoresets (5 envs on 2 threads: the pool runs)."""
+    kwargs = dict(episode_seconds=0.04, obs_noise=0.01, **devices)
+    vec = gymnasium.make_vec(env_id, 5, vectorization_mode="vector_entry_point", threads=2, **kwargs)
+    assert vec.physics._devices is not None
+    actions = np.random.default_rng(5).uniform(-2, 2, (45, 5, 2))
+    single = _single_runs(env_id, 5, 8, actions, **kwargs)
     obs, _ = vec.reset(seed=8)
     np.testing.assert_array_equal(obs, single[0])
     for k in range(45):

@@ -342,23 +342,24 @@ class Cuff:
 
 
 class DeviceBatch:
-    """The device chain (actuator, cuff, IMU sensors) of N bare-wrist envs over arrays, for
+    """The device chain (actuator, cuff, IMU or encoder sensors) of N envs over arrays, for
     :class:`wrist_gym.physics.PhysicsBatch`: the same IEEE operations per element as the scalar models, so the
-    same bits (tested against single envs).
+    same bits (tested against single envs). On the TAWE the encoders' forward kinematics stays each row's own
+    (:meth:`Sensors._forward_kinematics`, the exo's model), the quantisation, rates and latency are batched.
 
     It holds the device state of its rows between resets: :meth:`load` copies a row's state from its scalar
     models after the env's reset (the scalar models make the reset's own draws), and the batch steps it from
     there (the scalar models keep the state of their reset).
 
-    :param sensors: every row's :class:`Sensors` (one spec for all; ``"imu"`` or ideal).
+    :param sensors: every row's :class:`Sensors` (one spec for all).
     :param actuators: every row's :class:`Actuator` (one spec for all).
     :param cuffs: every row's :class:`Cuff` (one spec for all).
-    :raises ValueError: for rows of different specs, or encoder sensors (use each row's own models).
+    :raises ValueError: for rows of different specs (use each row's own models).
     """
 
     def __init__(self, sensors: list[Sensors], actuators: list[Actuator], cuffs: list[Cuff]) -> None:
         if not self.batchable(sensors, actuators, cuffs):
-            raise ValueError("a DeviceBatch needs rows of one sensors, actuator and cuff spec and no encoder")
+            raise ValueError("a DeviceBatch needs rows of one sensors, actuator and cuff spec")
         n = len(sensors)
         self.sensors, self.actuators, self.cuffs = sensors, actuators, cuffs
         s, a, c = sensors[0], actuators[0], cuffs[0]
@@ -373,10 +374,12 @@ class DeviceBatch:
             self._alpha = 1.0 - math.exp(-a.dt / tau) if tau > 0 else 1.0
         if not c.ideal:
             self._theta, self._omega = np.zeros((n, 2)), np.zeros((n, 2))
+        self.encoders = not s.ideal and s.spec["kind"] == "encoder"
         if not s.ideal:
             self._buffer = np.zeros((n, int(s.spec["latency_steps"]) + 1, 4))
             self._sense_head = np.zeros(n, dtype=np.intp)
             self._bias, self._rate_bias = np.zeros((n, 2)), np.zeros((n, 2))
+            self._previous, self._rate = np.zeros((n, 2)), np.zeros((n, 2))
 
     @staticmethod
     def batchable(sensors: list[Sensors], actuators: list[Actuator], cuffs: list[Cuff]) -> bool:
@@ -385,12 +388,11 @@ class DeviceBatch:
         :param sensors: every row's sensors.
         :param actuators: every row's actuator.
         :param cuffs: every row's cuff.
-        :returns: one spec per model for all rows, the sensors ideal or IMUs.
+        :returns: one spec per model for all rows.
         """
-        if not sensors or any(s.spec != sensors[0].spec for s in sensors) or \
-                any(a.spec != actuators[0].spec for a in actuators) or any(c.spec != cuffs[0].spec for c in cuffs):
-            return False
-        return sensors[0].ideal or sensors[0].spec["kind"] == "imu"
+        return bool(sensors) and not (any(s.spec != sensors[0].spec for s in sensors)
+                                      or any(a.spec != actuators[0].spec for a in actuators)
+                                      or any(c.spec != cuffs[0].spec for c in cuffs))
 
     def load(self, i: int) -> None:
         """Take row i's device state from its scalar models (after its env's reset).
@@ -409,34 +411,54 @@ class DeviceBatch:
             self._buffer[i] = s._buffer
             self._sense_head[i] = s._head
             self._bias[i], self._rate_bias[i] = s._bias, s._rate_bias
+            if self.encoders:
+                self._previous[i], self._rate[i] = s._previous, s._rate
 
     def deliver(self, rows: np.ndarray, command: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`Actuator.__call__` then :meth:`Cuff.__call__` of ``rows``.
+        """:meth:`Actuator.__call__` then :meth:`Cuff.__call__` of ``rows`` (the bare wrist's chain).
 
         :param rows: the rows' indices.
         :param command: their (len(rows), 2) clipped commands, N·m.
         :param state: their (len(rows), 4) states (q, q̇) now.
         :returns: (the delivered motor torques, the torques on the hand), each (len(rows), 2).
         """
+        delivered = self.actuate(rows, command)
+        return delivered, self.couple(rows, delivered, state)
+
+    def actuate(self, rows: np.ndarray, command: np.ndarray) -> np.ndarray:
+        """:meth:`Actuator.__call__` of ``rows``.
+
+        :param rows: the rows' indices.
+        :param command: their (len(rows), 2) clipped commands, N·m.
+        :returns: the delivered motor torques, (len(rows), 2) (a new array).
+        """
         if self.ideal_actuator:
-            delivered = command.copy()
+            return command.copy()
+        queue, head = self._queue, self._act_head
+        queue[rows, head[rows]] = command
+        head[rows] = (head[rows] + 1) % queue.shape[1]
+        delayed = queue[rows, head[rows]]
+        limited = self._limited[rows]
+        if self._rate_limit > 0:
+            step = self._rate_limit * self.dt
+            limited = limited + np.minimum(np.maximum(delayed - limited, -step), step)
         else:
-            queue, head = self._queue, self._act_head
-            queue[rows, head[rows]] = command
-            head[rows] = (head[rows] + 1) % queue.shape[1]
-            delayed = queue[rows, head[rows]]
-            limited = self._limited[rows]
-            if self._rate_limit > 0:
-                step = self._rate_limit * self.dt
-                limited = limited + np.minimum(np.maximum(delayed - limited, -step), step)
-            else:
-                limited = delayed
-            output = self._output[rows]
-            output = output + self._alpha * (limited - output)
-            self._limited[rows], self._output[rows] = limited, output
-            delivered = output
+            limited = delayed
+        output = self._output[rows]
+        output = output + self._alpha * (limited - output)
+        self._limited[rows], self._output[rows] = limited, output
+        return output
+
+    def couple(self, rows: np.ndarray, torque: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """:meth:`Cuff.__call__` of ``rows``: the torque on the hand over the next step.
+
+        :param rows: the rows' indices.
+        :param torque: the device's (len(rows), 2) torques on (FE, RUD), N·m.
+        :param state: their (len(rows), 4) states (q, q̇) now.
+        :returns: the torques on the hand, (len(rows), 2) (a new array).
+        """
         if self.ideal_cuff:
-            return delivered, delivered.copy()
+            return torque.copy()
         spec = self.cuffs[0].spec
         k, b, inertia, n = spec["stiffness"], spec["damping"], spec["inertia"], spec["substeps"]
         h = self.dt / n
@@ -446,33 +468,51 @@ class DeviceBatch:
         for i in range(n):                  # Cuff.__call__'s operations, elementwise over the rows
             t = i * h
             tau = k * (theta - (q + dq * t)) + b * (omega - dq)
-            omega = omega + h * (delivered - tau) / inertia
+            omega = omega + h * (torque - tau) / inertia
             theta = theta + h * omega
             total += tau
         self._theta[rows], self._omega[rows] = theta, omega
-        return delivered, total / n
+        return total / n
 
-    def sense(self, rows: np.ndarray, state: np.ndarray) -> np.ndarray:
+    def sense(self, rows: np.ndarray, state: np.ndarray, exo_angles: np.ndarray | None = None) -> np.ndarray:
         """:meth:`Sensors.measure` of ``rows`` (each row's draws from its own generator, in the scalar order).
 
         :param rows: the rows' indices.
         :param state: their (len(rows), 4) true states.
+        :param exo_angles: their (len(rows), 6) exoskeleton joint angles (encoders on the TAWE; None otherwise).
         :returns: the (len(rows), 4) estimates available now.
         """
         if self.ideal_sensors:
             return state.copy()
         spec = self.sensors[0].spec
-        draws = np.empty((len(rows), 3, 2))
-        sensors = self.sensors
-        for row, i in enumerate(rows.tolist()):
-            rng = sensors[i].rng
-            draws[row, 0], draws[row, 1], draws[row, 2] = (rng.standard_normal(2), rng.standard_normal(2),
-                                                           rng.standard_normal(2))
-        bias = self._bias[rows] + spec["bias_walk"] * math.sqrt(self.dt) * draws[:, 0]
-        self._bias[rows] = bias
         estimate = np.empty((len(rows), 4))
-        estimate[:, :2] = (state[:, :2] + bias) + spec["angle_noise"] * draws[:, 1]
-        estimate[:, 2:] = (state[:, 2:] + self._rate_bias[rows]) + spec["rate_noise"] * draws[:, 2]
+        if self.encoders:                    # Sensors._estimate's encoder branch, elementwise over the rows
+            quantum = spec["quantum"]
+            if spec.get("forward_kinematics") and exo_angles is not None:
+                encoders = np.round(exo_angles / quantum) * quantum if quantum > 0 else np.asarray(exo_angles, float)
+                sensors = self.sensors
+                angles = np.array([sensors[i]._forward_kinematics(e) for i, e in zip(rows.tolist(), encoders)],
+                                  float).reshape(len(rows), 2)
+            else:
+                q = state[:, :2]
+                angles = np.round(q / quantum) * quantum if quantum > 0 else q.copy()
+            raw = (angles - self._previous[rows]) / self.dt
+            alpha = 1.0 - math.exp(-2 * math.pi * spec["rate_cutoff_hz"] * self.dt)
+            rate = self._rate[rows]
+            rate = rate + alpha * (raw - rate)
+            self._rate[rows], self._previous[rows] = rate, angles
+            estimate[:, :2], estimate[:, 2:] = angles, rate
+        else:
+            draws = np.empty((len(rows), 3, 2))
+            sensors = self.sensors
+            for row, i in enumerate(rows.tolist()):
+                rng = sensors[i].rng
+                draws[row, 0], draws[row, 1], draws[row, 2] = (rng.standard_normal(2), rng.standard_normal(2),
+                                                               rng.standard_normal(2))
+            bias = self._bias[rows] + spec["bias_walk"] * math.sqrt(self.dt) * draws[:, 0]
+            self._bias[rows] = bias
+            estimate[:, :2] = (state[:, :2] + bias) + spec["angle_noise"] * draws[:, 1]
+            estimate[:, 2:] = (state[:, 2:] + self._rate_bias[rows]) + spec["rate_noise"] * draws[:, 2]
         buffer, head = self._buffer, self._sense_head
         buffer[rows, head[rows]] = estimate
         head[rows] = (head[rows] + 1) % buffer.shape[1]

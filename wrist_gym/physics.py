@@ -574,12 +574,13 @@ class PhysicsBatch:
         for i, p in enumerate(self.physics):           # the objects' arrays become rows of the batch's
             self.state[i], self.applied[i], self.delivered[i] = p.state, p.applied_torque, p.delivered_torque
             p.state, p.applied_torque, p.delivered_torque = self.state[i], self.applied[i], self.delivered[i]
-        # the bare wrist's device chain over arrays where every row has the same device models (DeviceBatch);
-        # otherwise each row with device models steps its own (WristPhysics.before_step)
+        # the device chain over arrays where every row has the same device models (DeviceBatch; on the TAWE
+        # with J_u solved for all rows at once); otherwise each row with device models steps its own
+        # (WristPhysics.before_step)
         self._devices = None
         models = ([p.sensors for p in self.physics], [p.actuator for p in self.physics],
                   [p.cuff for p in self.physics])
-        if (not self.tawe and all(p.device_models and not p.stateful_tremor for p in self.physics)
+        if (all(p.device_models and not p.stateful_tremor for p in self.physics)
                 and DeviceBatch.batchable(*models)):
             self._devices = DeviceBatch(*models)
             self.device_torque = np.zeros((n, 2))
@@ -614,6 +615,7 @@ class PhysicsBatch:
         if self.tawe:
             self._eq_jacobian = np.zeros((n, wrist.n_equality_rows, nv))
             self._input_jacobian = np.zeros((n, 2, 2))         # J_u of the vectorised rows' last step
+            self._exo_qpos = np.asarray(wrist.loop.index)        # the six TAWE joints' qpos (the encoders)
         self._views = [(p._model, p._data, p._data.ctrl, p._data.qpos, p._data.qvel, p._warning_numbers,
                         p._efc_pos) for p in self.physics]
         self.rows, self.sel = [], slice(0, 0)
@@ -677,13 +679,31 @@ class PhysicsBatch:
             reference.append(p._rho_list[j + 1] + p._drho_list[j + 1])     # and at the step's end
         self.tremor[sel], self.reference[sel], self.intended[sel] = tremor, reference, intended
         if devices is not None:               # WristPhysics._deliver of every row, over arrays
-            delivered, torque = devices.deliver(np.asarray(rows, dtype=np.intp), applied, self.state[sel])
-            bad = ~np.isfinite(torque).all(axis=1)
-            if bad.any():                     # Wrist.apply_torque's error, for the first row concerned
-                tau = torque[int(np.flatnonzero(bad)[0])]
+            index = np.asarray(rows, dtype=np.intp)
+            if self.tawe:                     # TawePhysics._deliver: J_u now, the cuff on J_uᵀ u, motors J_u⁻ᵀ τ
+                jacobian = self._jacobians_now(rows)
+                transposed = np.swapaxes(jacobian, 1, 2)
+                delivered = devices.actuate(index, applied)
+                # ``jacobian.T @ delivered`` and ``np.linalg.solve(jacobian.T, torque)`` of each row, stacked (the
+                # same products and LAPACK solves per row: the same bits, tested)
+                equivalent = np.matmul(transposed, delivered[:, :, None])[:, :, 0]
+                if devices.ideal_cuff:
+                    torque, motor = equivalent, delivered
+                else:
+                    torque = devices.couple(index, equivalent, self.state[sel])
+                    motor = np.linalg.solve(transposed, torque[:, :, None])[:, :, 0]
+                physics = self.physics
+                for row, i in enumerate(rows):
+                    physics[i].input_jacobian = jacobian[row]
+            else:
+                delivered, torque = devices.deliver(index, applied, self.state[sel])
+                motor = torque
+            bad = ~np.isfinite(motor).all(axis=1)
+            if bad.any():                     # the apply_torque error, for the first row concerned
+                tau = motor[int(np.flatnonzero(bad)[0])]
                 raise ValueError(f"torques must be finite, got ({tau[0]}, {tau[1]})")
             self.applied[sel], self.delivered[sel], self.device_torque[sel] = applied, delivered, torque
-            control[sel, m0], control[sel, m1] = torque[:, 0], torque[:, 1]
+            control[sel, m0], control[sel, m1] = motor[:, 0], motor[:, 1]
             return
         mask = simple[sel]
         if mask.all():
@@ -709,17 +729,38 @@ class PhysicsBatch:
         rows = self.rows
         if not rows:
             return
-        if self._pool is None or len(rows) < 2 * self.threads:     # too few envs to pay for the hand-over
-            self._physics(rows)
-        else:                           # the calling thread steps the first share, the pool the others
-            bounds = np.linspace(0, len(rows), self.threads + 1).round().astype(int).tolist()
-            futures = [self._pool.submit(self._physics, rows[a:b]) for a, b in zip(bounds[1:-1], bounds[2:])]
-            try:
-                self._physics(rows[:bounds[1]])
-            finally:
-                for future in futures:
-                    future.result()     # re-raises a thread's exception
+        self._run_threaded(self._physics, rows)
         self._after_step()
+
+    def _jacobians_now(self, rows):
+        """J_u (len(rows), 2, 2) of ``rows`` at their current positions (``TawePhysics._deliver``'s
+        ``input_jacobian``): their equality Jacobians after ``mj_fwdPosition`` (on the thread pool), solved at
+        once."""
+        self._run_threaded(self._equality_jacobians, rows)
+        return self.physics[rows[0]].wrist.input_jacobians(self._eq_jacobian[rows])
+
+    def _equality_jacobians(self, rows):
+        """Thread body: ``mj_fwdPosition`` of some rows and a copy of their equality Jacobians."""
+        views, fwd_position = self._views, mujoco.mj_fwdPosition
+        jac_out = self._eq_jacobian.reshape(self.num, -1)
+        jac_size = jac_out.shape[1]
+        for i in rows:
+            model, data = views[i][:2]
+            fwd_position(model, data)
+            jac_out[i] = data.efc_J[:jac_size]
+
+    def _run_threaded(self, body, rows):
+        """``body(share)`` of ``rows`` split over the threads (the calling thread takes the first share)."""
+        if self._pool is None or len(rows) < 2 * self.threads:     # too few envs to pay for the hand-over
+            body(rows)
+            return
+        bounds = np.linspace(0, len(rows), self.threads + 1).round().astype(int).tolist()
+        futures = [self._pool.submit(body, rows[a:b]) for a, b in zip(bounds[1:-1], bounds[2:])]
+        try:
+            body(rows[:bounds[1]])
+        finally:
+            for future in futures:
+                future.result()     # re-raises a thread's exception
 
     def _physics(self, rows):
         """Thread body: the physics of some rows (the GIL is held only for the copies)."""
@@ -817,7 +858,8 @@ class PhysicsBatch:
         if self.ideal_sensors:
             return self.state[sel].copy()
         if self._devices is not None:
-            return self._devices.sense(np.asarray(rows, dtype=np.intp), self.state[sel])
+            exo_angles = self._positions[sel][:, self._exo_qpos] if self.tawe else None
+            return self._devices.sense(np.asarray(rows, dtype=np.intp), self.state[sel], exo_angles)
         return np.array([self.physics[i].sensed_state() for i in rows], float).reshape(len(rows), 4)
 
     def info(self) -> dict[str, np.ndarray]:
