@@ -6,11 +6,12 @@ tasks' batched methods (:meth:`wrist_gym.tasks.AssistTask.batched`). This module
 termination or info code of its own: per ``step()`` it checks the actions (the action rule), then
 
 1. ``batch.before_step``: the commands clipped to the box as one array, each env's tremor and reference
-   samples looked up in its blocks, the controls of all envs in one (N, nu) array; on the bare wrist, envs that
-   all have the same device models (the realistic sensors, actuator and cuff) step them as one
-   :class:`wrist_gym.devices.DeviceBatch` (each env's sensor draws from its own generator); TAWE envs with
-   device models and envs with a tremor that reacts to the limb take their physics' own ``before_step``; the
-   tasks' muscle torques;
+   samples looked up in its blocks, the controls of all envs in one (N, nu) array; envs that all have the same
+   device models (the realistic sensors, actuator and cuff) step them as one
+   :class:`wrist_gym.devices.DeviceBatch` (each env's sensor draws from its own generator; on the TAWE, J_u of
+   all envs from one threaded ``mj_fwdPosition`` pass and one solve, the cuff on J_uᵀ u and the motors' J_u⁻ᵀ τ
+   stacked, each encoder's forward kinematics its own); envs with a tremor that reacts to the limb, or with
+   device models unlike the others', take their physics' own ``before_step``; the tasks' muscle torques;
 2. ``batch.advance``: the physics of all envs on a thread pool (``threads``, default: the CPUs this process may
    use), each thread looping over its envs (``mj_step`` releases the GIL); then state, divergence and, on the
    TAWE, the input Jacobians J_u of all envs in one batched solve;
