@@ -5,7 +5,7 @@
 
 For each current id (``wrist_gym.CURRENT_IDS``, its registered defaults) and each controller of its task, as the
 benchmark builds it (``controllers.make``: its tuning card for the id, the shipped policy where one was trained
-for the id; the MPCs on both QP backends, ``[daqp]``), one episode of ``--seconds`` through the one rollout loop
+for the id; the MPCs also on OSQP, ``[osqp]``), one episode of ``--seconds`` through the one rollout loop
 (:func:`wrist_gym.controllers.rollout.rollout`), timed on ``--clock`` around every ``act()``:
 
 * median, p99 and maximum of the loop's ``act()`` times, the first step included, each also ÷ the period;
@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from typing import Any
 
 #: the QP backends beside the default one: label suffix -> kwargs
-BACKENDS = {"[daqp]": {"backend": "daqp"}}
+BACKENDS = {"[osqp]": {"backend": "osqp"}}
 #: the controllers with a QP
 QP_CONTROLLERS = ("mpc", "mpc-bmflc")
 #: the targets, as fractions of the control period
@@ -45,7 +45,7 @@ P99_TARGET, MAX_TARGET = 0.5, 1.0
 
 
 def cases(env_id: str, names: Sequence[str] | None = None) -> list[tuple[str, str, dict]]:
-    """(label, controller name, kwargs) of every controller of the id's task, the MPCs also on DAQP.
+    """(label, controller name, kwargs) of every controller of the id's task, the MPCs also on OSQP.
 
     :param env_id: a registered id.
     :param names: only these controller names (None: all of the task's).

@@ -499,10 +499,9 @@ class TawePhysics(WristPhysics):
         :returns: the plant's part of the env's ``info``.
         """
         info = super().info(head)
-        jacobian = self.input_jacobian
-        info["wrist_torque_equivalent"] = (np.zeros(2) if jacobian is None or self.step_index == 0
-                                           else (jacobian.T @ info["applied_torque"] if not self._device_models_on
-                                                 else self._device_torque.copy()))
+        # J_uᵀ u is the info's device torque already (wrist_torque(): the same product, or the cuff's torque)
+        info["wrist_torque_equivalent"] = (np.zeros(2) if self.input_jacobian is None or self.step_index == 0
+                                           else info["device_torque"].copy())
         return info
 
 
