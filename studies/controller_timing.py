@@ -12,16 +12,18 @@ for the id; the MPCs also on OSQP, ``[osqp]``), one episode of ``--seconds`` thr
 * the controller's ``prepare()`` at reset (the MPC computes its first linearisation, factorisation and cold QP
   there, before the control loop's first period), on the same clock.
 
-Targets: p99 <= 0.5 of the period and maximum <= one period for every controller. Run it pinned to one core
-(``taskset -c 0``) on an otherwise idle machine; ``--clock cpu`` (the thread's CPU time) leaves out the time the OS
-gives to other processes. ``python -m studies.env_speed --docs docs/performance.md`` puts this table on the
+Targets: p99 <= 0.5 of the period and maximum <= one period for every controller. The study pins itself to one
+core (the last this process may use) while it times; run it on an otherwise idle machine; ``--clock cpu`` (the
+thread's CPU time, the default) leaves out the time the OS gives to other processes. ``python -m studies.env_speed --docs docs/performance.md`` puts this table on the
 performance page. The tremor reduction and the tracking error of each controller are the benchmark's
 (``wrist-gym bench``), not this study's.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
+import os
 import time
 from typing import TYPE_CHECKING
 
@@ -107,15 +109,32 @@ def measure(env_ids: Sequence[str] = wrist_gym.CURRENT_IDS, seconds: float = 10.
     :returns: one dict per (id, case) with a result, with ``env_id`` and ``controller`` (the label).
     """
     rows = []
-    for env_id in env_ids:
-        for label, name, kwargs in cases(env_id, names):
-            result = time_controller(env_id, name, kwargs, seconds, seed, clock)
-            if result is None:
-                continue
-            rows.append({"env_id": env_id, "controller": label, **result})
-            if progress:
-                print(f"  {env_id} {label}: p99 {result['p99_ms']:.3f} ms, max {result['max_ms']:.3f} ms", flush=True)
+    with one_core():
+        for env_id in env_ids:
+            for label, name, kwargs in cases(env_id, names):
+                result = time_controller(env_id, name, kwargs, seconds, seed, clock)
+                if result is None:
+                    continue
+                rows.append({"env_id": env_id, "controller": label, **result})
+                if progress:
+                    print(f"  {env_id} {label}: p99 {result['p99_ms']:.3f} ms, max {result['max_ms']:.3f} ms",
+                          flush=True)
     return rows
+
+
+@contextlib.contextmanager
+def one_core():
+    """Pin this process to one core (the last it may use) while the block runs, as a worn device's controller
+    runs; the affinity is restored afterwards (where the OS has no affinity, nothing changes)."""
+    if not hasattr(os, "sched_setaffinity"):
+        yield
+        return
+    cores = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {max(cores)})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, cores)
 
 
 def markdown(rows: Sequence[dict]) -> list[str]:

@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 
 import wrist_gym  # noqa: F401  (registers the environments)
+from wrist_gym.physics import _default_threads
 from studies import controller_timing, learner_speed
 
 if TYPE_CHECKING:
@@ -291,6 +292,8 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
 
     before = _load()
     idp, reacher, rows = interleaved_rates(steps, repeats)
+    pool = threads or _default_threads()
+    scaling = physics_scaling(pool) if pool > 1 else None
     vectors = {env_id: vector_rates(env_id, 64, steps, repeats, threads) for env_id in CURRENT_IDS}
     realistic = {env_id: vector_rates(env_id, 64, steps, repeats, threads, **REALISTIC) for env_id in REALISTIC_IDS}
     idp_physics, integrators = integrator_rates(steps, repeats)
@@ -326,7 +329,11 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
                      f"{r['env_steps_per_s'] / r['raw_steps_per_s']:.2f} |")
     lines += ["", "## The vector env at 64 envs", "",
               "`gymnasium.make_vec(id, 64, vectorization_mode=\"vector_entry_point\")` against "
-              "`SyncVectorEnv` of the same env, total env steps/s (target: >= 3× on every id).", "",
+              f"`SyncVectorEnv` of the same env, total env steps/s (target: >= 3× on every id), on {pool} "
+              f"thread(s)." + (f" The ceiling that threads can give in this run: raw `mj_step` cycling over 64 "
+                               f"Wrist-v2 envs ran {scaling[1] / scaling[0]:.2f}× as fast on {pool} threads as on one "
+                               f"({scaling[0]:.0f} and {scaling[1]:.0f} control steps/s; {pool:.0f}× where the cores "
+                               "are free)." if scaling else ""), "",
               "| id | vector env steps/s | SyncVectorEnv steps/s | ratio |", "|---|---|---|---|"]
     for env_id, v in vectors.items():
         lines.append(f"| `{env_id}` | {v['vector']:.0f} | {v['sync']:.0f} | {v['vector'] / v['sync']:.2f} |")
@@ -356,8 +363,8 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
     lines += ["", "## Controllers on one core", "",
               f"Every controller of each current id's task, as the benchmark builds it (its tuning card, the shipped "
               f"policy trained for the id), one {controller_seconds:g} s episode of the id's defaults (seed 1) "
-              "through the rollout, the thread's CPU time around every `act()` (`python -m "
-              "studies.controller_timing`). Targets: p99 <= 0.5 of the 2 ms period and maximum <= one period, the "
+              "through the rollout, the process pinned to one core, the thread's CPU time around every `act()` "
+              "(`python -m studies.controller_timing`). Targets: p99 <= 0.5 of the 2 ms period and maximum <= one period, the "
               "first step included; `prepare()` computes the first step at reset, before the loop's first period.",
               ""] + controller_timing.markdown(timings)
     if learners:
@@ -411,7 +418,6 @@ def physics_scaling(threads: int, num_envs: int = 64, steps: int = 100, repeats:
 
 
 def vector_table(args: argparse.Namespace) -> None:
-    from wrist_gym.vector import _default_threads
     threads = args.threads or _default_threads()
     if threads > 1:
         one, many = physics_scaling(threads)
