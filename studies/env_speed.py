@@ -275,6 +275,78 @@ def integrator_rates(steps: int, repeats: int) -> tuple[dict[str, Any], dict[str
     return reference, out
 
 
+#: the parts of ``WristEnv.step`` the breakdown times, in the env's order: (label, what it holds)
+STEP_PARTS = (("physics", "`mj_step` × the physics steps (`physics.advance`)"),
+              ("device chain", "the command clipped, through the actuator and cuff into MuJoCo; on the TAWE J_u "
+                               "(`mj_fwdPosition` and the tangent map's solve; `physics.before_step`)"),
+              ("person", "the muscle torques (suppress: the person model; assist: the tremor sample)"),
+              ("state read", "state, divergence check, step index (`physics.after_step`)"),
+              ("reward", "the reward, its terms, termination and truncation"),
+              ("observation", "the observation (with sensor models, the sensed state)"),
+              ("info", "the info dict (the plant's arrays and the task's entries)"),
+              ("rest", "the action check, Gymnasium's wrappers and the step's own code"))
+
+
+def step_breakdown(env_id: str, steps: int, repeats: int, **kwargs: Any) -> dict[str, float]:
+    """Where one env step's time goes: ``WristEnv.step``'s parts timed inline in the env's order on
+    ``time.perf_counter`` (60 ns a call, where the thread's CPU clock costs a microsecond), each the best (smallest)
+    mean of ``repeats`` zero-action runs of ``steps`` steps; ``rest`` is the made env's whole step (timed apart,
+    best of ``repeats``) minus the parts.
+
+    :param env_id: a registered id.
+    :param steps: steps per run (the episode is long enough: no reset inside).
+    :param repeats: the runs.
+    :param kwargs: the env's keyword arguments.
+    :returns: label (:data:`STEP_PARTS`) -> µs per step, and ``total``.
+    """
+    env = gymnasium.make(env_id, episode_seconds=steps * 0.002 + 1.0, **kwargs)
+    base = env.unwrapped
+    physics, task, rng = base.physics, base.task, base.np_random
+    action = np.zeros(env.action_space.shape)
+    clock = time.perf_counter
+    best = dict.fromkeys([label for label, _ in STEP_PARTS[:-1]], float("inf"))
+    whole = float("inf")
+    for _ in range(repeats):
+        env.reset(seed=0)
+        rng = base.np_random
+        sums = dict.fromkeys(best, 0.0)
+        for _ in range(steps):
+            t0 = clock()
+            physics.before_step(0.0, 0.0)
+            t1 = clock()
+            muscle = task.muscle_torque(physics)
+            physics.apply_muscle_torque(muscle[0], muscle[1])
+            t2 = clock()
+            physics.advance()
+            t3 = clock()
+            physics.after_step()
+            t4 = clock()
+            _, terms = task.reward(physics)
+            task.terminated(physics)
+            physics.truncated()
+            t5 = clock()
+            task.observe(physics, rng)
+            t6 = clock()
+            base._info(terms)
+            t7 = clock()
+            for label, dt in (("device chain", t1 - t0), ("person", t2 - t1), ("physics", t3 - t2),
+                              ("state read", t4 - t3), ("reward", t5 - t4), ("observation", t6 - t5),
+                              ("info", t7 - t6)):
+                sums[label] += dt
+        for label in best:
+            best[label] = min(best[label], 1e6 * sums[label] / steps)
+        env.reset(seed=0)
+        start = clock()
+        for _ in range(steps):
+            env.step(action)
+        whole = min(whole, 1e6 * (clock() - start) / steps)
+    out = {label: best[label] for label, _ in STEP_PARTS[:-1]}
+    out["rest"] = max(0.0, whole - sum(out.values()))
+    out["total"] = whole
+    env.close()
+    return out
+
+
 def write_page(path: str, steps: int, repeats: int, threads: int | None, controller_seconds: float = 10.0,
                learners: bool = True) -> None:
     """Measure and write the performance page (markdown) to ``path``: the one env, the vector env, the realistic
@@ -297,6 +369,7 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
     vectors = {env_id: vector_rates(env_id, 64, steps, repeats, threads) for env_id in CURRENT_IDS}
     realistic = {env_id: vector_rates(env_id, 64, steps, repeats, threads, **REALISTIC) for env_id in REALISTIC_IDS}
     idp_physics, integrators = integrator_rates(steps, repeats)
+    breakdowns = {env_id: step_breakdown(env_id, steps, repeats) for env_id in CURRENT_IDS}
     timings = controller_timing.measure(CURRENT_IDS, controller_seconds, seed=1)
     if learners:
         import torch
@@ -327,6 +400,19 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
                      f"{r['env_steps_per_s'] / idp:.2f} | {r['bound_steps_per_s']:.0f} | "
                      f"{r['env_steps_per_s'] / r['bound_steps_per_s']:.2f} | {r['raw_steps_per_s']:.0f} | "
                      f"{r['env_steps_per_s'] / r['raw_steps_per_s']:.2f} |")
+    lines += ["", "## Where one env step's time goes", "",
+              "`WristEnv.step`'s parts timed inline in the env's order (zero action, the ids' defaults, µs per "
+              "step of the wall clock, the best of the repeats; \"rest\" is the made env's whole step minus the "
+              "parts). The physics "
+              "share is the last column (in the env's loop `mj_step` runs slower than in `mujoco.rollout`'s C loop "
+              "of the bound above: the Python between the steps evicts its data from the caches); the rest is "
+              "Python: on the TAWE mostly the device chain's J_u, in the suppress ids also the person model.", "",
+              "| id | " + " | ".join(label for label, _ in STEP_PARTS) + " | whole step | physics share |",
+              "|---|" + "---|" * (len(STEP_PARTS) + 2)]
+    for env_id, parts in breakdowns.items():
+        lines.append(f"| `{env_id}` | " + " | ".join(f"{parts[label]:.1f}" for label, _ in STEP_PARTS)
+                     + f" | {parts['total']:.1f} | {parts['physics'] / parts['total']:.2f} |")
+    lines += [""] + [f"- {label}: {what}" for label, what in STEP_PARTS]
     lines += ["", "## The vector env at 64 envs", "",
               "`gymnasium.make_vec(id, 64, vectorization_mode=\"vector_entry_point\")` against "
               f"`SyncVectorEnv` of the same env, total env steps/s (target: >= 3× on every id), on {pool} "
