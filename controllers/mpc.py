@@ -19,11 +19,11 @@ Backends (``backend=``):
 
 * ``"daqp"`` (default): the condensed form in u alone (Γ, H rebuilt at relinearisation only), the state limits
   as DAQP soft constraints, warm-started from the shifted last plan. An active-set solve of 40 variables: exact,
-  one or two iterations a step, 0.4-0.8 ms per act() on one core whatever Q's scale. **Decision**: the default
-  since the tuned suppress weights (q_scale) made OSQP's ADMM take 93 iterations on average and up to 590, so
-  that ``mpc-bmflc`` on OSQP missed the 2 ms period (p99 1.7-2.0 ms, maximum 2.4 ms; ``studies.controller_timing``);
-  on DAQP its p99 is 0.5-0.8 ms. It is also the exact solve of the QP stated: where the state limits bind
-  (suppress, Eq. 33 beyond 270°/s) its first moves are within 1e-6 N·m of a tight polished OSQP solve, and
+  one or two iterations a step, whatever Q's scale. **Decision**: the default since the tuned suppress weights
+  (q_scale) made OSQP's ADMM take 93 iterations on average and up to 590, so that ``mpc-bmflc`` on OSQP missed
+  the 2 ms period (p99 1.7-2.0 ms, maximum 2.4 ms; ``studies.controller_timing``); on DAQP it stays inside the
+  period on every id (docs/performance.md). It is also the exact solve of the QP stated: where the state limits
+  bind (suppress, Eq. 33 beyond 270°/s) its first moves are within 1e-6 N·m of a tight polished OSQP solve, and
   OSQP's real-time setting is 0.027 N·m off (tested). The tuning cards of ``mpc`` and ``mpc-bmflc`` are tuned on
   DAQP.
 * ``"osqp"``: sparse formulation z = (u_0..u_{N−1}, x_1..x_N, s_1..s_N) with slack s ≥ 0 on the

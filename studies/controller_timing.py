@@ -14,8 +14,8 @@ for the id; the MPCs also on OSQP, ``[osqp]``), one episode of ``--seconds`` thr
 
 Targets: p99 <= 0.5 of the period and maximum <= one period for every controller. The study pins itself to one
 core (the last this process may use) while it times; run it on an otherwise idle machine; ``--clock cpu`` (the
-thread's CPU time, the default) leaves out the time the OS gives to other processes. ``python -m studies.env_speed --docs docs/performance.md`` puts this table on the
-performance page. The tremor reduction and the tracking error of each controller are the benchmark's
+thread's CPU time, the default) leaves out the time the OS gives to other processes.
+``python -m studies.env_speed --docs docs/performance.md`` puts this table on the performance page. The tremor reduction and the tracking error of each controller are the benchmark's
 (``wrist-gym bench``), not this study's.
 """
 from __future__ import annotations
@@ -148,7 +148,8 @@ def markdown(rows: Sequence[dict]) -> list[str]:
     for r in rows:
         period = r["period_ms"]
         ok = r["p99_ms"] <= P99_TARGET * period and r["max_ms"] <= MAX_TARGET * period
-        lines.append(f"| `{r['env_id'].split('/')[1]}` | {r['controller']} | {r['median_ms']:.3f} | {r['p99_ms']:.3f} | "
+        lines.append(f"| `{r['env_id'].split('/')[1]}` | {r['controller']} | {r['median_ms']:.3f} | "
+                     f"{r['p99_ms']:.3f} | "
                      f"{r['p99_ms'] / period:.2f} | {r['max_ms']:.3f} | {r['max_ms'] / period:.2f} | "
                      f"{r['first_ms']:.3f} | {r['prepare_ms']:.3f} | {'yes' if ok else '**no**'} |")
     return lines

@@ -451,7 +451,8 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
               f"Every controller of each current id's task, as the benchmark builds it (its tuning card, the shipped "
               f"policy trained for the id), one {controller_seconds:g} s episode of the id's defaults (seed 1) "
               "through the rollout, the process pinned to one core, the thread's CPU time around every `act()` "
-              "(`python -m studies.controller_timing`). Targets: p99 <= 0.5 of the 2 ms period and maximum <= one period, the "
+              "(`python -m studies.controller_timing`). Targets: p99 <= 0.5 of the 2 ms period and maximum <= one "
+              "period, the "
               "first step included; `prepare()` computes the first step at reset, before the loop's first period.",
               ""] + controller_timing.markdown(timings)
     if learners:
