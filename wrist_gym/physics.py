@@ -691,7 +691,6 @@ class PhysicsBatch:
                 else:
                     torque = devices.couple(index, equivalent, self.state[sel])
                     motor = np.linalg.solve(transposed, torque[:, :, None])[:, :, 0]
-                physics = self.physics
                 for row, i in enumerate(rows):
                     physics[i].input_jacobian = jacobian[row]
             else:
@@ -739,7 +738,8 @@ class PhysicsBatch:
         return self.physics[rows[0]].wrist.input_jacobians(self._eq_jacobian[rows])
 
     def _equality_jacobians(self, rows):
-        """Thread body: ``mj_fwdPosition`` of some rows and a copy of their equality Jacobians."""
+        """Thread body: ``mj_fwdPosition`` of some rows and a copy of their equality Jacobians (into
+        ``_eq_jacobian``)."""
         views, fwd_position = self._views, mujoco.mj_fwdPosition
         jac_out = self._eq_jacobian.reshape(self.num, -1)
         jac_size = jac_out.shape[1]
@@ -766,18 +766,13 @@ class PhysicsBatch:
         views, control = self._views, self._control
         positions_out, warn_out, efc_out = self._positions, self._warn_numbers, self._efc
         nq, eq_rows, simple = self._nq, self._eq_rows, self._simple
-        tawe = self.tawe
-        if tawe:
-            jac_out = self._eq_jacobian.reshape(self.num, -1)      # a view: rows of the flat Jacobians
-            jac_size = jac_out.shape[1]
+        if self.tawe:                  # the equality Jacobians at the state the torque is applied in (J_u)
+            self._equality_jacobians([i for i in rows if simple[i]])
         substeps = self.substeps
-        step, fwd_position = mujoco.mj_step, mujoco.mj_fwdPosition
+        step = mujoco.mj_step
         for i in rows:
             model, data, ctrl, qpos, qvel, warnings, efc_pos = views[i]
             ctrl[:] = control[i]
-            if tawe and simple[i]:     # the equality Jacobian at the state the torque is applied in (J_u)
-                fwd_position(model, data)
-                jac_out[i] = data.efc_J[:jac_size]
             step(model, data, nstep=substeps)
             out = positions_out[i]
             out[:nq] = qpos
