@@ -33,6 +33,7 @@ import numpy as np
 import wrist_gym
 from wrist_gym import controllers
 from wrist_gym.controllers.rollout import rollout
+from wrist_gym.rl import shipped
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -54,12 +55,14 @@ def cases(env_id: str, names: Sequence[str] | None = None) -> list[tuple[str, st
     :returns: the cases, in the registry's order.
     """
     env = gymnasium.make(env_id, episode_seconds=0.1)
-    task = env.unwrapped.task.name
+    task = controllers.task_of(env)
     env.close()
     out = []
     for name in controllers.all_names():
         if task not in controllers.controller_tasks(name) or (names is not None and name not in names):
             continue
+        if name in controllers.POLICY_ALGOS and shipped.find_for(name, env_id) is None:
+            continue                     # no shipped policy was trained for this id
         out.append((name, name, {}))
         if name in QP_CONTROLLERS:
             out += [(name + suffix, name, dict(kwargs)) for suffix, kwargs in BACKENDS.items()]
@@ -67,8 +70,8 @@ def cases(env_id: str, names: Sequence[str] | None = None) -> list[tuple[str, st
 
 
 def time_controller(env_id: str, name: str, kwargs: dict, seconds: float, seed: int,
-                    clock=time.thread_time) -> dict[str, Any] | None:
-    """One episode's timing of a controller (None where no shipped policy was trained for the id).
+                    clock=time.thread_time) -> dict[str, Any]:
+    """One episode's timing of a controller.
 
     :param env_id: a registered id (its defaults).
     :param name: the controller's name.
@@ -80,12 +83,7 @@ def time_controller(env_id: str, name: str, kwargs: dict, seconds: float, seed: 
         ``steps``, ``ended_early`` and ``period_ms``.
     """
     env = gymnasium.make(env_id, episode_seconds=seconds)
-    try:
-        ctrl = controllers.make(name, env, **kwargs)
-    except ValueError as error:
-        if "no shipped" in str(error):
-            return None
-        raise
+    ctrl = controllers.make(name, env, **kwargs)
     gc.collect()
     episode = rollout(env, ctrl, seed=seed, name=name, clock=clock)
     times = 1e3 * episode.compute_s
@@ -106,15 +104,13 @@ def measure(env_ids: Sequence[str] = wrist_gym.CURRENT_IDS, seconds: float = 10.
     :param names: only these controllers (None: all).
     :param clock: the clock.
     :param progress: print a line per case.
-    :returns: one dict per (id, case) with a result, with ``env_id`` and ``controller`` (the label).
+    :returns: one dict per (id, case), with ``env_id`` and ``controller`` (the label).
     """
     rows = []
     with one_core():
         for env_id in env_ids:
             for label, name, kwargs in cases(env_id, names):
                 result = time_controller(env_id, name, kwargs, seconds, seed, clock)
-                if result is None:
-                    continue
                 rows.append({"env_id": env_id, "controller": label, **result})
                 if progress:
                     print(f"  {env_id} {label}: p99 {result['p99_ms']:.3f} ms, max {result['max_ms']:.3f} ms",

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 import gymnasium
 import mujoco
 import numpy as np
+from mujoco import rollout as mj_rollout
 
 import wrist_gym  # noqa: F401  (registers the environments)
 from wrist_gym.physics import _default_threads
@@ -137,31 +138,6 @@ def main(argv: Sequence[str] | None = None) -> None:
     vector_table(args)
 
 
-def made_rate(env_id: str, steps: int, repeats: int) -> dict[str, Any]:
-    """``gymnasium.make(env_id)`` steps/s (zero action, reset when an episode ends) and its physics bound.
-
-    :param env_id: a registered wrist-gym id (its defaults: tremor, gravity, the person in suppress).
-    :param steps: steps per repeat.
-    :param repeats: the best of this many.
-    :returns: ``env_steps_per_s``, ``raw_steps_per_s`` (raw ``mj_step`` of its model in control steps/s: the
-        physics bound) and ``substeps``.
-    """
-    env = gymnasium.make(env_id)
-    base = env.unwrapped
-    loop = _zero_action_loop(env)
-
-    def raw(n):
-        env.reset(seed=0)
-        model, data, substeps = base.wrist.model, base.wrist.data, base.substeps
-        for _ in range(n):
-            mujoco.mj_step(model, data, nstep=substeps)
-    rates = {"env_steps_per_s": 0.0, "raw_steps_per_s": 0.0}
-    for _ in range(repeats):                   # the two alternate, so that a change of load hits both
-        rates["env_steps_per_s"] = max(rates["env_steps_per_s"], _best_rate(loop, steps, 1))
-        rates["raw_steps_per_s"] = max(rates["raw_steps_per_s"], _best_rate(raw, steps, 1))
-    return {**rates, "substeps": base.substeps}
-
-
 def trajectory_loop(env: gymnasium.Env, steps: int):
     """``loop(n)``: the physics alone of ``n`` control steps of ``env``'s own zero-action episode from
     ``reset(seed=0)``, in C: the inputs the env wrote into MuJoCo each step (``ctrl``, ``qfrc_applied``,
@@ -174,8 +150,6 @@ def trajectory_loop(env: gymnasium.Env, steps: int):
     :param steps: the most control steps a loop may ask for.
     :returns: the loop.
     """
-    from mujoco import rollout as mj_rollout
-
     base = env.unwrapped
     model, data, substeps = base.wrist.model, base.wrist.data, base.substeps
     full, inputs = mujoco.mjtState.mjSTATE_FULLPHYSICS, (mujoco.mjtState.mjSTATE_CTRL
