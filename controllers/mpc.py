@@ -39,8 +39,8 @@ from __future__ import annotations
 import functools
 from typing import TYPE_CHECKING
 
-import numpy as np
 import daqp
+import numpy as np
 import scipy.sparse as sp
 
 from wrist_gym import checks
