@@ -122,7 +122,8 @@ class NominalPlant:
 
         0. the MuJoCo configuration of the posture (closed-form kinematics); on TAWE then
         1. the loop closure (Newton from the last solution; in the same phase as 0 except for ``"linear"``, whose five
-        phases fill the MPC's five steps per relinearisation);
+        phases fill the MPC's five steps per relinearisation; with an ``extra``, the other levels end their first phase
+        after it, and the extra takes the commit's phase);
 
         then the tangent map, J_u, the holding torque g and, with ``level="dynamics"``, the reduced mass matrix M = Gᵀ
         M_full G and its derivatives ∂M/∂q_k (MuJoCo's M at consistently perturbed postures: the Christoffel symbols);
@@ -135,8 +136,10 @@ class NominalPlant:
         :param state: (q1, q2, q̇1, q̇2).
         :param action: the env action held during the step.
         :param level: ``"kinematics"``, ``"dynamics"`` or ``"linear"`` (see above).
-        :param extra: run as ``extra(state)`` with the first finite-difference phase (or the last phase); its result is
-            what :meth:`commit` returns.
+        :param extra: run as ``extra(state)`` in the last phase, the one that ends with the commit (so it must not use
+            this plant's data); its result is what :meth:`commit` returns. It adds a phase where no phase follows the
+            tangent map (``"kinematics"`` and ``"dynamics"``): the commit comes as many steps after the refresh in every
+            arrangement of the work.
         :returns: a generator of None, one per phase.
         :raises ValueError: for an unknown ``level`` or a non-finite ``state``.
         """
@@ -155,6 +158,8 @@ class NominalPlant:
             if level == "linear":      # the MPC's five phases fill its five steps; the others close the loop at once
                 yield
             w.loop.close(state[:2].copy())
+            if extra is not None and level != "linear":     # the extra runs in the commit's phase: one more here
+                yield
         # one forward at zero velocity gives the tangent map (positions only) and the holding torque; one more
         # with the measured velocity and the action gives the state the finite differences start from
         d.ctrl[:] = 0.0
@@ -175,8 +180,6 @@ class NominalPlant:
             mujoco.mj_forward(m, d)
         self._stage = stage
         yield
-        if extra is not None:
-            stage["extra"] = extra(state)
         if level == "linear":
             A, B, B_d = np.eye(4), np.zeros((4, 2)), np.zeros((4, 2))
             if self.method == "mjd":
@@ -185,8 +188,10 @@ class NominalPlant:
                 yield from self._linearize_tangent(tangent, state, A, B, B_d)
             stage.update(A=A, B=B, B_d=B_d, B_d_pinv=np.linalg.pinv(B_d), c=self._next - A @ state - B @ action)
             yield
-        elif extra is not None:
+        elif extra is not None and self.exo is None:
             yield
+        if extra is not None:              # the last phase, with the commit (its own data: the results are the same)
+            stage["extra"] = extra(state)
 
     def commit(self) -> Any:
         """Install the staged results of :meth:`phases`, all at once (A, B, c, g, J_u and M stay consistent).
@@ -333,10 +338,9 @@ def holding_torque(wrist: Wrist, q: np.ndarray) -> np.ndarray:
     :param q: the posture (q1, q2) in rad.
     :returns: the torque on (q1, q2) in N·m.
     """
-    wrist.set_angles(float(q[0]), float(q[1]))
     d = wrist.data
     d.ctrl[:] = 0.0
-    mujoco.mj_forward(wrist.model, d)
+    wrist.set_angles(float(q[0]), float(q[1]))          # its mj_forward at zero velocity: bias, passive, tangent
     return wrist.tangent_map().T @ (d.qfrc_bias - d.qfrc_passive)
 
 

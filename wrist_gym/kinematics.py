@@ -98,17 +98,18 @@ _E1, _E2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
 _E1.flags.writeable = _E2.flags.writeable = False
 
 
-def rotation_factors(joint: str, q: npt.ArrayLike) -> list[tuple[int, Any, np.ndarray]]:
+def rotation_factors(joint: str, q: npt.ArrayLike, gradients: bool = True) -> list[tuple[int, Any, Any]]:
     """The hand rotation as a product of elementary rotations.
 
     :param joint: the joint model, one of :data:`wrist_gym.parameters.JOINT_TYPES`.
     :param q: (q1, q2) = (FE, RUD), rad.
+    :param gradients: False: the ellipsoid's ∂θz/∂q is not computed (None in its place; the rotation alone).
     :returns: [(axis, angle, ∂angle/∂q), ...], left to right.
     """
     q1, q2 = q[0], q[1]
     e1, e2 = _E1, _E2
     if joint == "ellipsoidal":
-        return [(2, twist_eq5(q1, q2), twist_eq5_gradient(q1, q2)), (1, q1, e1), (0, q2, e2)]
+        return [(2, twist_eq5(q1, q2), twist_eq5_gradient(q1, q2) if gradients else None), (1, q1, e1), (0, q2, e2)]
     if joint == "fe-rud":
         return [(1, q1, e1), (0, q2, e2)]
     if joint == "rud-fe":
@@ -139,9 +140,12 @@ def hand_rotation(joint: str, q: npt.ArrayLike) -> np.ndarray:
 
     :param joint: the joint model, one of :data:`wrist_gym.parameters.JOINT_TYPES`.
     :param q: (q1, q2) = (FE, RUD), rad.
-    :returns: R (3, 3).
+    :returns: R (3, 3), the bits of :func:`rotation_and_angular_jacobian`'s R (the same products, no J_ω).
     """
-    return rotation_and_angular_jacobian(joint, q)[0]
+    rotation = np.eye(3, dtype=np.result_type(q[0], q[1], float))
+    for axis, angle, _ in rotation_factors(joint, q, gradients=False):
+        rotation = rotation @ elementary_rotation(axis, angle)
+    return rotation
 
 
 def zyx_angles(rotation: npt.ArrayLike) -> np.ndarray:

@@ -131,6 +131,14 @@ class Wrist:
         self._centre_index = np.array([self._qpos_index(n) for n in _CENTRE_SLIDES])
         self._swing_index = ([self._qpos_index(n) for n in ("swing_a", "swing_b", "swing_a3")]
                              if self.joint == "ellipsoidal" else None)
+        # configuration()'s constants (the parameters are frozen): the semi-axes, the centre slides' offset and the
+        # foci in the hand frame, each as configuration() made it per call
+        semi_axes = self.params.semi_axes
+        self._configuration_constants = (
+            semi_axes, np.array([0.0, 0.0, semi_axes[2]]),
+            tuple(np.array([0.0, sign * self.params.focal_distance, 0.0]) for sign in (1.0, -1.0)))
+        for array in (semi_axes, self._configuration_constants[1], *self._configuration_constants[2]):
+            array.flags.writeable = False
         self._rods = []
         for tag in ("pos", "neg"):
             rest = np.array(m.joint(f"focal_rod_{tag}_slide").axis)
@@ -199,8 +207,9 @@ class Wrist:
         generalized = np.array([q1, q2, theta_z])
         for index, coefficients in self._hand_joints:
             qpos[index] = coefficients @ generalized
-        centre = kinematics.centre_from_rotation(rotation, self.params.semi_axes)
-        qpos[self._centre_index] = centre - np.array([0.0, 0.0, self.params.semi_axes[2]])
+        semi_axes, centre_offset, focal_offsets = self._configuration_constants
+        centre = kinematics.centre_from_rotation(rotation, semi_axes)
+        qpos[self._centre_index] = centre - centre_offset
         if self._swing_index is not None:
             quat = np.empty(4)
             mujoco.mju_mat2Quat(quat, rotation.ravel())
@@ -210,10 +219,10 @@ class Wrist:
             a = math.atan2(x, w)
             b = 2.0 * math.atan2(y, math.hypot(w, x))
             qpos[self._swing_index] = (a, b, a)
-        cb = self.params.semi_axes[1]
-        for sign, (tag, rest, idx) in zip((1.0, -1.0), self._rods):
-            focus = centre + rotation @ np.array([0.0, sign * self.params.focal_distance, 0.0])
-            length = float(np.linalg.norm(focus))
+        cb = semi_axes[1]
+        for offset, (tag, rest, idx) in zip(focal_offsets, self._rods):
+            focus = centre + rotation @ offset
+            length = math.sqrt(focus.dot(focus))             # np.linalg.norm's own sum and root, its bits
             alpha, beta = _gimbal_angles(focus / length, rest)
             qpos[idx] = (alpha, beta, length - cb)
         return qpos
