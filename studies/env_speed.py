@@ -17,14 +17,16 @@ Without ``--docs``:
    on one thread and on ``--threads``: their ratio says whether the cores were free (~2 on a quiet 2-core
    machine, ~1 when other jobs hold the second core, and then no thread pool can help).
 
-``--docs PAGE`` writes the performance page from one run: the table of 1., the vector env at 64 envs, the
-realistic device, the integrator, every controller's compute time (:mod:`studies.controller_timing`) and the
-learners' rates (:mod:`studies.learner_speed`, the ``rl`` extra; ``--no-learners`` leaves them out).
+``--docs PAGE`` writes the performance page from one run: the table of 1. (with the most ÷ IDP-v5 each id's physics
+allows), where one step's time goes, the vector env at 64 envs beside its own threaded physics alone (the ratio's
+ceiling), the realistic device, the physics options (each id's episode replayed on other integrators and time steps:
+their speed and their error, :func:`physics_options`), the ids at ``sim_dt=0.002``, every controller's compute time
+(:mod:`studies.controller_timing`) and the learners' rates (:mod:`studies.learner_speed`, the ``rl`` extra;
+``--no-learners`` leaves them out).
 """
 from __future__ import annotations
 
 import argparse
-import copy
 import os
 import pathlib
 import time
@@ -74,12 +76,17 @@ def _zero_action_loop(env: gymnasium.Env):
 
 def vector_rates(env_id: str, num_envs: int, steps: int, repeats: int, threads: int | None = None,
                  **kwargs: Any) -> dict[str, float]:
-    """Total env steps/s of the batched vector env and of SyncVectorEnv, same env, kwargs and zero actions
-    (best of ``repeats``; the two alternate, so that a change of machine load hits both)."""
+    """Total env steps/s of the batched vector env and of SyncVectorEnv, same env, kwargs and zero actions, and
+    (``physics``) the batched vector env's own threaded physics alone: its ``PhysicsBatch`` stepping MuJoCo for
+    every env on its threads with no Python around (``mj_step``, on the TAWE also J_u's ``mj_fwdPosition``), the
+    most the vector env could run at (best of ``repeats``; the three alternate, so that a change of machine load
+    hits them alike)."""
     kwargs = dict(kwargs, episode_seconds=2.0)
     vecs = {"vector": gymnasium.make_vec(env_id, num_envs, vectorization_mode="vector_entry_point", threads=threads,
                                          **kwargs),
-            "sync": gymnasium.make_vec(env_id, num_envs, vectorization_mode="sync", **kwargs)}
+            "sync": gymnasium.make_vec(env_id, num_envs, vectorization_mode="sync", **kwargs),
+            "physics": gymnasium.make_vec(env_id, num_envs, vectorization_mode="vector_entry_point",
+                                          threads=threads, **kwargs)}
     actions = np.zeros((num_envs, 2))
     n = max(20, steps // num_envs)
     rates = {name: 0.0 for name in vecs}
@@ -87,11 +94,16 @@ def vector_rates(env_id: str, num_envs: int, steps: int, repeats: int, threads: 
         vec.reset(seed=0)
         for _ in range(5):                       # warm up (first blocks, thread pool)
             vec.step(actions)
+    batch, rows = vecs["physics"].unwrapped.physics, list(range(num_envs))
+
+    def physics_step(actions):                   # the batch's threaded physics body (a study's look inside)
+        batch._run_threaded(batch._physics, rows)
+    steppers = {"vector": vecs["vector"].step, "sync": vecs["sync"].step, "physics": physics_step}
     for _ in range(repeats):
-        for name, vec in vecs.items():
+        for name, step in steppers.items():
             start = time.perf_counter()
             for _ in range(n):
-                vec.step(actions)
+                step(actions)
             rates[name] = max(rates[name], num_envs * n / (time.perf_counter() - start))
     for vec in vecs.values():
         vec.close()
@@ -104,6 +116,8 @@ VECTOR_IDS = CURRENT_IDS
 #: the realistic device of the suppress suite and of the training configs, and the ids the page measures it on
 REALISTIC = {"sensors": "realistic", "actuator": "realistic", "cuff": "realistic"}
 REALISTIC_IDS = ("WristGym/WristSuppress-v1", "WristGym/TAWESuppress-v1")
+#: the env option of one physics step per control step (RK4 at the 2 ms control period; the default is two of 1 ms)
+ONE_STEP = {"sim_dt": 0.002}
 
 
 def _load() -> str:
@@ -138,40 +152,72 @@ def main(argv: Sequence[str] | None = None) -> None:
     vector_table(args)
 
 
+def record_episode(env: gymnasium.Env, steps: int) -> dict[str, Any]:
+    """The inputs ``env``'s zero-action episode from ``reset(seed=0)`` writes into MuJoCo each control step
+    (``ctrl``, ``qfrc_applied``, ``xfrc_applied``: device, tremor and muscle torques), its initial full state and
+    warm start, and the (q1, q2) it reaches after each step.
+
+    :param env: a made wrist-gym env.
+    :param steps: the control steps recorded.
+    :returns: ``initial``, ``warmstart``, ``controls`` (steps, inputs), ``spec`` (the inputs' ``mjtState``),
+        ``substeps`` and ``angles`` (steps, 2).
+    """
+    base = env.unwrapped
+    model, data = base.wrist.model, base.wrist.data
+    full, spec = mujoco.mjtState.mjSTATE_FULLPHYSICS, (mujoco.mjtState.mjSTATE_CTRL
+                                                       | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+                                                       | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+    env.reset(seed=0)
+    initial = np.empty(mujoco.mj_stateSize(model, full))
+    mujoco.mj_getState(model, data, initial, full)
+    warmstart = data.qacc_warmstart.copy()
+    controls = np.empty((steps, mujoco.mj_stateSize(model, spec)))
+    angles = np.empty((steps, 2))
+    action = np.zeros(env.action_space.shape)
+    for k in range(steps):
+        env.step(action)
+        mujoco.mj_getState(model, data, controls[k], spec)
+        angles[k] = base.physics.state[:2]
+    return {"initial": initial, "warmstart": warmstart, "controls": controls, "spec": spec,
+            "substeps": base.substeps, "angles": angles}
+
+
+def replay_loop(model: mujoco.MjModel, episode: dict[str, Any], substeps: int):
+    """``loop(n)``: the first ``n`` control steps of a :func:`record_episode` replayed by ``mujoco.rollout`` in C
+    on ``model`` (the env's own, or one of another integrator or timestep: the same bodies and inputs),
+    ``substeps`` mj_steps a control step, each control step's inputs held over them. ``loop.states`` holds the
+    replay's states.
+
+    :param model: the model replayed.
+    :param episode: the recorded episode.
+    :param substeps: mj_steps per control step.
+    :returns: the loop.
+    """
+    steps = len(episode["controls"])
+    controls = np.repeat(episode["controls"], substeps, axis=0)[None]
+    replay = mujoco.MjData(model)
+    out = np.empty((1, steps * substeps, episode["initial"].size))
+    initial, warmstart, spec = episode["initial"][None], episode["warmstart"][None], episode["spec"]
+
+    def loop(n):
+        mj_rollout.rollout(model, replay, initial, controls[:, : n * substeps], control_spec=spec,
+                           initial_warmstart=warmstart, state=out[:, : n * substeps])
+    loop.states = out
+    return loop
+
+
 def trajectory_loop(env: gymnasium.Env, steps: int):
     """``loop(n)``: the physics alone of ``n`` control steps of ``env``'s own zero-action episode from
-    ``reset(seed=0)``, in C: the inputs the env wrote into MuJoCo each step (``ctrl``, ``qfrc_applied``,
-    ``xfrc_applied``: device, tremor and muscle torques), recorded once, replayed by ``mujoco.rollout`` from the
-    same initial state and warm start, ``substeps`` mj_steps a control step. The physics bound of the motion the
-    env actually simulates (a wrist shaken by its tremor needs one solver iteration a step where a wrist at rest
-    needs none).
+    ``reset(seed=0)``, in C (:func:`record_episode` replayed by :func:`replay_loop` on the env's own model from the
+    same initial state and warm start). The physics bound of the motion the env actually simulates (a wrist shaken
+    by its tremor needs one solver iteration a step where a wrist at rest needs none).
 
     :param env: a made wrist-gym env.
     :param steps: the most control steps a loop may ask for.
     :returns: the loop.
     """
-    base = env.unwrapped
-    model, data, substeps = base.wrist.model, base.wrist.data, base.substeps
-    full, inputs = mujoco.mjtState.mjSTATE_FULLPHYSICS, (mujoco.mjtState.mjSTATE_CTRL
-                                                         | mujoco.mjtState.mjSTATE_QFRC_APPLIED
-                                                         | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
-    env.reset(seed=0)
-    initial = np.empty(mujoco.mj_stateSize(model, full))
-    mujoco.mj_getState(model, data, initial, full)
-    warmstart = data.qacc_warmstart.copy()
-    controls = np.empty((steps, mujoco.mj_stateSize(model, inputs)))
-    action = np.zeros(env.action_space.shape)
-    for k in range(steps):
-        env.step(action)
-        mujoco.mj_getState(model, data, controls[k], inputs)
-    controls = np.repeat(controls, substeps, axis=0)
-    replay = mujoco.MjData(model)
-    out = np.empty((1, steps * substeps, initial.size))
-
-    def loop(n):
-        mj_rollout.rollout(model, replay, initial[None], controls[None, : n * substeps], control_spec=inputs,
-                           initial_warmstart=warmstart[None], state=out[:, : n * substeps])
-    return loop
+    episode = record_episode(env, steps)
+    return replay_loop(env.unwrapped.wrist.model, episode, episode["substeps"])
 
 
 def interleaved_rates(steps: int, repeats: int) -> tuple[float, float, dict[str, dict[str, Any]]]:
@@ -183,7 +229,8 @@ def interleaved_rates(steps: int, repeats: int) -> tuple[float, float, dict[str,
     :param repeats: the rounds.
     :returns: the IDP-v5 and Reacher-v5 rates and, by id, ``env_steps_per_s``, ``raw_steps_per_s`` (raw
         ``mj_step`` from the reset posture with no inputs), ``bound_steps_per_s`` (:func:`trajectory_loop`: the
-        physics bound), ``substeps`` and ``realistic_steps_per_s``.
+        physics bound), ``substeps``, ``realistic_steps_per_s`` and ``one_step_steps_per_s`` (with
+        :data:`ONE_STEP`).
     """
     loops = {name: _zero_action_loop(gymnasium.make(name)) for name in ("InvertedDoublePendulum-v5", "Reacher-v5")}
     envs = {env_id: gymnasium.make(env_id) for env_id in CURRENT_IDS}
@@ -202,6 +249,7 @@ def interleaved_rates(steps: int, repeats: int) -> tuple[float, float, dict[str,
         measures[env_id] = _zero_action_loop(env)
         measures[env_id + " raw"] = raw_loop(env)
         measures[env_id + " bound"] = trajectory_loop(gymnasium.make(env_id), steps)
+        measures[env_id + " one step"] = _zero_action_loop(gymnasium.make(env_id, **ONE_STEP))
         if env_id in REALISTIC_IDS:
             measures[env_id + " realistic"] = _zero_action_loop(gymnasium.make(env_id, **REALISTIC))
     best = {name: 0.0 for name in measures}
@@ -210,41 +258,59 @@ def interleaved_rates(steps: int, repeats: int) -> tuple[float, float, dict[str,
             best[name] = max(best[name], _best_rate(loop, steps, 1))
     rows = {env_id: {"env_steps_per_s": best[env_id], "raw_steps_per_s": best[env_id + " raw"],
                      "bound_steps_per_s": best[env_id + " bound"], "substeps": env.unwrapped.substeps,
-                     "realistic_steps_per_s": best.get(env_id + " realistic")}
+                     "realistic_steps_per_s": best.get(env_id + " realistic"),
+                     "one_step_steps_per_s": best[env_id + " one step"]}
             for env_id, env in envs.items()}
     return best["InvertedDoublePendulum-v5"], best["Reacher-v5"], rows
 
 
-def integrator_rates(steps: int, repeats: int) -> tuple[dict[str, Any], dict[str, dict[str, float]]]:
-    """Raw ``mj_step`` of every current id's own model with its integrator and with ``implicitfast`` (on a copy
-    of its data, the same timestep), and of ``InvertedDoublePendulum-v5``'s: where the physics' own time goes.
+#: the physics options the page compares with each id's own: (label, integrator, timestep in s); each option's
+#: model is built by the package's own rule (:class:`wrist_gym.model.SimulationOptions`: the equality time constant
+#: two time steps), and steps as many times per control step as the control period holds
+PHYSICS_OPTIONS = (("RK4, 1 ms", "rk4", 0.001), ("RK4, 2 ms", "rk4", 0.002),
+                   ("implicitfast, 1 ms", "implicitfast", 0.001), ("implicitfast, 2 ms", "implicitfast", 0.002))
 
-    :param steps: mj_steps per repeat.
+
+def physics_options(steps: int, repeats: int) -> tuple[dict[str, Any], dict[str, list[dict[str, Any]]]]:
+    """Each id's zero-action episode (:func:`record_episode`) replayed on the physics of each of
+    :data:`PHYSICS_OPTIONS`: the physics' rate in control steps/s and how far the wrist's (q1, q2) strays from the
+    env's own over the episode (the same inputs, open loop); beside it ``InvertedDoublePendulum-v5``'s raw
+    ``mj_step`` rate.
+
+    :param steps: the control steps of each episode (and of each timed replay).
     :param repeats: the best of this many.
-    :returns: (IDP-v5's ``{"integrator", "frame_skip", "rate"}``, {id: {integrator name: mj_step/s}}).
+    :returns: (IDP-v5's ``{"integrator", "frame_skip", "rate"}``, {id: [{"label", "own", "rate", "max_deg",
+        "rms_percent"}, ...]}); ``rms_percent`` is the RMS difference ÷ the RMS of the motion about its mean.
     """
-    def rate(model, data):
-        def loop(n):
-            for _ in range(n):
-                mujoco.mj_step(model, data)
-        return _best_rate(loop, steps, repeats)
-
     idp = gymnasium.make("InvertedDoublePendulum-v5").unwrapped
+
+    def idp_loop(n):
+        for _ in range(n):
+            mujoco.mj_step(idp.model, idp.data)
     reference = {"integrator": mujoco.mjtIntegrator(idp.model.opt.integrator).name.removeprefix("mjINT_"),
-                 "frame_skip": int(idp.frame_skip), "rate": rate(idp.model, idp.data)}
+                 "frame_skip": int(idp.frame_skip), "rate": _best_rate(idp_loop, steps, repeats)}
     out = {}
     for env_id in CURRENT_IDS:
-        env = gymnasium.make(env_id)
-        env.reset(seed=0)
-        wrist = env.unwrapped.physics.wrist
-        model = copy.deepcopy(wrist.model)                 # the env's own model is never changed
-        rates = {}
-        for integrator in dict.fromkeys((int(model.opt.integrator), int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST))):
-            model.opt.integrator = integrator
-            data = mujoco.MjData(model)
-            data.qpos[:] = wrist.data.qpos
-            rates[mujoco.mjtIntegrator(integrator).name.removeprefix("mjINT_")] = rate(model, data)
-        out[env_id] = rates
+        env = gymnasium.make(env_id, episode_seconds=steps * 0.002 + 1.0)
+        base = env.unwrapped
+        episode = record_episode(env, steps)
+        own = base.wrist.model
+        angles = episode["angles"]
+        motion = float(np.sqrt(((angles - angles.mean(axis=0)) ** 2).mean()))
+        rows = []
+        for label, integrator, timestep in PHYSICS_OPTIONS:
+            substeps = int(round(base.control_dt / timestep))
+            wrist = wrist_gym.Wrist(exo=base.exo, timestep=timestep, integrator=integrator, **base.plant_kwargs)
+            is_own = (substeps == base.substeps and wrist.model.opt.integrator == own.opt.integrator
+                      and wrist.model.opt.timestep == own.opt.timestep)
+            loop = replay_loop(wrist.model, episode, substeps)
+            rate = _best_rate(loop, steps, repeats)
+            qpos = loop.states[0, substeps - 1::substeps, 1:1 + own.nq]       # after each control step
+            error = qpos @ base.wrist.angle_map.T - angles
+            rows.append({"label": label, "own": is_own, "rate": rate, "substeps": substeps,
+                         "max_deg": float(np.degrees(np.abs(error).max())),
+                         "rms_percent": 100.0 * float(np.sqrt((error ** 2).mean())) / motion})
+        out[env_id] = rows
         env.close()
     return reference, out
 
@@ -324,7 +390,7 @@ def step_breakdown(env_id: str, steps: int, repeats: int, **kwargs: Any) -> dict
 def write_page(path: str, steps: int, repeats: int, threads: int | None, controller_seconds: float = 10.0,
                learners: bool = True) -> None:
     """Measure and write the performance page (markdown) to ``path``: the one env, the vector env, the realistic
-    device, the integrator, every controller's compute time (:mod:`studies.controller_timing`) and the learners'
+    device, the physics options and ``sim_dt=0.002``, every controller's compute time (:mod:`studies.controller_timing`) and the learners'
     rates (:mod:`studies.learner_speed`), all in this process.
 
     :param path: the page.
@@ -342,7 +408,7 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
     scaling = physics_scaling(pool) if pool > 1 else None
     vectors = {env_id: vector_rates(env_id, 64, steps, repeats, threads) for env_id in CURRENT_IDS}
     realistic = {env_id: vector_rates(env_id, 64, steps, repeats, threads, **REALISTIC) for env_id in REALISTIC_IDS}
-    idp_physics, integrators = integrator_rates(steps, repeats)
+    idp_physics, integrators = physics_options(steps, repeats)
     breakdowns = {env_id: step_breakdown(env_id, steps, repeats) for env_id in CURRENT_IDS}
     timings = controller_timing.measure(CURRENT_IDS, controller_seconds, seed=1)
     if learners:
@@ -368,13 +434,15 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
              "posture with no inputs: a wrist at rest needs no solver iteration where the shaken one needs one, "
              f"so that rate is {min(excess):.0f}-{max(excess):.0f} % higher than the motion the env simulates. "
              "Targets: ÷ IDP-v5 >= 1.0 for every id, ÷ the physics bound >= 0.7 for the assist ids.", "",
+             "The column \"bound ÷ IDP-v5\" is the most ÷ IDP-v5 the id's physics allows: what an env with no "
+             "Python at all around the same physics would measure.", "",
              "| id | physics steps per control step | env steps/s | ÷ IDP-v5 | physics bound, steps/s | ÷ bound | "
-             "raw mj_step at rest, steps/s | ÷ it |", "|---|---|---|---|---|---|---|---|"]
+             "bound ÷ IDP-v5 | raw mj_step at rest, steps/s | ÷ it |", "|---|---|---|---|---|---|---|---|---|"]
     for env_id, r in rows.items():
         lines.append(f"| `{env_id}` | {r['substeps']} | {r['env_steps_per_s']:.0f} | "
                      f"{r['env_steps_per_s'] / idp:.2f} | {r['bound_steps_per_s']:.0f} | "
-                     f"{r['env_steps_per_s'] / r['bound_steps_per_s']:.2f} | {r['raw_steps_per_s']:.0f} | "
-                     f"{r['env_steps_per_s'] / r['raw_steps_per_s']:.2f} |")
+                     f"{r['env_steps_per_s'] / r['bound_steps_per_s']:.2f} | {r['bound_steps_per_s'] / idp:.2f} | "
+                     f"{r['raw_steps_per_s']:.0f} | {r['env_steps_per_s'] / r['raw_steps_per_s']:.2f} |")
     lines += ["", "## Where one env step's time goes", "",
               "`WristEnv.step`'s parts timed inline in the env's order (zero action, the ids' defaults, µs per "
               "step of the wall clock, the best of the repeats; \"rest\" is the made env's whole step minus the "
@@ -394,10 +462,15 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
               f"thread(s)." + (f" The ceiling that threads can give in this run: raw `mj_step` cycling over 64 "
                                f"Wrist-v2 envs ran {scaling[1] / scaling[0]:.2f}× as fast on {pool} threads as on one "
                                f"({scaling[0]:.0f} and {scaling[1]:.0f} control steps/s; {pool:.0f}× where the cores "
-                               "are free)." if scaling else ""), "",
-              "| id | vector env steps/s | SyncVectorEnv steps/s | ratio |", "|---|---|---|---|"]
+                               "are free)." if scaling else "")
+              + " \"Threaded physics alone\" is the vector env's own batch stepping MuJoCo for all 64 envs on its "
+              "threads with no Python around (`mj_step`, on the TAWE also J_u's `mj_fwdPosition`): the most the vector "
+              "env could run at, so it ÷ SyncVectorEnv is the most the ratio can be on this machine in this run.", "",
+              "| id | vector env steps/s | SyncVectorEnv steps/s | ratio | threaded physics alone, steps/s | "
+              "its ÷ SyncVectorEnv (the ratio's ceiling) | vector env ÷ its physics |", "|---|---|---|---|---|---|---|"]
     for env_id, v in vectors.items():
-        lines.append(f"| `{env_id}` | {v['vector']:.0f} | {v['sync']:.0f} | {v['vector'] / v['sync']:.2f} |")
+        lines.append(f"| `{env_id}` | {v['vector']:.0f} | {v['sync']:.0f} | {v['vector'] / v['sync']:.2f} | "
+                     f"{v['physics']:.0f} | {v['physics'] / v['sync']:.2f} | {v['vector'] / v['physics']:.2f} |")
     lines += ["", "## With the realistic device", "",
               "The suppress suite and the training configs run the realistic sensors, actuator and cuff "
               "(`sensors=\"realistic\", actuator=\"realistic\", cuff=\"realistic\"`): one env (the same rounds "
@@ -408,19 +481,52 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
         one, v = rows[env_id]["realistic_steps_per_s"], realistic[env_id]
         lines.append(f"| `{env_id}` | {one:.0f} | {one / idp:.2f} | {one / rows[env_id]['env_steps_per_s']:.2f} | "
                      f"{v['vector']:.0f} | {v['sync']:.0f} | {v['vector'] / v['sync']:.2f} |")
-    lines += ["", "## Where the physics' time goes: the integrator", "",
-              f"Raw `mj_step` per second of each id's own model (timestep 1 ms), with its integrator and with "
-              f"`implicitfast` on a copy (a fresh `MjData` at the env's initial posture, so the rates differ a "
-              f"little from the bound above), beside `InvertedDoublePendulum-v5`'s ({idp_physics['integrator']}, "
-              f"frame skip {idp_physics['frame_skip']}: {idp_physics['rate']:.0f} mj_step/s, "
-              f"{idp_physics['rate'] / idp_physics['frame_skip']:.0f} env steps/s of physics). RK4 evaluates "
-              "the dynamics four times a step; the current ids keep it (their validation, tuning cards and "
-              "policies were made on it), and the ratio below is what a version on `implicitfast` would gain in "
-              "physics time, before its trajectories were validated again.", "",
-              "| id | integrator | mj_step/s | implicitfast mj_step/s | ratio |", "|---|---|---|---|---|"]
-    for env_id, rates in integrators.items():
-        own, fast = next(iter(rates.items())), rates.get("IMPLICITFAST")
-        lines.append(f"| `{env_id}` | {own[0]} | {own[1]:.0f} | {fast:.0f} | {fast / own[1]:.2f} |")
+    lines += ["", "## Where the physics' time goes: integrator and time step", "",
+              f"Each id's zero-action episode ({steps} control steps, its tremor on) recorded once, then its inputs "
+              "replayed open loop by `mujoco.rollout` on the same mechanism built with another integrator or time step "
+              "(the package's own rule: the equality time constant is two time steps; as many steps per control step "
+              "as the 2 ms period holds): the physics' rate in control steps/s, ÷ the id's own physics, and how far "
+              "the wrist's (q1, q2) strays from the env's own over the episode (the largest difference, and the RMS "
+              "difference ÷ the RMS of the motion about its mean). Beside them `InvertedDoublePendulum-v5`'s physics: "
+              f"{idp_physics['integrator']}, frame skip {idp_physics['frame_skip']}, {idp_physics['rate']:.0f} "
+              f"mj_step/s, {idp_physics['rate'] / idp_physics['frame_skip']:.0f} env steps/s. The current ids run "
+              "RK4 at 1 ms, two steps a control step (their validation, tuning cards and policies were made on it).",
+              "", "| id | physics | steps per control step | control steps/s | ÷ the id's own | max \\|Δq\\|, deg | "
+              "RMS Δq ÷ RMS motion, % |", "|---|---|---|---|---|---|---|"]
+    for env_id, options in integrators.items():
+        own = next(o for o in options if o["own"])
+        for o in options:
+            error = ("the id's own" if o["own"] else f"{o['max_deg']:.4f}")
+            rms = ("—" if o["own"] else f"{o['rms_percent']:.3f}")
+            lines.append(f"| `{env_id}` | {o['label']} | {o['substeps']} | {o['rate']:.0f} | "
+                         f"{o['rate'] / own['rate']:.2f} | {error} | {rms} |")
+    best = {env_id: min((o for o in options if not o["own"]), key=lambda o: o["rms_percent"])
+            for env_id, options in integrators.items()}
+    fast = {env_id: max((o for o in options if not o["own"]), key=lambda o: o["rate"])
+            for env_id, options in integrators.items()}
+    lines += ["", "On every id the most faithful of the other options is "
+              + ", ".join(sorted({o["label"] for o in best.values()}))
+              + f" ({min(o['rate'] / next(p for p in integrators[e] if p['own'])['rate'] for e, o in best.items()):.2f}-"
+              f"{max(o['rate'] / next(p for p in integrators[e] if p['own'])['rate'] for e, o in best.items()):.2f}× "
+              f"the physics rate, RMS error {min(o['rms_percent'] for o in best.values()):.3f}-"
+              f"{max(o['rms_percent'] for o in best.values()):.3f} % of the motion), and the fastest is "
+              + ", ".join(sorted({o["label"] for o in fast.values()}))
+              + f" (RMS error {min(o['rms_percent'] for o in fast.values()):.2f}-"
+              f"{max(o['rms_percent'] for o in fast.values()):.2f} %)."]
+    lines += ["", "## One physics step per control step (`sim_dt=0.002`)", "",
+              "Every id takes `sim_dt` (the physics time step, s; it must divide the 2 ms control period): "
+              "`gymnasium.make(id, sim_dt=0.002)` steps RK4 once per control step instead of twice at 1 ms, the "
+              "\"RK4, 2 ms\" row above. The env steps/s come from the same rounds as the first table; the error is "
+              "that row's. The defaults stay at 1 ms: the ids' validation, tuning cards, policies and results are "
+              "made on them; a policy trained with `sim_dt=0.002` meets a plant that differs from its own by the "
+              "error below.", "",
+              "| id | env steps/s | ÷ IDP-v5 | ÷ the default `sim_dt` | max \\|Δq\\| over the episode, deg | "
+              "RMS Δq ÷ RMS motion, % |", "|---|---|---|---|---|---|"]
+    for env_id, r in rows.items():
+        option = next(o for o in integrators[env_id] if o["label"] == "RK4, 2 ms")
+        one = r["one_step_steps_per_s"]
+        lines.append(f"| `{env_id}` | {one:.0f} | {one / idp:.2f} | {one / r['env_steps_per_s']:.2f} | "
+                     f"{option['max_deg']:.4f} | {option['rms_percent']:.3f} |")
     lines += ["", "## Controllers on one core", "",
               f"Every controller of each current id's task, as the benchmark builds it (its tuning card, the shipped "
               f"policy trained for the id), one {controller_seconds:g} s episode of the id's defaults (seed 1) "

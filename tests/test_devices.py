@@ -1,6 +1,6 @@
 """What the device really knows and can do: stochastic tremor, sensors, actuator, cuff, nominal models."""
-import hashlib
 import math
+import pathlib
 
 import gymnasium
 import numpy as np
@@ -212,26 +212,39 @@ def test_tawe_angles_come_from_the_encoders_forward_kinematics():
     assert 0 < np.abs(obs[:2] - info["angles"]).max() < 2e-3        # a few encoder counts through J_u
 
 
-#: sha256 (first 16 hex digits) of 1500 control steps under the realistic sensors, actuator and cuff (obs,
-#: reward, device and delivered torque), recorded before the actuator and cuff stepped in Python floats
-DEVICE_GOLDEN = {"WristGym/WristSuppress-v1": "cab444060290cf66", "WristGym/TAWESuppress-v1": "128286c9f3fee27f",
-                 "WristGym/Wrist-v2": "187c0be6bdeb5529"}
+#: every 10th of 1500 control steps under the realistic sensors, actuator and cuff (obs, reward, device and
+#: delivered torque) of each id; regenerate with ``python tests/test_devices.py`` only where the device models are
+#: meant to change. A tolerance, not the bits: the last bits follow the CPU's SIMD paths (MuJoCo's and numpy's
+#: kernels differ between machines), while a change of the arithmetic moves the trajectory far more (a 1e-15
+#: change of the initial posture moves these rows by 2e-12 at most)
+DEVICE_GOLDEN = pathlib.Path(__file__).parent / "data" / "device_golden.npz"
+DEVICE_IDS = ("WristGym/Wrist-v2", "WristGym/WristSuppress-v1", "WristGym/TAWESuppress-v1")
 
 
-@pytest.mark.parametrize("env_id", sorted(DEVICE_GOLDEN))
-def test_the_realistic_device_chain_keeps_its_bits(env_id):
-    """The device models' arithmetic (per axis, in floats) gives the trajectories it gave over (2,) arrays."""
+def device_rows(env_id):
     env = gymnasium.make(env_id, episode_seconds=3.0, sensors="realistic", actuator="realistic", cuff="realistic",
                          tremor="narrowband-parkinsonian", reference="quasiperiodic")
     suppress = "Suppress" in env_id
     ctrl = controllers.make("damping" if suppress else "pd", env, tuned=False)
     obs, info = env.reset(seed=3)
     ctrl.reset(seed=3)
-    digest = hashlib.sha256()
+    rows = []
     for _ in range(1500):
         obs, reward, terminated, truncated, info = env.step(ctrl.act(obs, device_info(info) if suppress else info))
-        for value in (obs, reward, info["device_torque"], info["delivered_torque"]):
-            digest.update(np.asarray(value, float).tobytes())
+        rows.append(np.concatenate([np.ravel(obs), [reward], info["device_torque"], info["delivered_torque"]]))
         if terminated or truncated:
             break
-    assert digest.hexdigest()[:16] == DEVICE_GOLDEN[env_id]
+    return np.array(rows)[::10]
+
+
+@pytest.mark.parametrize("env_id", DEVICE_IDS)
+def test_the_realistic_device_chain_keeps_its_trajectory(env_id):
+    """The device models' arithmetic (per axis, in floats) gives the trajectories it gave over (2,) arrays."""
+    golden = np.load(DEVICE_GOLDEN)[env_id]
+    rows = device_rows(env_id)
+    assert rows.shape == golden.shape
+    np.testing.assert_allclose(rows, golden, rtol=0, atol=1e-9)
+
+
+if __name__ == "__main__":
+    np.savez_compressed(DEVICE_GOLDEN, **{env_id: device_rows(env_id) for env_id in DEVICE_IDS})

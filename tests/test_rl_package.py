@@ -29,7 +29,10 @@ def _fitting_id(tf):
     return [i for i in wrist_gym.ENV_IDS if trained_for.fits(tf, trained_for.of_make(i))]
 
 
-def test_every_shipped_policy_acts_bit_for_bit_as_recorded_on_the_ids_it_fits():
+def test_every_shipped_policy_acts_as_recorded_on_the_ids_it_fits():
+    """The actor bit for bit; in closed loop within 1e-6 N·m over 150 steps: the plant's last bits follow the CPU's
+    SIMD paths (MuJoCo's kernels differ between machines, 1e-8 N·m apart after 150 steps), while a change of a
+    policy, its front end or its plant moves the actions far more."""
     recorded = np.load(RECORDED)
     shipped = shipped_policies()
     assert sorted(shipped) == sorted({k.split("/")[0] for k in recorded})
@@ -50,7 +53,8 @@ def test_every_shipped_policy_acts_bit_for_bit_as_recorded_on_the_ids_it_fits():
             for _ in range(150):
                 actions.append(ctrl.act(obs, device_info(info) if card["task"] == "suppress" else info))
                 obs, *_, info = env.step(actions[-1])
-            np.testing.assert_array_equal(np.array(actions), recorded[f"{name}/closed_loop"], err_msg=env_id)
+            np.testing.assert_allclose(np.array(actions), recorded[f"{name}/closed_loop"], rtol=0, atol=1e-6,
+                                       err_msg=env_id)
 
 
 def _assert_command_reproduces(training):
