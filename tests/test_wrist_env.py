@@ -151,6 +151,24 @@ def test_divergence_is_reported_not_hidden():
     assert np.all(np.isfinite(obs))
 
 
+@pytest.mark.parametrize("residuals, broken", [
+    ([1.001e-3], True), ([-1.001e-3], True), ([0.999e-3], False), ([0.3e-3] * 16, False),
+    ([0.3e-3] * 15 + [-1.2e-3], True), ([0.0] * 16, False), ([np.inf], True)])
+def test_a_broken_constraint_is_divergence_exactly_beyond_the_threshold(residuals, broken):
+    """Any equality residual beyond CONSTRAINT_DIVERGENCE (and only then) marks the step unstable, whatever the
+    others (the check's quick Σ r² bound must not change its verdict)."""
+    from wrist_gym.physics import CONSTRAINT_DIVERGENCE
+    assert CONSTRAINT_DIVERGENCE == 1e-3
+    env = gymnasium.make(ENV_ID)
+    env.reset(seed=0)
+    physics = env.unwrapped.physics
+    efc = np.zeros(max(physics.equality_rows, len(residuals)))
+    efc[: len(residuals)] = residuals
+    physics._efc_pos = efc
+    physics.equality_rows = len(residuals)
+    assert physics._diverged([0.0, 0.0, 0.0, 0.0]) is broken
+
+
 def test_unknown_names_list_the_valid_ones():
     with pytest.raises(ValueError, match="valid tremors"):
         gymnasium.make(ENV_ID, tremor="cerebellar")

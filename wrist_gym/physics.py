@@ -48,6 +48,8 @@ ROM_HIGH = np.radians([75.0, 25.0])         # extension, radial
 VELOCITY_LIMIT = 1.5 * math.pi              # 270 °/s
 DEFAULT_TORQUE_LIMITS = {"flexion": 12.0, "extension": 7.0, "radial": 11.0, "ulnar": 9.5}
 CONSTRAINT_DIVERGENCE = 1e-3                # m or rad: an equality residual this large means the solver broke
+#: below this Σ r² of the equality residuals no |r| exceeds CONSTRAINT_DIVERGENCE (1 % short of C²: rounding aside)
+_CONSTRAINT_DIVERGENCE_SQUARED = 0.99 * CONSTRAINT_DIVERGENCE ** 2
 _BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
                  int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADCTRL)]
 #: control steps of tremor and reference evaluated at a time (16 s at 500 Hz)
@@ -306,7 +308,10 @@ class WristPhysics:
         if not bad:                 # numpy's sum of 4 entries: the first plus the rest from −0.0
             bad = not math.isfinite(values[0] + (((-0.0 + values[1]) + values[2]) + values[3]))
         if not bad and self.equality_rows:
-            bad = max(map(abs, self._efc_pos[: self.equality_rows].tolist())) > CONSTRAINT_DIVERGENCE
+            residual = self._efc_pos[: self.equality_rows]
+            # Σ r² < C² bounds every |r| by C (one dot product); beyond it, or NaN, the largest |r| decides
+            if not residual.dot(residual) <= _CONSTRAINT_DIVERGENCE_SQUARED:
+                bad = max(map(abs, residual.tolist())) > CONSTRAINT_DIVERGENCE
         return bad
 
     def _deliver(self, command):
@@ -408,9 +413,11 @@ class WristPhysics:
         k = self.step_index
         j = k - self._block_start
         previous = max(k - 1, 0) - self._block_start
-        # the eight (2,) entries as the rows of one new array (each row its own values: a copy of the plant's)
-        rows = np.array([self._tremor_list[previous], self._rho_list[j], self._drho_list[j], self.applied_torque,
-                         self.delivered_torque, self.wrist_torque(), self.state[:2], self.state[2:]], float)
+        # the eight (2,) entries as the rows of one new array (each row its own values: a copy of the plant's),
+        # from one flat list of floats (numpy builds it faster than from a list of lists and arrays)
+        rows = np.array(self._tremor_list[previous] + self._rho_list[j] + self._drho_list[j]
+                        + self.applied_torque.tolist() + self.delivered_torque.tolist() + self.wrist_torque().tolist()
+                        + self.state.tolist(), float).reshape(8, 2)
         return {
             **(head or {}),
             "tremor_torque": rows[0],
