@@ -123,7 +123,7 @@ class NominalPlant:
         0. the MuJoCo configuration of the posture (closed-form kinematics); on TAWE then
         1. the loop closure (Newton from the last solution; in the same phase as 0 except for ``"linear"``, whose five
         phases fill the MPC's five steps per relinearisation; with an ``extra``, the other levels end their first phase
-        after it, and the extra takes the commit's phase);
+        after it, and the tangent map below takes a phase of its own with the extra);
 
         then the tangent map, J_u, the holding torque g and, with ``level="dynamics"``, the reduced mass matrix M = Gᵀ
         M_full G and its derivatives ∂M/∂q_k (MuJoCo's M at consistently perturbed postures: the Christoffel symbols);
@@ -136,10 +136,10 @@ class NominalPlant:
         :param state: (q1, q2, q̇1, q̇2).
         :param action: the env action held during the step.
         :param level: ``"kinematics"``, ``"dynamics"`` or ``"linear"`` (see above).
-        :param extra: run as ``extra(state)`` in the last phase, the one that ends with the commit (so it must not use
-            this plant's data); its result is what :meth:`commit` returns. It adds a phase where no phase follows the
-            tangent map (``"kinematics"`` and ``"dynamics"``): the commit comes as many steps after the refresh in every
-            arrangement of the work.
+        :param extra: run as ``extra(state)`` in a light phase (``"linear"``: the configuration's; the other levels on
+            the exo: the tangent map's; on the bare wrist: a phase of its own), so it must not use this plant's data;
+            its result is what :meth:`commit` returns. It adds a phase to ``"kinematics"`` and ``"dynamics"``, none to
+            ``"linear"``.
         :returns: a generator of None, one per phase.
         :raises ValueError: for an unknown ``level`` or a non-finite ``state``.
         """
@@ -154,11 +154,14 @@ class NominalPlant:
             raise ValueError(f"angles and velocities must be finite, got {state}")
         d.qpos[:] = w.configuration(state[0], state[1])
         d.qvel[:] = 0.0
+        # the extra (its own data: where it runs changes no result) takes a light phase: the configuration's of the
+        # MPC's five, the tangent map's on the exo's other levels, its own on the bare wrist's
+        staged_extra = extra(state) if extra is not None and level == "linear" else None
         if self.exo is not None:
             if level == "linear":      # the MPC's five phases fill its five steps; the others close the loop at once
                 yield
             w.loop.close(state[:2].copy())
-            if extra is not None and level != "linear":     # the extra runs in the commit's phase: one more here
+            if extra is not None and level != "linear":     # the tangent map in a phase of its own, with the extra
                 yield
         # one forward at zero velocity gives the tangent map (positions only) and the holding torque; one more
         # with the measured velocity and the action gives the state the finite differences start from
@@ -166,7 +169,7 @@ class NominalPlant:
         mujoco.mj_forward(m, d)
         tangent = w.tangent_map()
         # generalized gravity (and passive) torque at zero velocity: what the wrist needs to hold still
-        stage = {"gravity": tangent.T @ (d.qfrc_bias - d.qfrc_passive), "state": state, "extra": None}
+        stage = {"gravity": tangent.T @ (d.qfrc_bias - d.qfrc_passive), "state": state, "extra": staged_extra}
         if self.exo is not None:
             stage["input_jacobian"] = tangent[self._exo_input_dofs]
         if level == "dynamics":
@@ -179,6 +182,8 @@ class NominalPlant:
         if level == "linear":
             mujoco.mj_forward(m, d)
         self._stage = stage
+        if extra is not None and level != "linear" and self.exo is not None:
+            stage["extra"] = extra(state)
         yield
         if level == "linear":
             A, B, B_d = np.eye(4), np.zeros((4, 2)), np.zeros((4, 2))
@@ -189,9 +194,8 @@ class NominalPlant:
             stage.update(A=A, B=B, B_d=B_d, B_d_pinv=np.linalg.pinv(B_d), c=self._next - A @ state - B @ action)
             yield
         elif extra is not None and self.exo is None:
-            yield
-        if extra is not None:              # the last phase, with the commit (its own data: the results are the same)
             stage["extra"] = extra(state)
+            yield
 
     def commit(self) -> Any:
         """Install the staged results of :meth:`phases`, all at once (A, B, c, g, J_u and M stay consistent).

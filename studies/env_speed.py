@@ -297,19 +297,22 @@ def physics_options(steps: int, repeats: int) -> tuple[dict[str, Any], dict[str,
         own = base.wrist.model
         angles = episode["angles"]
         motion = float(np.sqrt(((angles - angles.mean(axis=0)) ** 2).mean()))
-        rows = []
+        rows, loops = [], []
         for label, integrator, timestep in PHYSICS_OPTIONS:
             substeps = int(round(base.control_dt / timestep))
             wrist = wrist_gym.Wrist(exo=base.exo, timestep=timestep, integrator=integrator, **base.plant_kwargs)
             is_own = (substeps == base.substeps and wrist.model.opt.integrator == own.opt.integrator
                       and wrist.model.opt.timestep == own.opt.timestep)
-            loop = replay_loop(wrist.model, episode, substeps)
-            rate = _best_rate(loop, steps, repeats)
-            qpos = loop.states[0, substeps - 1::substeps, 1:1 + own.nq]       # after each control step
+            loops.append(replay_loop(wrist.model, episode, substeps))
+            rows.append({"label": label, "own": is_own, "rate": 0.0, "substeps": substeps})
+        for _ in range(repeats):                  # in rounds, every option once in turn (as the one-env rates)
+            for row, loop in zip(rows, loops):
+                row["rate"] = max(row["rate"], _best_rate(loop, steps, 1))
+        for row, loop in zip(rows, loops):
+            qpos = loop.states[0, row["substeps"] - 1::row["substeps"], 1:1 + own.nq]    # after each control step
             error = qpos @ base.wrist.angle_map.T - angles
-            rows.append({"label": label, "own": is_own, "rate": rate, "substeps": substeps,
-                         "max_deg": float(np.degrees(np.abs(error).max())),
-                         "rms_percent": 100.0 * float(np.sqrt((error ** 2).mean())) / motion})
+            row.update(max_deg=float(np.degrees(np.abs(error).max())),
+                       rms_percent=100.0 * float(np.sqrt((error ** 2).mean())) / motion)
         out[env_id] = rows
         env.close()
     return reference, out
