@@ -544,7 +544,7 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
                   "studies.learner_speed`), each ÷ the batched training env alone of the same envs under random "
                   "actions, measured alternating in this run; one torch thread. ARS: the `suppress-v1-residual-ars` "
                   "config's iterations; PPO: `suppress-recurrent-ppo` (RecurrentPPO) and the same config with an "
-                  "MLP; SAC: `suppress-v1-residual-sac` (SB3; sbx's SAC beside it where `sbx-rl` is installed). "
+                  "MLP, on the config's one env and on 8 (the rollout's size kept); SAC: `suppress-v1-residual-sac` (SB3; sbx's SAC beside it where `sbx-rl` is installed). "
                   "Target: ARS and PPO >= 0.8× their env.", ""] + learner_lines
     pathlib.Path(path).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

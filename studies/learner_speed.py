@@ -10,7 +10,8 @@ Every rate is in policy steps/s; every ratio is of two rates measured in this pr
   :func:`wrist_gym.rl.ars.train_ars` runs them, one worker process and its configured ``workers``) against
   :class:`wrist_gym.rl.vec_env.BatchedTrainingEnv` of the same ``2 · directions`` envs under random actions;
 * ``ppo``: ``suppress-recurrent-ppo`` (RecurrentPPO, ``--ppo-rollouts`` rollouts of ``n_steps`` and their
-  updates), and the same config with an MLP ``ppo``, against the batched env of its ``n_envs``;
+  updates), and the same config with an MLP ``ppo``, against the batched env of its ``n_envs``; then both on
+  :data:`PPO_MORE_ENVS` envs, the rollout's size kept (SB3's forward passes batch over the envs);
 * ``sac``: ``suppress-v1-residual-sac`` with SB3's SAC (torch) and, where the ``sbx-rl`` package is installed, sbx's
   SAC (JAX): the same hyperparameters and ``net_arch``, ``learning_starts`` capped at a third of
   ``--sac-steps``, the config's ``n_envs``, one thread each (``torch.set_num_threads(1)``; XLA's CPU client on
@@ -32,6 +33,8 @@ if TYPE_CHECKING:
     from collections.abc import Callable, Sequence
     from typing import Any
 
+#: PPO's second measure: this many envs, the rollout's size kept (``n_steps`` ÷ the envs each)
+PPO_MORE_ENVS = 8
 #: XLA on one CPU thread (read when JAX starts: set before sbx is imported)
 XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 
@@ -126,13 +129,16 @@ def _learn_rate(make: Callable[[], Any], steps: int) -> float:
     return model.num_timesteps / (time.perf_counter() - start)
 
 
-def ppo_rates(env_id: str, env_steps: int, rollouts: int, repeats: int) -> tuple[int, dict[str, float]]:
+def ppo_rates(env_id: str, env_steps: int, rollouts: int, repeats: int,
+              n_envs: int | None = None) -> tuple[int, dict[str, float]]:
     """RecurrentPPO and PPO (``suppress-recurrent-ppo``'s settings) against the batched env of its envs.
 
     :param env_id: the env.
     :param env_steps: vector steps of the env-alone measure (at least as many as the training run's).
     :param rollouts: rollouts of ``n_steps`` (and their updates) timed per run.
     :param repeats: best of this many, alternating.
+    :param n_envs: the envs (None: the config's); the rollout keeps the config's size (``n_steps`` ÷ the envs
+        each), so the updates per policy step stay the same.
     :returns: (envs, {candidate: policy steps/s}).
     """
     from sb3_contrib import RecurrentPPO
@@ -141,8 +147,10 @@ def ppo_rates(env_id: str, env_steps: int, rollouts: int, repeats: int) -> tuple
     from wrist_gym.rl.vec_env import make_batched_training_env
 
     config = _config("suppress-recurrent-ppo", env_id)
-    n = int(config.get("n_envs", 1))
+    own = int(config.get("n_envs", 1))
+    n = own if n_envs is None else int(n_envs)
     hp = dict(config["hyperparameters"])
+    hp["n_steps"] = max(1, hp["n_steps"] * own // n)
     net = hp.pop("net_arch")
     lstm = hp.pop("lstm_hidden_size")
     steps = rollouts * hp["n_steps"] * n
@@ -239,14 +247,15 @@ def markdown(env_id: str, parts: Sequence[str] = ("ars", "ppo", "sac"), repeats:
     lines = ["| part | envs | candidate | policy steps/s | ÷ env alone | ÷ sb3 sac |", "|---|---|---|---|---|---|"]
     for part in parts:
         if part == "ars":
-            n, best = ars_rates(env_id, env_steps, repeats)
-        elif part == "ppo":
-            n, best = ppo_rates(env_id, env_steps, ppo_rollouts, repeats)
+            runs = [ars_rates(env_id, env_steps, repeats)]
+        elif part == "ppo":                 # the config's envs, and as many as ARS batches (the rollout's size kept)
+            runs = [ppo_rates(env_id, env_steps, ppo_rollouts, repeats, n) for n in (None, PPO_MORE_ENVS)]
         else:
-            n, best = sac_rates(env_id, env_steps, sac_steps, repeats)
-        for name, rate in best.items():
-            sac = f"{rate / best['sb3 sac']:.2f}" if "sb3 sac" in best and name.endswith("sac") else ""
-            lines.append(f"| {part} | {n} | {name} | {rate:.0f} | {rate / best['env alone']:.2f} | {sac} |")
+            runs = [sac_rates(env_id, env_steps, sac_steps, repeats)]
+        for n, best in runs:
+            for name, rate in best.items():
+                sac = f"{rate / best['sb3 sac']:.2f}" if "sb3 sac" in best and name.endswith("sac") else ""
+                lines.append(f"| {part} | {n} | {name} | {rate:.0f} | {rate / best['env alone']:.2f} | {sac} |")
     return lines
 
 
