@@ -468,7 +468,7 @@ def write_page(path: str, steps: int, repeats: int, threads: int | None, control
                                "are free)." if scaling else "")
               + " \"Threaded physics alone\" is the vector env's own batch stepping MuJoCo for all 64 envs on its "
               "threads with no Python around (`mj_step`, on the TAWE also J_u's `mj_fwdPosition`): the most the vector "
-              "env could run at, so it ÷ SyncVectorEnv is the most the ratio can be on this machine in this run.", "",
+              "env could run at, so it ÷ SyncVectorEnv is the most the ratio can be on the machine and in the run that measured it.", "",
               "| id | vector env steps/s | SyncVectorEnv steps/s | ratio | threaded physics alone, steps/s | "
               "its ÷ SyncVectorEnv (the ratio's ceiling) | vector env ÷ its physics |", "|---|---|---|---|---|---|---|"]
     for env_id, v in vectors.items():
