@@ -61,6 +61,22 @@ def _best_rate(loop, steps, repeats):
     return best
 
 
+def _rounds(loops: dict[str, Any], steps: int, repeats: int) -> dict[str, float]:
+    """The best rate of each loop over ``repeats`` rounds that run every loop once in turn, so that a change of
+    machine load within the run hits every rate alike.
+
+    :param loops: name -> ``loop(n)``.
+    :param steps: steps per measurement.
+    :param repeats: the rounds.
+    :returns: name -> the best steps/s.
+    """
+    best = dict.fromkeys(loops, 0.0)
+    for _ in range(repeats):
+        for name, loop in loops.items():
+            best[name] = max(best[name], _best_rate(loop, steps, 1))
+    return best
+
+
 def _zero_action_loop(env: gymnasium.Env):
     """``loop(n)``: n zero-action steps of ``env`` from a seeded reset, resetting when an episode ends."""
     action = np.zeros(env.action_space.shape)
@@ -252,10 +268,7 @@ def interleaved_rates(steps: int, repeats: int) -> tuple[float, float, dict[str,
         measures[env_id + " one step"] = _zero_action_loop(gymnasium.make(env_id, **ONE_STEP))
         if env_id in REALISTIC_IDS:
             measures[env_id + " realistic"] = _zero_action_loop(gymnasium.make(env_id, **REALISTIC))
-    best = {name: 0.0 for name in measures}
-    for _ in range(repeats):
-        for name, loop in measures.items():
-            best[name] = max(best[name], _best_rate(loop, steps, 1))
+    best = _rounds(measures, steps, repeats)
     rows = {env_id: {"env_steps_per_s": best[env_id], "raw_steps_per_s": best[env_id + " raw"],
                      "bound_steps_per_s": best[env_id + " bound"], "substeps": env.unwrapped.substeps,
                      "realistic_steps_per_s": best.get(env_id + " realistic"),
@@ -304,11 +317,10 @@ def physics_options(steps: int, repeats: int) -> tuple[dict[str, Any], dict[str,
             is_own = (substeps == base.substeps and wrist.model.opt.integrator == own.opt.integrator
                       and wrist.model.opt.timestep == own.opt.timestep)
             loops.append(replay_loop(wrist.model, episode, substeps))
-            rows.append({"label": label, "own": is_own, "rate": 0.0, "substeps": substeps})
-        for _ in range(repeats):                  # in rounds, every option once in turn (as the one-env rates)
-            for row, loop in zip(rows, loops):
-                row["rate"] = max(row["rate"], _best_rate(loop, steps, 1))
-        for row, loop in zip(rows, loops):
+            rows.append({"label": label, "own": is_own, "substeps": substeps})
+        rates = _rounds(dict(enumerate(loops)), steps, repeats)
+        for i, (row, loop) in enumerate(zip(rows, loops)):
+            row["rate"] = rates[i]
             qpos = loop.states[0, row["substeps"] - 1::row["substeps"], 1:1 + own.nq]    # after each control step
             error = qpos @ base.wrist.angle_map.T - angles
             row.update(max_deg=float(np.degrees(np.abs(error).max())),
